@@ -1,0 +1,33 @@
+"""biped_pin: a simple fixed-hip biped on Pinocchio.
+
+The public API is re-exported here lazily, so ``import biped_pin`` stays fast
+and needs neither a display nor the optional extras.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+_EXPORTS: dict[str, str] = {
+    "BipedError": "biped_pin.errors",
+    "BipedModel": "biped_pin.model",
+    "load_model": "biped_pin.model",
+    "load_robot": "biped_pin.robots",
+    "list_robots": "biped_pin.robots",
+}
+
+__all__ = [*sorted(_EXPORTS), "__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'biped_pin' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
+
+
+def __dir__() -> list[str]:
+    return __all__
