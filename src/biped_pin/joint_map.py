@@ -1,0 +1,215 @@
+"""Joint maps: which URDF joint plays which leg role, with its sign and zero offset.
+
+A joint map is a TOML file::
+
+    name = "bolt"
+    urdf = "bolt_description/robots/bolt.urdf"   # optional; relative to the map or a robot dir
+    armature = 0.05                               # optional [kg m^2], scalar or per role
+    lenient_inertials = false                       # optional: accept mass 0 with inertia != 0
+    [roles.right_hip]
+    joint = "FR_HFE"
+    sign = -1.0        # q_joint = offset + sign * anatomical angle
+    offset = 0.0       # [rad]
+    [feet]             # optional: frame at the end of each leg, for kinematics and plots
+    right = "FR_FOOT"
+
+Roles are the six names of :data:`ROLES`; any may be absent (a robot without ankles). Every
+joint that no role names is locked at its neutral position.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from biped_pin.errors import JointMapError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["ROLES", "SIDES", "JointMap", "RoleSpec", "load_joint_map"]
+
+SIDES: tuple[str, ...] = ("right", "left")
+"""Leg sides, right first (the paper's theta1..3 are the right leg)."""
+
+ROLES: tuple[str, ...] = (
+    "right_hip",
+    "right_knee",
+    "right_ankle",
+    "left_hip",
+    "left_knee",
+    "left_ankle",
+)
+"""The six leg roles, in the paper's order theta1..theta6."""
+
+_TOP_KEYS = {"name", "urdf", "armature", "roles", "feet", "description", "lenient_inertials"}
+_ROLE_KEYS = {"joint", "sign", "offset"}
+
+
+@dataclass(frozen=True)
+class RoleSpec:
+    """One role of a joint map: URDF joint name, sign (+1 or -1) and zero offset [rad].
+
+    The model's joint angle is ``q = offset + sign * anatomical`` where the anatomical angle is
+    hip flexion +, knee flexion +, ankle dorsiflexion + [rad].
+    """
+
+    joint: str
+    sign: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
+class JointMap:
+    """A validated joint map (see the module docstring for the file format)."""
+
+    name: str
+    roles: Mapping[str, RoleSpec]
+    urdf: str | None = None
+    armature: float | Mapping[str, float] | None = None
+    feet: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    source: str | None = None
+    lenient_inertials: bool = False
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, source: str = "<dict>") -> JointMap:
+        """Validate a parsed joint map; raise :class:`JointMapError` naming the bad entry."""
+        if not isinstance(data, Mapping):
+            raise JointMapError(f"joint map {source}: expected a table, got {type(data).__name__}")
+        unknown = set(data) - _TOP_KEYS
+        if unknown:
+            raise JointMapError(
+                f"joint map {source}: unknown key(s) {sorted(unknown)}; "
+                f"valid keys are {sorted(_TOP_KEYS)}"
+            )
+        roles_in = data.get("roles")
+        if not isinstance(roles_in, Mapping) or not roles_in:
+            raise JointMapError(
+                f"joint map {source}: needs a [roles] table naming at least one of {list(ROLES)}"
+            )
+        roles: dict[str, RoleSpec] = {}
+        seen: dict[str, str] = {}
+        for role, spec in roles_in.items():
+            if role not in ROLES:
+                raise JointMapError(
+                    f"joint map {source}: unknown role {role!r}; valid roles are {list(ROLES)}"
+                )
+            roles[role] = _role_spec(role, spec, source)
+            joint = roles[role].joint
+            if joint in seen:
+                raise JointMapError(
+                    f"joint map {source}: joint {joint!r} is mapped twice "
+                    f"(roles {seen[joint]!r} and {role!r}); give each role its "
+                    "own joint"
+                )
+            seen[joint] = role
+        feet_in = data.get("feet", {})
+        if not isinstance(feet_in, Mapping) or set(feet_in) - set(SIDES):
+            raise JointMapError(
+                f"joint map {source}: [feet] must map 'right'/'left' to frame "
+                f"names, got {feet_in!r}"
+            )
+        armature = data.get("armature")
+        _check_armature(armature, source)
+        urdf = data.get("urdf")
+        if urdf is not None and not isinstance(urdf, str):
+            raise JointMapError(f"joint map {source}: 'urdf' must be a path string, got {urdf!r}")
+        lenient_inertials = data.get("lenient_inertials", False)
+        if not isinstance(lenient_inertials, bool):
+            raise JointMapError(
+                f"joint map {source}: lenient_inertials must be true or false, "
+                f"got {lenient_inertials!r}"
+            )
+        name = data.get("name", Path(source).stem)
+        return cls(
+            name=str(name),
+            roles=MappingProxyType({r: roles[r] for r in ROLES if r in roles}),
+            urdf=urdf,
+            armature=armature
+            if not isinstance(armature, Mapping)
+            else MappingProxyType(dict(armature)),
+            feet=MappingProxyType({str(k): str(v) for k, v in feet_in.items()}),
+            source=source,
+            lenient_inertials=lenient_inertials,
+        )
+
+
+def _role_spec(role: str, spec: Any, source: str) -> RoleSpec:
+    if isinstance(spec, str):
+        spec = {"joint": spec}
+    if not isinstance(spec, Mapping):
+        raise JointMapError(
+            f"joint map {source}: role {role!r} must be a table with 'joint', "
+            f"'sign', 'offset'; got {spec!r}"
+        )
+    unknown = set(spec) - _ROLE_KEYS
+    if unknown:
+        raise JointMapError(
+            f"joint map {source}: role {role!r} has unknown key(s) "
+            f"{sorted(unknown)}; valid keys are {sorted(_ROLE_KEYS)}"
+        )
+    joint = spec.get("joint")
+    if not isinstance(joint, str) or not joint:
+        raise JointMapError(
+            f'joint map {source}: role {role!r} needs joint = "<URDF joint name>", got {joint!r}'
+        )
+    sign = spec.get("sign", 1.0)
+    if (
+        isinstance(sign, bool)
+        or not isinstance(sign, int | float)
+        or float(sign) not in (-1.0, 1.0)
+    ):
+        raise JointMapError(f"joint map {source}: role {role!r} has sign {sign!r}; use 1 or -1")
+    offset = spec.get("offset", 0.0)
+    if isinstance(offset, bool) or not isinstance(offset, int | float) or not math.isfinite(offset):
+        raise JointMapError(
+            f"joint map {source}: role {role!r} has offset {offset!r}; give a "
+            "finite angle in radians"
+        )
+    return RoleSpec(joint=joint, sign=float(sign), offset=float(offset))
+
+
+def _check_armature(armature: Any, source: str) -> None:
+    values = armature.values() if isinstance(armature, Mapping) else [armature]
+    if isinstance(armature, Mapping) and set(armature) - set(ROLES):
+        raise JointMapError(
+            f"joint map {source}: armature roles {sorted(set(armature) - set(ROLES))}"
+            f" unknown; valid roles are {list(ROLES)}"
+        )
+    for value in values:
+        if value is None:
+            continue
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not (math.isfinite(value) and value >= 0.0)
+        ):
+            raise JointMapError(
+                f"joint map {source}: armature {value!r} must be a finite number >= 0 [kg m^2]"
+            )
+
+
+def load_joint_map(path: str | Path | Mapping[str, Any] | JointMap) -> JointMap:
+    """Read and validate a joint map from a TOML file (or pass a dict / JointMap through)."""
+    if isinstance(path, JointMap):
+        return path
+    if isinstance(path, Mapping):
+        return JointMap.from_dict(path)
+    path = Path(path)
+    if not path.is_file():
+        raise JointMapError(
+            f"joint map {str(path)!r} does not exist; give a TOML file (see "
+            "biped_pin.list_robots() for the shipped ones)"
+        )
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise JointMapError(f"joint map {str(path)!r} is not valid TOML: {exc}") from exc
+    return JointMap.from_dict(data, source=str(path))

@@ -1,0 +1,355 @@
+"""Load a biped: URDF or xacro -> checked Pinocchio model with named leg roles.
+
+``load_model()`` with no argument loads the shipped biped (``urdf/biped.urdf``). Any other
+URDF works with a joint map (:mod:`biped_pin.joint_map`): the mapped joints are kept, all
+others are locked at their neutral position with :func:`pinocchio.buildReducedModel`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from biped_pin.errors import JointMapError, ModelError, UrdfError
+from biped_pin.joint_map import ROLES, SIDES, JointMap, load_joint_map
+from biped_pin.urdf_check import check_urdf, read_description
+
+__all__ = ["BipedModel", "JointRole", "default_urdf_path", "load_model", "urdf_dir"]
+
+_ONE_DOF_REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
+
+
+def urdf_dir() -> Path:
+    """Folder of the shipped model files (``biped.urdf``, ``biped.urdf.xacro``, params)."""
+    here = Path(__file__).resolve().parent
+    installed = here / "_urdf"
+    return installed if installed.is_dir() else here.parents[1] / "urdf"
+
+
+def default_urdf_path() -> Path:
+    """Path of the shipped, generated ``biped.urdf``."""
+    return urdf_dir() / "biped.urdf"
+
+
+def _shipped_params() -> dict[str, Any]:
+    import yaml
+
+    with open(urdf_dir() / "biped_params.yaml", encoding="utf-8") as fh:
+        return dict(yaml.safe_load(fh))
+
+
+@dataclass(frozen=True)
+class JointRole:
+    """A leg role bound to a joint of the loaded (reduced) model.
+
+    ``q[index] = offset + sign * anatomical`` [rad]; ``joint_id`` indexes ``model.joints``.
+    """
+
+    role: str
+    joint: str
+    index: int
+    joint_id: int
+    sign: float
+    offset: float
+
+    @property
+    def side(self) -> str:
+        """``"right"`` or ``"left"``."""
+        return self.role.split("_", 1)[0]
+
+    @property
+    def kind(self) -> str:
+        """``"hip"``, ``"knee"`` or ``"ankle"``."""
+        return self.role.split("_", 1)[1]
+
+
+@dataclass(frozen=True, eq=False)
+class BipedModel:
+    """A loaded biped: Pinocchio model and data, geometry, joint names and roles.
+
+    ``model`` holds only the mapped joints (nq == nv == number of roles present), in
+    Pinocchio's tree order, which ``joint_names`` lists. Always index by name
+    (:meth:`index`), never by position.
+    """
+
+    name: str
+    model: pin.Model
+    data: pin.Data
+    joint_names: tuple[str, ...]
+    roles: Mapping[str, JointRole]
+    feet: Mapping[str, str]
+    source: str
+    urdf_xml: str = field(repr=False)
+    _full_model: pin.Model = field(repr=False)
+    _locked: tuple[int, ...] = field(repr=False)
+    _package_dirs: tuple[str, ...] = field(repr=False)
+
+    @property
+    def nq(self) -> int:
+        """Number of joint coordinates (== nv)."""
+        return int(self.model.nq)
+
+    def index(self, name: str) -> int:
+        """Index into q/v of a joint, by role name (``"right_knee"``) or URDF joint name."""
+        if name in self.roles:
+            return self.roles[name].index
+        if name in self.joint_names:
+            return self.joint_names.index(name)
+        raise JointMapError(
+            f"{name!r} is neither a role nor a joint of model {self.name!r}; "
+            f"roles: {list(self.roles)}, joints: {list(self.joint_names)}"
+        )
+
+    def role_of(self, index: int) -> JointRole:
+        """The role bound to q[index]."""
+        for r in self.roles.values():
+            if r.index == index:
+                return r
+        raise JointMapError(f"index {index} is not a joint of model {self.name!r} (nq = {self.nq})")
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Joint armature [kg m^2] per q index (a copy)."""
+        return np.array(self.model.armature, dtype=float)
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """URDF effort limits [N m] per q index (a copy)."""
+        return np.array(self.model.effortLimit, dtype=float)
+
+    @property
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """URDF lower and upper position limits [rad] per q index (copies)."""
+        return (
+            np.array(self.model.lowerPositionLimit, dtype=float),
+            np.array(self.model.upperPositionLimit, dtype=float),
+        )
+
+    def anatomical_to_q(self, angles: Mapping[str, Any]) -> np.ndarray:
+        """Model joint angles from anatomical angles [rad] keyed by role (missing roles: 0)."""
+        unknown = set(angles) - set(self.roles)
+        if unknown:
+            raise JointMapError(
+                f"roles {sorted(unknown)} are not in model {self.name!r}; it has {list(self.roles)}"
+            )
+        first = next(iter(angles.values()), 0.0)
+        q = np.zeros((*np.shape(first), self.nq))
+        for r in self.roles.values():
+            q[..., r.index] = r.offset + r.sign * np.asarray(angles.get(r.role, 0.0), float)
+        return q
+
+    def q_to_anatomical(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """Anatomical angles [rad] keyed by role from model joint angles q (..., nq)."""
+        q = np.asarray(q, float)
+        return {r.role: r.sign * (q[..., r.index] - r.offset) for r in self.roles.values()}
+
+    @property
+    def q_rest(self) -> np.ndarray:
+        """Standing pose: every anatomical angle zero, as model angles [rad]."""
+        return self.anatomical_to_q({})
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """Hash of the URDF text, roles and armature: tells results of two models apart."""
+        h = hashlib.sha256(self.urdf_xml.encode())
+        for r in self.roles.values():
+            h.update(f"{r.role}:{r.joint}:{r.sign}:{r.offset!r};".encode())
+        h.update(np.asarray(self.model.armature, float).tobytes())
+        return h.hexdigest()[:16]
+
+    def _geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
+        try:
+            geom = pin.buildGeomFromUrdfString(
+                self._full_model, self.urdf_xml, kind, package_dirs=list(self._package_dirs)
+            )
+        except (ValueError, RuntimeError) as exc:
+            raise ModelError(
+                f"cannot load the {kind} geometry of {self.source!r}: {exc}; "
+                "check mesh paths (package_dirs)"
+            ) from exc
+        if not self._locked:
+            return geom
+        q_ref = pin.neutral(self._full_model)
+        _, geoms = pin.buildReducedModel(self._full_model, [geom], list(self._locked), q_ref)
+        return geoms[0]
+
+    @cached_property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry of the reduced model (loaded on first use)."""
+        return self._geometry(pin.GeometryType.VISUAL)
+
+    @cached_property
+    def collision_model(self) -> pin.GeometryModel:
+        """Collision geometry of the reduced model (loaded on first use)."""
+        return self._geometry(pin.GeometryType.COLLISION)
+
+    def side_indices(self, side: str) -> tuple[int, ...]:
+        """q indices of one leg's joints, proximal to distal (hip, knee, ankle present)."""
+        if side not in SIDES:
+            raise JointMapError(f"side {side!r} unknown; use one of {list(SIDES)}")
+        return tuple(
+            self.roles[r].index for r in ROLES if r.startswith(side + "_") and r in self.roles
+        )
+
+
+def _armature_vector(
+    jm: JointMap,
+    roles: Mapping[str, JointRole],
+    nq: int,
+    armature: float | Mapping[str, float] | None,
+    default: float,
+) -> np.ndarray:
+    value: Any = armature if armature is not None else jm.armature
+    if value is None:
+        value = default
+    arm = np.zeros(nq)
+    if isinstance(value, Mapping):
+        bad = set(value) - set(roles)
+        if bad:
+            raise JointMapError(
+                f"armature given for roles {sorted(bad)} absent from the model; "
+                f"roles present: {list(roles)}"
+            )
+        for role, a in value.items():
+            arm[roles[role].index] = float(a)
+    else:
+        arm[:] = float(value)
+    if not np.all(np.isfinite(arm)) or np.any(arm < 0):
+        raise JointMapError(f"armature {value!r} must be finite and >= 0 [kg m^2]")
+    return arm
+
+
+def _resolve_joint_map(urdf: Path | None, joint_map: Any) -> tuple[JointMap, Path]:
+    from biped_pin.robots import shipped_joint_map_path
+
+    if joint_map is None:
+        return load_joint_map(shipped_joint_map_path("biped")), urdf or default_urdf_path()
+    jm = load_joint_map(joint_map)
+    if urdf is None:
+        if jm.urdf is None:
+            raise JointMapError(f"joint map {jm.source!r} names no 'urdf'; pass urdf=PATH")
+        from biped_pin.robots import resolve_map_urdf
+
+        urdf = resolve_map_urdf(jm)
+    return jm, urdf
+
+
+def load_model(
+    urdf: str | Path | None = None,
+    *,
+    joint_map: Any = None,
+    armature: float | Mapping[str, float] | None = None,
+    package_dirs: Sequence[str | Path] = (),
+) -> BipedModel:
+    """Load a biped from a ``.urdf`` or ``.xacro`` file (default: the shipped model).
+
+    Args:
+        urdf: robot description; ``None`` loads the shipped biped.
+        joint_map: TOML path, dict or :class:`~biped_pin.joint_map.JointMap`; default: the
+            shipped biped's map (joints named ``right_hip`` ... ``left_ankle``).
+        armature: joint armature [kg m^2], scalar or per role; default: the map's value, else
+            the shipped parameter file's.
+        package_dirs: folders that resolve ``package://`` mesh paths.
+    """
+    from biped_pin.robots import default_package_dirs
+
+    jm, path = _resolve_joint_map(Path(urdf) if urdf is not None else None, joint_map)
+    subargs = {}
+    if path.suffix == ".xacro":
+        subargs["params"] = str((path.parent / "biped_params.yaml").resolve())
+    xml = read_description(path, subargs=subargs)
+    inertials = check_urdf(xml, source=str(path), lenient_inertials=jm.lenient_inertials)
+    try:
+        full = pin.buildModelFromXML(xml)
+    except (ValueError, RuntimeError) as exc:
+        raise UrdfError(f"Pinocchio cannot build {str(path)!r}: {exc}") from exc
+    names = list(full.names)
+    missing = [f"{r}={s.joint!r}" for r, s in jm.roles.items() if s.joint not in names]
+    if missing:
+        raise JointMapError(
+            f"joint map {jm.source!r} names joints absent from {str(path)!r}: "
+            f"{', '.join(missing)}; joints available: {names[1:]}"
+        )
+    keep = {s.joint for s in jm.roles.values()}
+    for role, spec in jm.roles.items():
+        jmodel = full.joints[full.getJointId(spec.joint)]
+        if jmodel.shortname() not in _ONE_DOF_REVOLUTE:
+            raise JointMapError(
+                f"role {role!r} maps joint {spec.joint!r} of type "
+                f"{jmodel.shortname()}; only 1-DOF revolute joints can play a "
+                f"role (continuous, prismatic and floating joints cannot)"
+            )
+    locked = tuple(j for j in range(1, full.njoints) if full.names[j] not in keep)
+    model = pin.buildReducedModel(full, list(locked), pin.neutral(full)) if locked else full.copy()
+    roles: dict[str, JointRole] = {}
+    for role, spec in jm.roles.items():
+        jid = model.getJointId(spec.joint)
+        roles[role] = JointRole(
+            role=role,
+            joint=spec.joint,
+            index=int(model.joints[jid].idx_q),
+            joint_id=int(jid),
+            sign=spec.sign,
+            offset=spec.offset,
+        )
+    roles = {r: roles[r] for r in ROLES if r in roles}
+    shipped = path.resolve().parent == urdf_dir().resolve()
+    params = _shipped_params() if shipped else {}
+    default_arm = float(params.get("armature", 0.0))
+    model.armature[:] = _armature_vector(jm, roles, model.nq, armature, default_arm)
+    if "gravity" in params:
+        model.gravity.linear = np.array([0.0, 0.0, -float(params["gravity"])])
+    _check_mass_matrix(model, roles, inertials, str(path))
+    for side, frame in jm.feet.items():
+        if not model.existFrame(frame):
+            raise JointMapError(
+                f"joint map {jm.source!r}: foot frame {frame!r} ({side}) is not in {str(path)!r}"
+            )
+    feet = dict(jm.feet)
+    for side in SIDES:
+        if side not in feet and model.existFrame(f"{side}_toe"):
+            feet[side] = f"{side}_toe"
+    dirs = tuple(str(d) for d in (*package_dirs, path.parent, *default_package_dirs()))
+    return BipedModel(
+        name=jm.name,
+        model=model,
+        data=model.createData(),
+        joint_names=tuple(model.names[1:]),
+        roles=MappingProxyType(roles),
+        feet=MappingProxyType(feet),
+        source=str(path),
+        urdf_xml=xml,
+        _full_model=full,
+        _locked=locked,
+        _package_dirs=dirs,
+    )
+
+
+def _check_mass_matrix(
+    model: pin.Model, roles: Mapping[str, JointRole], inertials: Mapping[str, Any], source: str
+) -> None:
+    data = model.createData()
+    M = pin.crba(model, data, pin.neutral(model))
+    M = np.triu(M) + np.triu(M, 1).T
+    diag = np.diag(M)
+    for r in roles.values():
+        if diag[r.index] <= 1e-12:
+            massless = [n for n, i in inertials.items() if i is None]
+            raise ModelError(
+                f"joint {r.joint!r} ({r.role}) moves no inertia in {source}: the "
+                f"links it carries have no <inertial> (links without one: "
+                f"{massless}); add inertials or an armature"
+            )
+    if np.linalg.eigvalsh(M)[0] <= 0.0:
+        raise ModelError(
+            f"the mass matrix of {source} is not positive definite at the neutral "
+            "pose; check the inertials"
+        )
