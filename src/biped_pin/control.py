@@ -1,0 +1,214 @@
+"""Joint-space controllers: the paper's PD + gravity compensation (eq. 27), PD, computed torque.
+
+A controller is bound to a model before a run (:meth:`bind`), which checks and expands the
+gains to matrices; the bound controller maps ``(t, q, v, q_des, v_des, a_des)`` to torque
+[N m]. Any object with a ``bind(bm)`` method returning such a callable, or a plain callable
+with that signature, can be passed to :func:`biped_pin.simulate`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+import pinocchio as pin
+
+from biped_pin.errors import ConfigError
+from biped_pin.model import BipedModel
+
+__all__ = [
+    "PD",
+    "BoundController",
+    "ComputedTorque",
+    "Controller",
+    "PDGravity",
+    "TorqueLaw",
+    "as_gain_matrix",
+    "bind_controller",
+    "make_controller",
+]
+
+TorqueLaw = Callable[
+    [float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray
+]
+"""``tau = law(t [s], q [rad], v [rad/s], q_des, v_des, a_des)`` [N m]."""
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Anything that can be bound to a model, returning a torque law."""
+
+    def bind(self, bm: BipedModel) -> BoundController: ...
+
+
+def as_gain_matrix(gain: Any, bm: BipedModel, name: str) -> np.ndarray:
+    """Expand a gain to an (nq, nq) symmetric positive-definite matrix.
+
+    Accepts a scalar, a per-joint vector (model order), a mapping role/joint name -> value
+    (every joint must be given), or a matrix. Raises :class:`ConfigError` naming the gain.
+    """
+    n = bm.nq
+    if isinstance(gain, Mapping):
+        missing = [
+            j
+            for j in bm.joint_names
+            if j not in gain and bm.role_of(bm.joint_names.index(j)).role not in gain
+        ]
+        unknown = [k for k in gain if k not in bm.roles and k not in bm.joint_names]
+        if unknown or missing:
+            raise ConfigError(
+                f"gain {name}: unknown names {unknown}, missing joints {missing};"
+                f" give one value per role of {list(bm.roles)}"
+            )
+        vec = np.zeros(n)
+        for key, value in gain.items():
+            vec[bm.index(key)] = _finite_float(value, name)
+        gain = vec
+    try:
+        arr = np.array(gain, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(
+            f"gain {name} = {gain!r} is not numeric; give a number, a vector "
+            f"of {n} or a {n}x{n} matrix"
+        ) from exc
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"gain {name} = {arr.tolist()} must be finite")
+    if arr.ndim == 0:
+        arr = float(arr) * np.eye(n)
+    elif arr.shape == (n,):
+        arr = np.diag(arr)
+    elif arr.shape != (n, n):
+        raise ConfigError(
+            f"gain {name} has shape {arr.shape}; expected a scalar, ({n},) or "
+            f"({n}, {n}) for joints {list(bm.joint_names)}"
+        )
+    if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, abs(arr).max())):
+        raise ConfigError(f"gain {name} must be symmetric, got {arr.tolist()}")
+    eig = np.linalg.eigvalsh(arr)
+    if eig[0] <= 0.0:
+        raise ConfigError(
+            f"gain {name} must be positive definite; its smallest eigenvalue is "
+            f"{eig[0]:g} (values {np.round(eig, 6).tolist()})"
+        )
+    return arr
+
+
+def _finite_float(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ConfigError(f"gain {name} entry {value!r} is not a number")
+    return float(value)
+
+
+@dataclass(frozen=True, eq=False)
+class BoundController:
+    """A controller bound to a model: ``__call__`` is the torque law; gains are matrices.
+
+    ``kind`` names the law (``"pd-gravity"``, ``"pd"``, ``"computed-torque"`` or
+    ``"custom"``); ``kp``/``kv`` are ``None`` for a custom law without gains.
+    """
+
+    kind: str
+    law: TorqueLaw
+    kp: np.ndarray | None = None
+    kv: np.ndarray | None = None
+
+    def __call__(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_des: np.ndarray,
+        v_des: np.ndarray,
+        a_des: np.ndarray,
+    ) -> np.ndarray:
+        return self.law(t, q, v, q_des, v_des, a_des)
+
+
+@dataclass(frozen=True)
+class _Gains:
+    kp: Any
+    kv: Any
+
+    def _matrices(self, bm: BipedModel) -> tuple[np.ndarray, np.ndarray]:
+        kp = as_gain_matrix(self.kp, bm, "kp")
+        kv = as_gain_matrix(self.kv, bm, "kv")
+        for arr in (kp, kv):
+            arr.setflags(write=False)
+        return kp, kv
+
+
+@dataclass(frozen=True)
+class PDGravity(_Gains):
+    """The paper's eq. 27: tau = Kp e + Kv de/dt + g(q), e = q_des - q [N m]."""
+
+    def bind(self, bm: BipedModel) -> BoundController:
+        kp, kv = self._matrices(bm)
+        model, data = bm.model, bm.data
+
+        def law(t, q, v, q_des, v_des, a_des):
+            return (
+                kp @ (q_des - q) + kv @ (v_des - v) + pin.computeGeneralizedGravity(model, data, q)
+            )
+
+        return BoundController("pd-gravity", law, kp, kv)
+
+
+@dataclass(frozen=True)
+class PD(_Gains):
+    """Plain PD: tau = Kp e + Kv de/dt [N m]; leaves a steady-state sag under gravity."""
+
+    def bind(self, bm: BipedModel) -> BoundController:
+        kp, kv = self._matrices(bm)
+
+        def law(t, q, v, q_des, v_des, a_des):
+            return kp @ (q_des - q) + kv @ (v_des - v)
+
+        return BoundController("pd", law, kp, kv)
+
+
+@dataclass(frozen=True)
+class ComputedTorque(_Gains):
+    """Computed torque: tau = M(q) (a_des + Kv de/dt + Kp e) + C(q, qd) qd + g(q) [N m].
+
+    The closed loop is linear in the error: e'' + Kv e' + Kp e = 0.
+    """
+
+    def bind(self, bm: BipedModel) -> BoundController:
+        kp, kv = self._matrices(bm)
+        model, data = bm.model, bm.data
+
+        def law(t, q, v, q_des, v_des, a_des):
+            return pin.rnea(model, data, q, v, a_des + kv @ (v_des - v) + kp @ (q_des - q))
+
+        return BoundController("computed-torque", law, kp, kv)
+
+
+_CONTROLLERS: dict[str, type[_Gains]] = {
+    "pd-gravity": PDGravity,
+    "pd": PD,
+    "computed-torque": ComputedTorque,
+}
+
+
+def make_controller(name: str, kp: Any, kv: Any) -> PDGravity | PD | ComputedTorque:
+    """Controller by name: ``"pd-gravity"`` (the paper's), ``"pd"``, ``"computed-torque"``."""
+    cls = _CONTROLLERS.get(name)
+    if cls is None:
+        raise ConfigError(f"unknown controller {name!r}; choose one of {list(_CONTROLLERS)}")
+    return cls(kp, kv)  # type: ignore[return-value]
+
+
+def bind_controller(controller: Any, bm: BipedModel) -> BoundController:
+    """Bind a controller object, or wrap a plain torque-law callable."""
+    if isinstance(controller, BoundController):
+        return controller
+    if isinstance(controller, Controller):
+        return controller.bind(bm)
+    if callable(controller):
+        return BoundController("custom", controller)
+    raise ConfigError(
+        f"controller {controller!r} is neither a Controller (with bind(model)) "
+        "nor a callable tau = f(t, q, v, q_des, v_des, a_des)"
+    )

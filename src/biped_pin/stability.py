@@ -1,0 +1,167 @@
+"""Step-size check for RK4: closed-loop eigenvalues along the reference vs RK4's region.
+
+The closed loop x' = f(t, x), x = (q, v), is linearised by central differences at states on
+the reference; each eigenvalue lambda of the Jacobian must satisfy |R(lambda dt)| <= 1 with
+R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24 (classic RK4). With PD gains the fastest pole is near
+-Kv / (I + armature) of the lightest joint, so armature is the physical cure of a too-large
+step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from biped_pin.errors import StepSizeError
+from biped_pin.model import BipedModel
+
+__all__ = ["StepCheck", "check_rk4_step", "closed_loop_eigenvalues", "rk4_max_stable_step"]
+
+
+def _rk4_gain(z: np.ndarray) -> np.ndarray:
+    return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+
+
+def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
+    """Largest dt [s] with every eigenvalue [1/s] inside RK4's stability region.
+
+    Eigenvalues with a positive real part (a physically unstable mode, e.g. PD without
+    gravity compensation around an unstable pose) are taken by their imaginary part alone:
+    no step makes a growing mode decay, and a slowly growing one must not forbid every step.
+    """
+    lam = np.asarray(eigenvalues, dtype=complex).ravel()
+    lam = np.where(lam.real > 0, 1j * lam.imag, lam)
+    lam = lam[np.abs(lam) > 1e-9]
+    if lam.size == 0:
+        return float("inf")
+    s = np.linspace(0, 3.0, 3001)[1:]  # |z| up to 3 covers RK4's region (2.785 real, 2.83 imag)
+    best = float("inf")
+    for value in lam:
+        unit = value / abs(value)
+        out = np.nonzero(_rk4_gain(s * unit) > 1 + 1e-12)[0]
+        r = s[out[0] - 1] if out.size else s[-1]
+        if out.size and out[0] > 0:  # refine the boundary by bisection
+            lo, hi = s[out[0] - 1], s[out[0]]
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (
+                    (mid, hi) if _rk4_gain(np.array([mid * unit]))[0] <= 1 + 1e-12 else (lo, mid)
+                )
+            r = lo
+        best = min(best, float(r / abs(value)))
+    return best
+
+
+def closed_loop_eigenvalues(
+    bm: BipedModel,
+    law: Callable[..., np.ndarray],
+    reference: Any,
+    times: np.ndarray,
+    *,
+    saturate: np.ndarray | None = None,
+    h: float = 1e-6,
+) -> np.ndarray:
+    """Eigenvalues [1/s] of the linearised closed loop at reference states, shape (T, 2 nq)."""
+    n, model, data = bm.nq, bm.model, bm.data
+
+    def f(t: float, x: np.ndarray, qd: np.ndarray, vd: np.ndarray, ad: np.ndarray) -> np.ndarray:
+        q, v = x[:n], x[n:]
+        tau = law(t, q, v, qd, vd, ad)
+        if saturate is not None:
+            tau = np.clip(tau, -saturate, saturate)
+        return np.concatenate([v, pin.aba(model, data, q, v, tau)])
+
+    out = []
+    for t in np.asarray(times, dtype=float):
+        qd, vd, ad = reference(float(t))
+        x0 = np.concatenate([qd, vd])
+        J = np.empty((2 * n, 2 * n))
+        for k in range(2 * n):
+            dx = np.zeros(2 * n)
+            dx[k] = h
+            J[:, k] = (f(t, x0 + dx, qd, vd, ad) - f(t, x0 - dx, qd, vd, ad)) / (2 * h)
+        out.append(np.linalg.eigvals(J))
+    return np.array(out)
+
+
+@dataclass(frozen=True)
+class StepCheck:
+    """Outcome of the RK4 step check: the largest stable dt [s], the fastest eigenvalue."""
+
+    dt: float
+    dt_max: float
+    fastest: complex
+    stable: bool
+
+
+def check_rk4_step(
+    bm: BipedModel,
+    controller: Any,
+    law: Callable[..., np.ndarray],
+    reference: Any,
+    dt: float,
+    t_end: float,
+    *,
+    saturate: np.ndarray | None = None,
+    samples: int = 12,
+    raise_error: bool = True,
+) -> StepCheck:
+    """Check dt against RK4's stability region along the reference; raise StepSizeError.
+
+    The error gives the largest stable dt and the uniform armature [kg m^2] that would make
+    the requested dt stable (found by bisection when the controller can be re-bound).
+    """
+    times = np.linspace(0.0, max(t_end, 0.0), samples)
+    eig = closed_loop_eigenvalues(bm, law, reference, times, saturate=saturate)
+    dt_max = rk4_max_stable_step(eig)
+    flat = eig.ravel()
+    fastest = complex(flat[np.argmax(np.abs(flat))]) if flat.size else 0j
+    check = StepCheck(dt=dt, dt_max=dt_max, fastest=fastest, stable=dt <= dt_max)
+    if check.stable or not raise_error:
+        return check
+    hint = ""
+    arm = _armature_for(bm, controller, reference, times, dt, saturate)
+    if arm is not None:
+        hint = f", or raise the joint armature from {bm.armature.max():g} to about {arm:.3g} kg m^2"
+    raise StepSizeError(
+        f"dt = {dt:g} s is outside RK4's stability region: the fastest closed-loop eigenvalue "
+        f"along the reference is {fastest.real:.4g}{fastest.imag:+.4g}j 1/s, so the largest "
+        f"stable step is {dt_max:.4g} s; use dt <= {dt_max:.3g}{hint}, lower Kv, or an "
+        "adaptive integrator (rk45, dop853)"
+    )
+
+
+def _armature_for(
+    bm: BipedModel,
+    controller: Any,
+    reference: Any,
+    times: np.ndarray,
+    dt: float,
+    saturate: np.ndarray | None,
+) -> float | None:
+    bind = getattr(controller, "bind", None)
+    if bind is None:
+        return None
+
+    def stable_with(extra: float) -> bool:
+        model = bm.model.copy()
+        model.armature[:] = bm.armature + extra
+        trial = dataclasses.replace(bm, model=model, data=model.createData())
+        eig = closed_loop_eigenvalues(trial, bind(trial), reference, times[::3], saturate=saturate)
+        return rk4_max_stable_step(eig) >= dt
+
+    hi = 0.01
+    while not stable_with(hi):
+        hi *= 4.0
+        if hi > 1e4:
+            return None
+    lo = 0.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if stable_with(mid) else (mid, hi)
+    return float(bm.armature.max() + hi)
