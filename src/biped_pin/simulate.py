@@ -313,7 +313,7 @@ def _run_info(
     wall: float,
     failure: Any,
 ) -> RunInfo:
-    roles = {
+    roles: dict[str, dict[str, float | int | str]] = {
         r.role: {"index": r.index, "joint": r.joint, "sign": r.sign, "offset": r.offset}
         for r in model.roles.values()
     }
