@@ -25,9 +25,10 @@ from biped_pin.reference import as_reference
 from biped_pin.result import RunInfo, SimulationResult
 from biped_pin.stability import check_rk4_step
 
-__all__ = ["INTEGRATORS", "simulate"]
+__all__ = ["INTEGRATORS", "KERNELS", "simulate"]
 
 INTEGRATORS: tuple[str, ...] = ("rk4", "rk45", "dop853")
+KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled")
 _CONTROL_MODES = ("continuous", "zoh")
 
 
@@ -81,6 +82,7 @@ def simulate(
     check_step: bool = True,
     max_velocity: float = 1e3,
     progress: bool = False,
+    kernel: str = "auto",
 ) -> SimulationResult:
     """Integrate the closed loop and record every ``record_every``-th step of size ``dt``.
 
@@ -99,6 +101,10 @@ def simulate(
         check_step: refuse an RK4 step outside the stability region (StepSizeError).
         max_velocity: a joint faster than this [rad/s] means divergence.
         progress: show a progress bar on stderr.
+        kernel: ``"pinocchio"`` (the general path, Pinocchio's ABA), ``"compiled"`` (the
+            compiled closed-form kernel of :mod:`biped_pin.fast`, for planar-chain legs with a
+            built-in controller and a piecewise-quintic reference; an error when it does not
+            apply) or ``"auto"`` (compiled when it applies, else Pinocchio).
 
     Raises:
         StepSizeError: dt too large for RK4. DivergenceError: the state blew up (``partial``
@@ -138,8 +144,33 @@ def simulate(
     v = _initial(v0, vd0, model.nq, "v0")
     if integrator == "rk4" and check_step:
         check_rk4_step(model, controller, bound, ref, dt, n_steps * dt, saturate=limit)
-    wall = time.perf_counter()
+    if kernel not in KERNELS:
+        raise ConfigError(f"unknown kernel {kernel!r}; choose one of {list(KERNELS)}")
     bar = _Progress(progress, n_steps * dt)
+    if kernel != "pinocchio":
+        fast, reason = _try_compiled(
+            model,
+            ref,
+            bound,
+            limit,
+            q,
+            v,
+            dt,
+            n_steps,
+            hold,
+            record_every,
+            max_velocity,
+            integrator,
+            control,
+            bar,
+        )
+        if fast is not None:
+            return fast
+        if kernel == "compiled":
+            raise ConfigError(
+                f"the compiled kernel does not apply: {reason}; use kernel='auto' or 'pinocchio'"
+            )
+    wall = time.perf_counter()
     runner = _run_rk4 if integrator == "rk4" else _run_adaptive
     t_rec, q_rec, v_rec, failure = runner(
         model,
@@ -182,6 +213,30 @@ def simulate(
             joint=joint,
         )
     return result
+
+
+def _try_compiled(
+    model: BipedModel,
+    ref: Any,
+    bound: BoundController,
+    limit: np.ndarray | None,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    dt: float,
+    n_steps: int,
+    hold: int,
+    record_every: int,
+    max_velocity: float,
+    integrator: str,
+    control: str,
+    bar: _Progress,
+) -> tuple[SimulationResult | None, str]:
+    """Run the compiled kernel when it applies; else ``(None, reason)``.
+
+    The kernel must give the same trajectory as the Pinocchio path (to 1e-9) and raise
+    DivergenceError (with the partial result) the same way.
+    """
+    return None, "the compiled kernel is not available in this build"
 
 
 def _initial(x: Any, default: np.ndarray, n: int, name: str) -> np.ndarray:
