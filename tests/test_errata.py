@@ -337,6 +337,11 @@ def test_printed_model_torque_error_on_a_gait_state() -> None:
     assert -12.5 < err[1] < -11.5  # [N m], true knee torque -4.1 N m
     assert abs(err[2]) < 1e-12  # the ankle row is right
     assert tau[0] < 0 < taup[0]
+    m_part = (bp.printed_mass_matrix(q, REAL) - bp.mass_matrix(q, REAL)) @ ddq
+    assert 27.5 < m_part[0] < 28.5 and -12.5 < m_part[1] < -11.5  # E1 + E2 dominate here
+    c_part = (bp.printed_coriolis_matrix(q, dq, REAL) - bp.coriolis_matrix(q, dq, REAL)) @ dq
+    assert 0.01 < c_part[0] < 0.03
+    assert -1.5 < bp.printed_gravity(q, REAL)[0] - bp.gravity(q, REAL)[0] < -1.4
 
 
 # --------------------------------------------------------------------------- eq. 1-4
@@ -391,9 +396,9 @@ def test_lyapunov_derivative_eq31_holds_for_the_correct_model() -> None:
     qd = np.array([0.35, -1.05, np.pi / 2])
     dV, expected = _closed_loop(bp.coriolis_matrix, kp, kv, qd)  # V(t) - V(0) = -int dq Kv dq
     np.testing.assert_allclose(dV, expected, atol=1e-7)
-    assert expected[-1] < -10.0  # [J] it really dissipates
+    assert -39.0 < expected[-1] < -37.0  # [J] it really dissipates
     dVp, expp = _closed_loop(bp.printed_coriolis_matrix, kp, kv, qd)
-    assert np.abs(dVp - expp).max() > 0.1  # [J] the printed C breaks eq. 31
+    assert 2.0 < np.abs(dVp - expp).max() < 3.0  # [J] the printed C breaks eq. 31
 
 
 def test_eq32_strict_inequality_is_false_at_rest() -> None:

@@ -151,6 +151,7 @@ def test_property_1_2_3_mass_matrix_bounds() -> None:
     ev = np.linalg.eigvalsh(M)
     lam_m, lam_M = ev[..., 0].min(), ev[..., -1].max()
     assert 0.005 < lam_m <= lam_M < 5.0  # property 1: 0 < lambda_m <= lambda_M < inf
+    assert lam_m == pytest.approx(0.00851, rel=1e-3) and lam_M == pytest.approx(3.2166, rel=1e-4)
     # analytic upper bound: lambda_max <= trace at the stretched configuration
     assert lam_M <= np.trace(bp.mass_matrix(np.zeros(3), REAL))
     x = rng.normal(size=(500, 3))
