@@ -41,25 +41,28 @@ def _positive(name: str, value: Any) -> float:
 
 
 class _Progress:
-    """A one-line progress bar on stderr (no dependency); silent when disabled."""
+    """Progress on stderr: a live bar on a terminal, a line every 10 % otherwise."""
 
     def __init__(self, enabled: bool, total: float) -> None:
         self.enabled, self.total, self.last = enabled, total, -1
+        self.tty = enabled and sys.stderr.isatty()
         self.start = time.perf_counter()
 
     def update(self, t: float) -> None:
         if not self.enabled:
             return
-        pct = int(100 * t / self.total) if self.total > 0 else 100
-        if pct == self.last:
+        pct = min(100, int(100 * t / self.total)) if self.total > 0 else 100
+        if pct == self.last or (not self.tty and pct % 10 != 0):
             return
         self.last = pct
         elapsed = time.perf_counter() - self.start
-        eta = elapsed * (100 - pct) / pct if pct > 0 else float("nan")
+        eta = f"{elapsed * (100 - pct) / pct:5.1f} s" if pct > 0 else "  ?  "
         bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
-        sys.stderr.write(f"\rsimulating [{bar}] {pct:3d}%  t = {t:6.3f} s  ETA {eta:5.1f} s")
-        if pct >= 100:
-            sys.stderr.write("\n")
+        line = f"simulating [{bar}] {pct:3d}%  t = {t:7.3f} s  ETA {eta}"
+        if self.tty:
+            sys.stderr.write("\r" + line + ("\n" if pct >= 100 else ""))
+        else:
+            sys.stderr.write(line + "\n")
         sys.stderr.flush()
 
 

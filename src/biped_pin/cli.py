@@ -1,0 +1,175 @@
+"""``biped-pin``: the command line (simulate, gait, check, animate, report, sweep).
+
+Bad input ends with one line on stderr and exit code 2 (``--debug`` shows the traceback);
+a failed ``check`` exits 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from biped_pin.errors import BipedError
+
+__all__ = ["build_parser", "main"]
+
+
+def _floats(text: str) -> float | list[float]:
+    """A gain option: one number, or comma-separated numbers (one per joint)."""
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number or a comma list") from exc
+    return values[0] if len(values) == 1 else values
+
+
+def _model_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--urdf", help="robot description (.urdf or .xacro); default: shipped biped")
+    p.add_argument("--joint-map", help="joint map TOML for a third-party URDF")
+    p.add_argument("--robot", help="a shipped robot (see biped_pin.list_robots())")
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from biped_pin._files import ensure_output_dir
+    from biped_pin.config import load_config
+    from biped_pin.errors import DivergenceError
+    from biped_pin.run import run_config, write_outputs
+
+    out = ensure_output_dir(args.out)
+    config = load_config(args.config).with_overrides(
+        model={"urdf": args.urdf, "joint_map": args.joint_map, "robot": args.robot},
+        gait={"cycles": args.cycles, "period": args.period, "source": args.source},
+        controller={"kind": args.controller, "kp": args.kp, "kv": args.kv},
+        simulation={"dt": args.dt, "integrator": args.integrator, "kernel": args.kernel},
+    )
+    try:
+        result = run_config(config, progress=not args.quiet)
+    except DivergenceError as exc:
+        if exc.partial is not None:
+            write_outputs(exc.partial, out, config=config, figures=False)
+            print(f"partial result written to {out / 'results.npz'}", file=sys.stderr)
+        raise
+    paths = write_outputs(result, out, config=config, figures=not args.no_figures)
+    if not args.no_report:
+        paths += _write_report(result, out)
+    print(result.summary().to_text())
+    print(f"wrote {len(paths)} files to {out}")
+    return 0
+
+
+def _write_report(result: Any, out: Path) -> list[Path]:
+    try:
+        from biped_pin.viz import write_report
+    except ImportError:
+        return []
+    return [write_report(result, out / "report.html", figures_dir=out)]
+
+
+def _cmd_gait(args: argparse.Namespace) -> int:
+    from biped_pin.config import load_config
+    from biped_pin.gait import write_gait_outputs
+    from biped_pin.run import build_model
+
+    config = load_config(None).with_overrides(
+        model={"urdf": args.urdf, "joint_map": args.joint_map, "robot": args.robot}
+    )
+    outputs = write_gait_outputs(
+        args.out,
+        model=build_model(config),
+        source=args.source,
+        period=args.period,
+        cycles=args.cycles,
+    )
+    print(outputs)
+    return 0
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from biped_pin.config import load_config
+    from biped_pin.run import build_model
+    from biped_pin.verify import verify_model
+
+    config = load_config(None).with_overrides(
+        model={"urdf": args.urdf, "joint_map": args.joint_map, "robot": args.robot}
+    )
+    report = verify_model(build_model(config), samples=args.samples, seed=args.seed)
+    print(report.to_text())
+    return 0 if report.passed else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``biped-pin`` with every subcommand."""
+    parser = argparse.ArgumentParser(prog="biped-pin", description=__doc__)
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser("simulate", help="track the gait with the paper's controller")
+    sim.add_argument("--config", help="run TOML (see docs/configuration.md)")
+    _model_args(sim)
+    sim.add_argument("--controller", choices=("pd-gravity", "pd", "computed-torque"))
+    sim.add_argument("--kp", type=_floats, help="Kp [N m/rad]: number or comma list")
+    sim.add_argument("--kv", type=_floats, help="Kv [N m s/rad]: number or comma list")
+    sim.add_argument("--cycles", type=int, help="gait cycles")
+    sim.add_argument("--period", type=float, help="gait period [s]")
+    sim.add_argument("--source", help="gait data: opensim, schwartz2008, winter2009")
+    sim.add_argument("--dt", type=float, help="step [s]")
+    sim.add_argument("--integrator", choices=("rk4", "rk45", "dop853"))
+    sim.add_argument("--kernel", choices=("auto", "pinocchio", "compiled"))
+    sim.add_argument("--out", default="results", help="output folder (default: results)")
+    sim.add_argument("--no-figures", action="store_true", help="skip the figures")
+    sim.add_argument("--no-report", action="store_true", help="skip report.html")
+    sim.add_argument("--quiet", action="store_true", help="no progress bar")
+    sim.set_defaults(func=_cmd_simulate)
+
+    gait = sub.add_parser("gait", help="write the gait reference (CSV) and its plot")
+    _model_args(gait)
+    gait.add_argument("--source", default="opensim")
+    gait.add_argument("--period", type=float, default=1.1, help="gait period [s]")
+    gait.add_argument("--cycles", type=int, default=1)
+    gait.add_argument("--out", required=True, help="output folder")
+    gait.set_defaults(func=_cmd_gait)
+
+    check = sub.add_parser("check", help="verify a model: properties 1-7, closed form")
+    _model_args(check)
+    check.add_argument("--samples", type=int, default=50, help="random states")
+    check.add_argument("--seed", type=int, default=0)
+    check.set_defaults(func=_cmd_check)
+
+    for module in ("biped_pin.viz.commands", "biped_pin.batch.commands"):
+        _register(module, sub)
+    return parser
+
+
+def _register(module: str, sub: Any) -> None:
+    import importlib
+
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name is not None and module.startswith(exc.name):
+            return  # that part of the package is not built (yet)
+        raise
+    mod.register(sub)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except BipedError as exc:
+        if args.debug:
+            raise
+        print(f"biped-pin {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"biped-pin {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,108 @@
+"""One run from a :class:`~biped_pin.config.RunConfig`: model, gait, controller, simulation,
+and the files ``biped-pin simulate`` writes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from biped_pin._files import atomic_write_text, ensure_output_dir
+from biped_pin.config import RunConfig
+from biped_pin.control import make_controller
+from biped_pin.model import BipedModel, load_model
+from biped_pin.result import SimulationResult
+
+__all__ = ["PreparedRun", "build_model", "prepare", "run_config", "write_outputs"]
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedRun:
+    """Everything :func:`biped_pin.simulate` needs for a configuration."""
+
+    config: RunConfig
+    model: BipedModel
+    reference: Any
+    controller: Any
+    options: dict[str, Any]
+
+
+def build_model(config: RunConfig) -> BipedModel:
+    """Load the model a configuration names (shipped biped by default)."""
+    m = config.model
+    if m.robot is not None:
+        from biped_pin.robots import load_robot
+
+        return load_robot(m.robot, armature=m.armature)
+    return load_model(m.urdf, joint_map=m.joint_map, armature=m.armature)
+
+
+def prepare(config: RunConfig, model: BipedModel | None = None) -> PreparedRun:
+    """Load the model (unless given), build the gait reference and the controller."""
+    from biped_pin.gait import gait_reference
+
+    bm = model if model is not None else build_model(config)
+    g = config.gait
+    waypoints = list(g.waypoints) if isinstance(g.waypoints, tuple) else g.waypoints
+    ref = gait_reference(
+        bm,
+        source=g.source,
+        period=g.period,
+        waypoints=waypoints,
+        cycles=g.cycles,
+        phase_shift=g.phase_shift,
+        transition_time=g.transition_time,
+    )
+    c = config.controller
+    kp = list(c.kp) if isinstance(c.kp, tuple) else c.kp
+    kv = list(c.kv) if isinstance(c.kv, tuple) else c.kv
+    controller = make_controller(c.kind, kp, kv)
+    s = config.simulation
+    options = dict(
+        duration=ref.duration,
+        dt=s.dt,
+        integrator=s.integrator,
+        control=s.control,
+        control_period=s.control_period,
+        saturate=s.saturate,
+        record_every=s.record_every,
+        rtol=s.rtol,
+        atol=s.atol,
+        kernel=s.kernel,
+    )
+    return PreparedRun(config, bm, ref, controller, options)
+
+
+def run_config(
+    config: RunConfig, *, model: BipedModel | None = None, progress: bool = False
+) -> SimulationResult:
+    """Simulate a configuration and return the result."""
+    from biped_pin.simulate import simulate
+
+    run = prepare(config, model)
+    return simulate(run.model, run.reference, run.controller, progress=progress, **run.options)
+
+
+def write_outputs(
+    result: SimulationResult, out_dir: str | Path, *, config: RunConfig, figures: bool = True
+) -> list[Path]:
+    """Write results.npz, summary.csv, summary.json, config.json and the figures."""
+    out = ensure_output_dir(out_dir)
+    summary = result.summary()
+    written = [
+        result.to_npz(out / "results.npz"),
+        atomic_write_text(out / "summary.csv", summary.to_csv()),
+        atomic_write_text(out / "summary.json", summary.to_json()),
+        atomic_write_text(out / "config.json", _config_json(config)),
+    ]
+    if figures:
+        from biped_pin.figures import save_figures
+
+        written += save_figures(result, out)
+    return written
+
+
+def _config_json(config: RunConfig) -> str:
+    import json
+
+    return json.dumps({"digest": config.digest(), **config.to_dict()}, indent=2)

@@ -1,0 +1,160 @@
+"""Check a loaded model against the paper's properties 1-7 and the closed form.
+
+``verify_model(bm)`` samples seeded random states and measures, for each property, the
+largest violation; ``biped-pin check`` prints the table and exits non-zero on a failure. It is
+the first thing to run on your own URDF.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from biped_pin import dynamics
+from biped_pin.errors import ConfigError, ModelError
+from biped_pin.model import BipedModel
+
+__all__ = ["Check", "VerifyReport", "verify_model"]
+
+
+@dataclass(frozen=True)
+class Check:
+    """One property: its largest measured violation against a tolerance."""
+
+    name: str
+    value: float
+    tolerance: float
+    detail: str = ""
+    applicable: bool = True
+
+    @property
+    def passed(self) -> bool:
+        return (not self.applicable) or self.value <= self.tolerance
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """All checks of one model over ``samples`` random states."""
+
+    model: str
+    samples: int
+    checks: tuple[Check, ...]
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    def to_text(self) -> str:
+        w = max(len(c.name) for c in self.checks)
+        lines = [
+            f"model {self.model!r}: {self.samples} seeded random states",
+            f"{'property'.ljust(w)}  {'max error':>11}  {'tolerance':>9}  result  detail",
+        ]
+        for c in self.checks:
+            value = f"{c.value:11.3e}" if c.applicable else f"{'-':>11}"
+            verdict = "n/a" if not c.applicable else ("ok" if c.passed else "FAIL")
+            lines.append(f"{c.name.ljust(w)}  {value}  {c.tolerance:9.1e}  {verdict:6}  {c.detail}")
+        lines.append("all checks passed" if self.passed else "SOME CHECKS FAILED")
+        return "\n".join(lines)
+
+
+def _random_states(bm: BipedModel, n: int, seed: int) -> list[tuple[np.ndarray, ...]]:
+    rng = np.random.default_rng(seed)
+    lo, hi = bm.position_limits
+    lo = np.where(np.isfinite(lo) & (lo > -10), lo, -np.pi)
+    hi = np.where(np.isfinite(hi) & (hi < 10), hi, np.pi)
+    return [
+        (
+            rng.uniform(lo, hi),
+            rng.uniform(-4, 4, bm.nq),
+            rng.uniform(-20, 20, bm.nq),
+            rng.uniform(-30, 30, bm.nq),
+        )
+        for _ in range(n)
+    ]
+
+
+def _grad(f, x: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    return np.array([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(x.size)])
+
+
+def verify_model(bm: BipedModel, *, samples: int = 50, seed: int = 0) -> VerifyReport:
+    """Measure properties 1-7, RNEA consistency, energy balance and the closed form."""
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise ConfigError(f"samples = {samples!r} must be an integer >= 1")
+    worst = dict.fromkeys(("sym", "pd", "k", "c5", "skew", "p7", "rnea", "energy", "aba"), 0.0)
+    lam_min, lam_max = np.inf, 0.0
+    for q, v, a, tau in _random_states(bm, samples, seed):
+        M = dynamics.mass_matrix(bm, q)
+        C = dynamics.coriolis_matrix(bm, q, v)
+        g = dynamics.gravity(bm, q)
+        scale = max(1.0, float(np.abs(M).max()))
+        worst["sym"] = max(worst["sym"], float(np.abs(M - M.T).max()) / scale)
+        eig = np.linalg.eigvalsh(M)
+        lam_min, lam_max = min(lam_min, float(eig[0])), max(lam_max, float(eig[-1]))
+        worst["pd"] = max(worst["pd"], float(-eig[0]))
+        kin = 0.5 * v @ M @ v  # CRBA-based; Pinocchio's energy comes from the body twists
+        worst["k"] = max(worst["k"], abs(kin - pin.computeKineticEnergy(bm.model, bm.data, q, v)))
+        x, y = v, a / 10.0
+        c5 = dynamics.coriolis_matrix(bm, q, x) @ y - dynamics.coriolis_matrix(bm, q, y) @ x
+        worst["c5"] = max(worst["c5"], float(np.abs(c5).max()))
+        N = dynamics.mass_matrix_derivative(bm, q, v) - 2.0 * C
+        worst["skew"] = max(worst["skew"], float(np.abs(N + N.T).max()))
+        dK = _grad(lambda qq, v=v: 0.5 * v @ dynamics.mass_matrix(bm, qq) @ v, q)
+        worst["p7"] = max(worst["p7"], float(np.abs(C.T @ v - dK).max()))
+        rnea = dynamics.inverse_dynamics(bm, q, v, a)
+        worst["rnea"] = max(worst["rnea"], float(np.abs(rnea - (M @ a + C @ v + g)).max()))
+        acc = dynamics.forward_dynamics(bm, q, v, tau)
+        worst["aba"] = max(worst["aba"], float(np.abs(M @ acc + C @ v + g - tau).max()))
+        dEdq = _grad(lambda qq, v=v: dynamics.total_energy(bm, qq, v), q)
+        dEdv = M @ v
+        worst["energy"] = max(worst["energy"], abs(float(dEdq @ v + dEdv @ acc - v @ tau)))
+    checks = [
+        Check("P1 M symmetric", worst["sym"], 1e-12, "max |M - M'| / max|M|"),
+        Check(
+            "P1 M positive definite",
+            worst["pd"],
+            0.0,
+            f"eigenvalues in [{lam_min:.4g}, {lam_max:.4g}] kg m^2",
+        ),
+        Check("P4 K = 1/2 v'Mv", worst["k"], 1e-10, "vs Pinocchio's kinetic energy [J]"),
+        Check("P5 C(q,x)y = C(q,y)x", worst["c5"], 1e-9, "[N m]"),
+        Check("P6 Mdot - 2C skew", worst["skew"], 1e-6, "Mdot by central differences"),
+        Check("P7 C(q,v)'v = dK/dq", worst["p7"], 1e-6, "dK/dq by central differences [N m]"),
+        Check("RNEA = M a + C v + g", worst["rnea"], 1e-9, "[N m]"),
+        Check("ABA solves M a + C v + g = tau", worst["aba"], 1e-8, "[N m]"),
+        Check("energy balance dE/dt = v'tau", worst["energy"], 1e-5, "[W]"),
+        _closed_form_check(bm, samples, seed),
+    ]
+    return VerifyReport(bm.name, samples, tuple(checks))
+
+
+def _closed_form_check(bm: BipedModel, samples: int, seed: int) -> Check:
+    from biped_pin import paper
+
+    name = "closed form (paper) = Pinocchio"
+    try:
+        legs = {side: paper.LegParams.from_model(bm, side) for side in ("right", "left")}
+    except ModelError as exc:
+        return Check(name, 0.0, 1e-10, f"not applicable: {exc}", applicable=False)
+    worst = 0.0
+    for q, v, a, _ in _random_states(bm, samples, seed + 1):
+        for side, p in legs.items():
+            idx = list(bm.side_indices(side))
+            M = dynamics.mass_matrix(bm, q)[np.ix_(idx, idx)]
+            C = dynamics.coriolis_matrix(bm, q, v)[np.ix_(idx, idx)]
+            g = dynamics.gravity(bm, q)[idx]
+            tau = dynamics.inverse_dynamics(bm, q, v, a)[idx]
+            err = max(
+                float(np.abs(M - paper.mass_matrix(q[idx], p)).max()),
+                float(np.abs(C - paper.coriolis_matrix(q[idx], v[idx], p)).max()),
+                float(np.abs(g - paper.gravity(q[idx], p)).max()),
+            )
+            # the legs are decoupled: the other leg's motion must not enter this leg's torque
+            err = max(
+                err, float(np.abs(tau - paper.inverse_dynamics(q[idx], v[idx], a[idx], p)).max())
+            )
+            worst = max(worst, err)
+    return Check(name, worst, 1e-10, "M, C, g, RNEA per leg")
