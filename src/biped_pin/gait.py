@@ -1,0 +1,545 @@
+"""Gait references from normative sagittal joint-angle tables (method: ``docs/gait.md``).
+
+The shipped 51-point tables (``biped_pin/data/gait``, attribution in its ``SOURCE.md``) hold
+hip flexion +, knee flexion +, ankle dorsiflexion + [deg] over 0..100 % of the cycle (right
+heel strike to the next). A periodic minimum-jerk (C4) quintic spline through waypoints of a
+table is the right leg; the left leg is the same curve delayed by ``phase_shift`` cycles.
+Angles go to model coordinates through the roles: ``q[index] = offset + sign * angle`` [rad].
+The table's 0 % and 100 % rows differ a little (up to 1.8 deg, :attr:`GaitTable.closure_gap`):
+both are replaced by their mean before fitting; fit quality uses the unmodified rows.
+
+The reference is rest -> transition -> ``cycles`` cycles -> transition -> rest, one
+:class:`~biped_pin.trajectory.PiecewiseQuintic`. ``transition="ramp"`` (default) fades the
+cycle in and out around the rest pose, ``q = rest + s(u) (cycle(t) - rest)`` with the quintic
+smoothstep ``s``, stored as quintic Hermite pieces (exact p, v, a at knots <= 1 % of a cycle
+apart); ``transition="quintic"`` is one quintic from rest to the cycle's state at heel strike,
+which overshoots a lot (heel-strike accelerations reach 2000 deg/s^2).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from importlib.resources import files
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from biped_pin.errors import JointMapError, TrajectoryError
+from biped_pin.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
+
+__all__ = [
+    "FitQuality",
+    "GaitOutputs",
+    "GaitReference",
+    "GaitTable",
+    "fit_quality",
+    "gait_reference",
+    "gait_sources",
+    "load_gait_table",
+    "write_gait_outputs",
+]
+
+FloatArray = NDArray[np.float64]
+Waypoints = float | str | Sequence[float]
+_JOINTS = ("hip", "knee", "ankle")
+_ROLES = tuple(f"{side}_{j}" for side in ("right", "left") for j in _JOINTS)
+_STEP_PCT = 2.0  # spacing of the table rows [%]
+
+
+def _specs() -> dict[str, dict[str, Any]]:
+    """Source name -> file, columns, sd_columns, ankle_offset_deg, citation, licence."""
+    text = files("biped_pin").joinpath("data", "gait", "sources.json").read_text("utf-8")
+    return dict(json.loads(text))
+
+
+def gait_sources() -> tuple[str, ...]:
+    """Names of the shipped gait tables; the first, ``"opensim"``, is the default."""
+    return tuple(_specs())
+
+
+def _ro(a: ArrayLike) -> FloatArray:
+    out = np.array(a, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class GaitTable:
+    """A normative table: ``cycle_pct`` (51,) [%], angles (51,) [deg], ``*_sd`` [deg] or None.
+
+    ``ankle_offset_deg`` was added to the file's ankle column (Winter: -8 deg to a clinical
+    zero, as its notes suggest).
+    """
+
+    source: str
+    cycle_pct: FloatArray
+    hip: FloatArray
+    knee: FloatArray
+    ankle: FloatArray
+    hip_sd: FloatArray | None
+    knee_sd: FloatArray | None
+    ankle_sd: FloatArray | None
+    ankle_offset_deg: float
+    citation: str
+    licence: str
+
+    @property
+    def angles(self) -> FloatArray:
+        """(51, 3) hip, knee, ankle [deg]."""
+        return np.stack([self.hip, self.knee, self.ankle], axis=1)
+
+    @property
+    def closure_gap(self) -> FloatArray:
+        """Row 100 % minus row 0 % per joint [deg]."""
+        return self.angles[-1] - self.angles[0]
+
+
+def load_gait_table(source: str = "opensim") -> GaitTable:
+    """Read a shipped table (package data) by name; see :func:`gait_sources`."""
+    specs = _specs()
+    if source not in specs:
+        raise TrajectoryError(f"unknown gait source {source!r}; valid names: {list(specs)}")
+    spec = specs[source]
+    text = files("biped_pin").joinpath("data", "gait", spec["file"]).read_text("utf-8")
+    rows = list(csv.DictReader(io.StringIO(text)))
+    pct = np.array([float(r["gait_cycle_pct"]) for r in rows])
+    if not np.array_equal(pct, np.arange(51) * _STEP_PCT):
+        raise TrajectoryError(f"{spec['file']}: cycle_pct is not 0..100 in 2 % steps")
+    off = float(spec["ankle_offset_deg"])
+    hip, knee, ankle = (_ro([float(r[c]) for r in rows]) for c in spec["columns"])
+    sd: list[FloatArray | None] = [None] * 3
+    if spec["sd_columns"]:
+        sd = [_ro([float(r[c]) for r in rows]) for c in spec["sd_columns"]]
+    cite, lic = str(spec["citation"]), str(spec["licence"])
+    return GaitTable(
+        source, _ro(pct), hip, knee, _ro(ankle + off), sd[0], sd[1], sd[2], off, cite, lic
+    )
+
+
+def _closed(table: GaitTable) -> FloatArray:
+    y = table.angles.copy()
+    y[0] = y[-1] = 0.5 * (y[0] + y[-1])
+    return y
+
+
+def _waypoint_rows(table: GaitTable, waypoints: Waypoints) -> NDArray[np.intp]:
+    """Table rows (0..50, 50 last) of the waypoints; raises on a bad choice."""
+    n = table.cycle_pct.size - 1
+    if isinstance(waypoints, str):
+        if waypoints != "events":
+            raise TrajectoryError(
+                f"waypoints={waypoints!r}; give a step [%], 'events' or a list of cycle percentages"
+            )
+        idx = {0}
+        for y in _closed(table)[:-1].T:  # circular local extrema of each curve
+            prev, nxt = np.roll(y, 1), np.roll(y, -1)
+            idx |= set(np.flatnonzero(((y > prev) & (y >= nxt)) | ((y < prev) & (y <= nxt))))
+        fill = []  # and a few more, so that no gap exceeds 12 % (6 rows)
+        for a, b in itertools.pairwise([*sorted(int(i) for i in idx), n]):
+            parts = math.ceil((b - a) / 6)
+            fill += [a + round(k * (b - a) / parts) for k in range(parts)]
+        rows = np.array([*sorted(set(fill)), n])
+    elif isinstance(waypoints, int | float) and not isinstance(waypoints, bool):
+        step = float(waypoints)
+        if not (math.isfinite(step) and step > 0 and 100 % step == 0 and step % 2 == 0):
+            raise TrajectoryError(
+                f"waypoint step {waypoints!r} %: must divide 100 and be a "
+                "multiple of the 2 % table spacing (2, 4, 10, 20)"
+            )
+        rows = np.arange(0, n + 1, int(step / _STEP_PCT))
+    else:
+        pct = np.array(waypoints, dtype=float).ravel()
+        if not (
+            pct.size
+            and np.all(np.isfinite(pct))
+            and not np.any(pct % _STEP_PCT)
+            and pct.min() >= 0
+            and pct.max() < 100
+            and np.all(np.diff(pct) > 0)
+        ):
+            raise TrajectoryError(
+                f"waypoints {pct.tolist()} %: give increasing table "
+                "percentages (multiples of 2) in [0, 100)"
+            )
+        rows = np.unique(np.concatenate([[0], (pct / _STEP_PCT).astype(int), [n]]))
+    if rows.size - 1 < 3:
+        raise TrajectoryError(
+            f"waypoints {waypoints!r} give {rows.size - 1} per cycle; need at least 3"
+        )
+    return rows
+
+
+def _cycle_spline(table: GaitTable, rows: NDArray[np.intp], period: float) -> QuinticSpline:
+    """Periodic spline of the right leg, anatomical [rad], on [0, period] [s]."""
+    t = table.cycle_pct[rows] / 100.0 * period
+    return QuinticSpline(t, np.deg2rad(_closed(table)[rows]), periodic=True)
+
+
+def _positive(name: str, value: Any) -> float:
+    x = float(value)
+    if not (math.isfinite(x) and x > 0.0):
+        raise TrajectoryError(f"{name}={value!r}: give a finite value > 0 [s]")
+    return x
+
+
+@dataclass(frozen=True, eq=False)
+class GaitReference:
+    """Rest, transition, ``cycles`` cycles, transition, rest: ``ref(t) -> (q, v, a)``.
+
+    ``cycle``: the right leg's anatomical spline [rad] on [0, period] [s]. ``roles`` (with
+    ``role_index``, ``role_sign``, ``role_offset`` [rad]) are the driven joints; other joints
+    stay at ``rest_q``. Right heel strikes at ``cycle_start + k * period`` [s].
+    """
+
+    trajectory: PiecewiseQuintic
+    cycle: QuinticSpline
+    table: GaitTable
+    waypoint_pct: FloatArray
+    joint_names: tuple[str, ...]
+    roles: tuple[str, ...]
+    role_index: NDArray[np.intp]
+    role_sign: FloatArray
+    role_offset: FloatArray
+    rest_q: FloatArray
+    period: float
+    phase_shift: float
+    cycles: int
+    transition_time: float
+
+    @property
+    def t0(self) -> float:
+        """Start, at rest [s]."""
+        return self.trajectory.t0
+
+    @property
+    def t_end(self) -> float:
+        """End, at rest again [s]."""
+        return self.trajectory.t_end
+
+    @property
+    def duration(self) -> float:
+        """Whole reference, transitions included [s]."""
+        return self.trajectory.duration
+
+    @property
+    def cycle_start(self) -> float:
+        """First right heel strike [s]."""
+        return self.t0 + self.transition_time
+
+    @property
+    def cycle_end(self) -> float:
+        """End of the last cycle [s]."""
+        return self.cycle_start + self.cycles * self.period
+
+    def __call__(self, t: ArrayLike, derivatives: int = 2) -> tuple[FloatArray, ...]:
+        """q [rad], v [rad/s], a [rad/s^2], ... at t [s]; shapes ``np.shape(t) + (nq,)``."""
+        return self.trajectory(t, derivatives)
+
+    def anatomical(self, t: ArrayLike, derivatives: int = 0) -> tuple[FloatArray, ...]:
+        """Anatomical angles of ``roles`` [deg] (then [deg/s], ...) at t [s]."""
+        out = self.trajectory(t, derivatives)
+        off = [self.role_offset] + [np.zeros_like(self.role_offset)] * derivatives
+        return tuple(
+            np.rad2deg((x[..., self.role_index] - o) / self.role_sign) + 0.0
+            for x, o in zip(out, off, strict=True)
+        )
+
+
+def _role_table(model: Any) -> tuple[tuple[str, ...], list[tuple[str, int, float, float]]]:
+    """Joint names and (role, index, sign, offset) of the gait roles present, in role order."""
+    roles = getattr(model, "roles", model)
+    if not isinstance(roles, Mapping) or not roles:
+        raise JointMapError(f"expected a model with .roles or a role mapping, got {model!r}")
+    names = tuple(getattr(model, "joint_names", ()))
+    nq = len(names) or 1 + max(int(r.index) for r in roles.values())
+    out: list[tuple[str, int, float, float]] = []
+    for name in (r for r in _ROLES if r in roles):
+        r = roles[name]
+        idx, sign, off = int(r.index), float(r.sign), float(r.offset)
+        if not (
+            0 <= idx < nq
+            and idx not in [o[1] for o in out]
+            and math.isfinite(sign)
+            and sign != 0.0
+            and math.isfinite(off)
+        ):
+            raise JointMapError(
+                f"role {name!r}: index {idx}, sign {sign}, offset {off}: need "
+                f"a unique index in 0..{nq - 1}, sign != 0, finite offset"
+            )
+        out.append((name, idx, sign, off))
+    return names or tuple(str(roles[r].joint) for r in roles), out
+
+
+def _ramp(
+    cycle: PiecewiseQuintic, rest: FloatArray, ta: float, tb: float, rising: bool
+) -> PiecewiseQuintic:
+    """rest + s (cycle - rest) on [ta, tb], s: quintic smoothstep 0 -> 1 (or 1 -> 0)."""
+    n = math.ceil(100.0 * (tb - ta) / cycle.duration)
+    t = np.linspace(ta, tb, n + 1)
+    T = tb - ta
+    u = (t - ta) / T
+    s = np.stack(
+        [
+            10 * u**3 - 15 * u**4 + 6 * u**5,
+            30 * u**2 * (1 - u) ** 2 / T,
+            60 * u * (1 - u) * (1 - 2 * u) / T**2,
+        ]
+    )[:, :, None]
+    if not rising:
+        s = np.array([1.0, 0.0, 0.0])[:, None, None] - s
+    c = cycle(t)
+    d = c[0] - rest
+    p, v = rest + s[0] * d, s[1] * d + s[0] * c[1]
+    a = s[2] * d + 2 * s[1] * c[1] + s[0] * c[2]
+    return QuinticSpline(t, p, v, a, mode="matlab").to_piecewise()
+
+
+def gait_reference(
+    model: Any,
+    *,
+    source: str = "opensim",
+    period: float = 1.1,
+    waypoints: Waypoints = 4.0,
+    cycles: int = 3,
+    phase_shift: float = 0.5,
+    rest_pose: ArrayLike | None = None,
+    transition_time: float | None = None,
+    transition: Literal["ramp", "quintic"] = "ramp",
+    t0: float = 0.0,
+) -> GaitReference:
+    """Gait reference for ``model`` (with ``.joint_names`` and ``.roles``) or a role mapping.
+
+    ``period`` [s] of a cycle. ``waypoints``: a step [% of the cycle] (dividing 100, a multiple
+    of 2), ``"events"`` (heel strike and every curve's extrema, plus fill-ins so that gaps are
+    <= 12 %) or a list of percentages (0 % is added). ``rest_pose``: q (nq,) [rad] at both
+    ends; default the anatomical zero pose (q = offset; other joints 0). ``transition_time``
+    [s] of each transition (default one period), ``transition`` its kind (module docstring),
+    ``t0`` [s] the start time.
+    """
+    period = _positive("period", period)
+    ttr = period if transition_time is None else _positive("transition_time", transition_time)
+    if type(cycles) is not int or cycles < 1:
+        raise TrajectoryError(f"cycles={cycles!r}: give an integer >= 1")
+    if not (math.isfinite(float(phase_shift)) and 0.0 <= phase_shift < 1.0):
+        raise TrajectoryError(f"phase_shift={phase_shift!r}: give a fraction in [0, 1)")
+    if not math.isfinite(float(t0)) or transition not in ("ramp", "quintic"):
+        raise TrajectoryError(
+            f"t0={t0!r}, transition={transition!r}: need a finite start "
+            "time [s] and 'ramp' or 'quintic'"
+        )
+    table = load_gait_table(source)
+    rows = _waypoint_rows(table, waypoints)
+    cyc = _cycle_spline(table, rows, period)
+    names, roles = _role_table(model)
+    nq = len(names)
+    rest = np.zeros(nq)
+    for _, idx, _, off in roles:
+        rest[idx] = off
+    if rest_pose is not None:
+        rest = np.array(rest_pose, dtype=float).reshape(-1)
+        if rest.shape != (nq,) or not np.all(np.isfinite(rest)):
+            raise TrajectoryError(f"rest_pose {rest.tolist()}: give {nq} finite angles [rad]")
+    # Model cycle with the knots of both legs: the same quintic pieces, hence exact.
+    shift = phase_shift * period
+    knots = np.sort(np.concatenate([cyc.times[:-1], np.mod(cyc.times[:-1] + shift, period)]))
+    knots = np.append(knots[np.diff(knots, append=np.inf) > 1e-9 * period], period)
+    state = np.zeros((3, knots.size, nq))
+    state[0] = rest
+    for name, idx, sign, off in roles:
+        leg = cyc(knots - (shift if name.startswith("left") else 0.0))
+        j = _JOINTS.index(name.split("_")[1])
+        for d in range(3):
+            state[d, :, idx] = (off if d == 0 else 0.0) + sign * leg[d][:, j]
+    c0 = float(t0) + ttr
+    c1 = c0 + cycles * period
+    model_cycle = QuinticSpline(
+        knots + c0, state[0], state[1], state[2], periodic=True, mode="matlab"
+    ).to_piecewise()
+    z = np.zeros(nq)
+    e = state[:, 0]
+    start: Any = _ramp(model_cycle, rest, c0 - ttr, c0, True)
+    stop: Any = _ramp(model_cycle, rest, c1, c1 + ttr, False)
+    if transition == "quintic":
+        start = QuinticSegment(c0 - ttr, c0, rest, z, z, e[0], e[1], e[2])
+        stop = QuinticSegment(c1, c1 + ttr, e[0], e[1], e[2], rest, z, z)
+    traj = concatenate([start, model_cycle.repeated(cycles), stop], atol=1e-8)
+    return GaitReference(
+        traj,
+        cyc,
+        table,
+        _ro(table.cycle_pct[rows]),
+        names,
+        tuple(r[0] for r in roles),
+        np.array([r[1] for r in roles]),
+        _ro([r[2] for r in roles]),
+        _ro([r[3] for r in roles]),
+        _ro(rest),
+        period,
+        float(phase_shift),
+        cycles,
+        ttr,
+    )
+
+
+@dataclass(frozen=True)
+class FitQuality:
+    """Fitted cycle minus table, per joint (``joints``: hip, knee, ankle) [deg].
+
+    ``rms_deg``/``max_deg``/``max_at_pct`` [%]: at the 51 unmodified table rows (the 0 % and
+    100 % rows include half the closure gap). ``rms_dense_deg``/``max_dense_deg``: at
+    ``n_dense`` points against the periodic cubic spline through the closed table.
+    """
+
+    source: str
+    waypoint_pct: tuple[float, ...]
+    rms_deg: tuple[float, ...]
+    max_deg: tuple[float, ...]
+    max_at_pct: tuple[float, ...]
+    rms_dense_deg: tuple[float, ...]
+    max_dense_deg: tuple[float, ...]
+    closure_gap_deg: tuple[float, ...]
+    joints: tuple[str, ...] = _JOINTS
+
+
+def fit_quality(
+    source: str | GaitReference = "opensim", *, waypoints: Waypoints = 4.0, n_dense: int = 2001
+) -> FitQuality:
+    """Fit quality of a reference's cycle, or of table ``source`` fitted at ``waypoints``."""
+    from scipy.interpolate import CubicSpline
+
+    if isinstance(source, GaitReference):
+        table, cyc, wp = source.table, source.cycle, source.waypoint_pct
+    else:
+        table = load_gait_table(source)
+        rows = _waypoint_rows(table, waypoints)
+        cyc, wp = _cycle_spline(table, rows, 1.0), table.cycle_pct[rows]
+    scale = cyc.duration / 100.0
+    err = np.rad2deg(cyc(table.cycle_pct * scale, 0)[0]) - table.angles
+    dense = np.linspace(0.0, 100.0, int(n_dense))
+    interp = CubicSpline(table.cycle_pct, _closed(table), bc_type="periodic")(dense)
+    errd = np.rad2deg(cyc(dense * scale, 0)[0]) - interp
+
+    def tup(x: FloatArray) -> tuple[float, ...]:
+        return tuple(float(v) for v in x)
+
+    return FitQuality(
+        table.source,
+        tup(wp),
+        tup(np.sqrt(np.mean(err**2, axis=0))),
+        tup(np.abs(err).max(0)),
+        tup(table.cycle_pct[np.abs(err).argmax(0)]),
+        tup(np.sqrt(np.mean(errd**2, axis=0))),
+        tup(np.abs(errd).max(0)),
+        tup(table.closure_gap),
+    )
+
+
+@dataclass(frozen=True)
+class GaitOutputs:
+    """Files written by :func:`write_gait_outputs`, and the reference they show."""
+
+    csv: Path
+    png: Path
+    svg: Path
+    reference: GaitReference
+
+
+def _atomic(path: Path, write: Callable[[Path], None]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_gait_outputs(
+    out_dir: str | Path,
+    *,
+    model: Any,
+    dt: float = 0.005,
+    stem: str = "gait_reference",
+    **options: Any,
+) -> GaitOutputs:
+    """Write ``<stem>.csv`` (``time_s``, ``q_<joint>_rad``, ``<role>_deg``, every ``dt`` [s])
+    and the plot ``<stem>.png``/``.svg``; ``options`` go to :func:`gait_reference`
+    (``source``, ``period``, ``waypoints``, ``cycles``, ...). Each file is written atomically."""
+    ref = gait_reference(model, **options)
+    dt = _positive("dt", dt)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t = np.linspace(ref.t0, ref.t_end, round(ref.duration / dt) + 1)
+    data = np.column_stack([t, ref(t, 0)[0], ref.anatomical(t)[0]])
+    head = ["time_s", *(f"q_{n}_rad" for n in ref.joint_names), *(f"{r}_deg" for r in ref.roles)]
+
+    def write_csv(p: Path) -> None:
+        with p.open("w", encoding="utf-8", newline="") as fh:
+            fh.write(",".join(head) + "\n")
+            np.savetxt(fh, data, delimiter=",", fmt="%.10g")
+
+    paths = GaitOutputs(out / f"{stem}.csv", out / f"{stem}.png", out / f"{stem}.svg", ref)
+    _atomic(paths.csv, write_csv)
+    fig = _figure(ref)
+    _atomic(paths.png, lambda p: fig.savefig(p, format="png", dpi=110))
+    _atomic(paths.svg, lambda p: fig.savefig(p, format="svg"))
+    return paths
+
+
+def _figure(ref: GaitReference) -> Any:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(12, 9), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(3, 2, squeeze=False)
+    tab, band = ref.table, load_gait_table("schwartz2008")
+    pct = np.linspace(0.0, 100.0, 501)
+    right = np.rad2deg(ref.cycle(pct / 100.0 * ref.period, 0)[0])
+    left = np.rad2deg(ref.cycle((pct / 100.0 - ref.phase_shift) * ref.period, 0)[0])
+    wp = np.rad2deg(ref.cycle(ref.waypoint_pct / 100.0 * ref.period, 0)[0])
+    t = np.linspace(ref.t0, ref.t_end, 2000)
+    anat = ref.anatomical(t)[0]
+    for j, name in enumerate(_JOINTS):
+        ax, axt = axes[j]
+        mean, sd = band.angles[:, j], getattr(band, f"{name}_sd")
+        ax.fill_between(
+            band.cycle_pct,
+            mean - sd,
+            mean + sd,
+            color="0.85",
+            label="Schwartz 2008 mean ± SD (children)",
+        )
+        ax.plot(tab.cycle_pct, tab.angles[:, j], "k.", label=f"data: {tab.source}")
+        ax.plot(pct, right[:, j], "C0-", label="spline, right leg")
+        ax.plot(pct, left[:, j], "C3--", label=f"left leg ({ref.phase_shift:.0%} later)")
+        ax.plot(ref.waypoint_pct, wp[:, j], "C0o", mfc="none", label="waypoints")
+        ax.set(ylabel=f"{name} [deg]", xlim=(0, 100))
+        for side, style in (("right", "C0-"), ("left", "C3--")):
+            if f"{side}_{name}" in ref.roles:
+                axt.plot(t, anat[:, ref.roles.index(f"{side}_{name}")], style, label=side)
+        for x in (ref.cycle_start, ref.cycle_end):
+            axt.axvline(x, color="0.6", lw=0.8)
+        axt.set(ylabel=f"{name} [deg]")
+    axes[0][0].legend(fontsize=7)
+    axes[0][1].legend(fontsize=7)
+    axes[2][0].set_xlabel("gait cycle [%] (0 = right heel strike)")
+    axes[2][1].set_xlabel("time [s]")
+    axes[0][0].set_title(f"one cycle: {tab.source} table vs fitted quintic spline")
+    axes[0][1].set_title(f"reference: rest, {ref.cycles} cycles of {ref.period} s, rest")
+    cite = f"data: {tab.citation} ({tab.licence}); band: {band.citation} ({band.licence})"
+    fig.supxlabel(cite, fontsize=6)
+    return fig
