@@ -418,3 +418,15 @@ def test_lyapunov_candidate_with_printed_m_is_not_positive_definite() -> None:
     dq = vec[:, 0]
     assert 0.5 * dq @ bp.printed_mass_matrix(q, REAL) @ dq < -0.13  # [J] V < 0 for |dq| = 1
     assert 0.5 * dq @ bp.mass_matrix(q, REAL) @ dq > 0
+
+
+def test_derivation_tool_reports_the_errata(capsys: pytest.CaptureFixture[str]) -> None:
+    """``python tools/derive_closed_form.py`` prints the derivation and exactly these errata."""
+    dcf.main()
+    out = capsys.readouterr().out
+    for line in ("(9) m11: 2*l1*m3*(lc2 - lc3)*cos(t2 + t3)", "(10) m12: lc2*m2*(1 - lc2)"):
+        assert line in out
+    assert "(24) g1:" in out and "(25) g2" not in out and "(26) g3" not in out
+    assert not any(f"({eq}) m" in out for eq in (11, 12, 13, 14))
+    assert "row 2: 0" in out and "row 3: 0" in out and "row 1: 0" not in out
+    assert "m33 = I3 + lc3**2*m3" in out

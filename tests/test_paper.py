@@ -341,31 +341,41 @@ def test_bad_state_shape_raises_config_error() -> None:
 
 
 def _hand_model(
-    p: bp.LegParams, L: float, side: str = "right", com_off: float = 0.0, axis: str = "x"
+    p: bp.LegParams,
+    L: float,
+    side: str = "right",
+    com_off: float = 0.0,
+    axis: str = "x",
+    toe: str | None = "ankle",
+    knee_y: float = 0.0,
+    root: bool = False,
 ) -> SimpleNamespace:
-    """A fixed-hip Pinocchio model built without URDF (one leg), with the bm interface."""
+    """A fixed-hip Pinocchio model built without URDF (one leg), with the bm interface.
+
+    Defects for the error tests: ``com_off`` [m] moves the shank COM off its line, ``axis``
+    "y" turns the ankle about y, ``toe`` names the joint carrying the toe frame (None: no
+    frame), ``knee_y`` [m] bends the thigh, ``root`` puts a joint between universe and hip.
+    """
     model = pin.Model()
     parent, place = 0, pin.SE3(np.eye(3), np.array([L, 0.0, 0.0]))
-    roles = {}
+    if root:
+        parent = model.addJoint(0, pin.JointModelRX(), pin.SE3.Identity(), "root")
+    roles, jids = {}, {}
     for i, kind in enumerate(("hip", "knee", "ankle")):
         jm = pin.JointModelRX() if axis == "x" or i < 2 else pin.JointModelRY()
         name = f"{side}_{kind}"
-        jid = model.addJoint(parent, jm, place, name)
+        jid = jids[kind] = model.addJoint(parent, jm, place, name)
         lc, m, inertia = (getattr(p, f"{k}{i + 1}") for k in ("lc", "m", "I"))
         lever = np.array([0.0, com_off if i == 1 else 0.0, -lc])
-        model.appendBodyToJoint(
-            jid,
-            pin.Inertia(m, lever, np.diag([inertia, inertia, 0.01 * inertia])),
-            pin.SE3.Identity(),
-        )
+        spatial = pin.Inertia(m, lever, np.diag([inertia, inertia, 0.01 * inertia]))
+        model.appendBodyToJoint(jid, spatial, pin.SE3.Identity())
         roles[name] = SimpleNamespace(joint=name, index=model.joints[jid].idx_v)
-        parent, place = (
-            jid,
-            pin.SE3(np.eye(3), np.array([0.0, 0.0, -(p.l1, p.l2)[i] if i < 2 else 0])),
-        )
-    toe = pin.SE3(np.eye(3), np.array([0.0, 0.0, -p.l3]))
-    model.addFrame(pin.Frame(f"{side}_toe", parent, toe, pin.FrameType.OP_FRAME))
-    model.armature = np.array(p.armature)
+        offset = [0.0, knee_y if i == 0 else 0.0, -(p.l1, p.l2, 0.0)[i]]
+        parent, place = jid, pin.SE3(np.eye(3), np.array(offset))
+    if toe is not None:
+        tip = pin.SE3(np.eye(3), np.array([0.0, 0.0, -p.l3]))
+        model.addFrame(pin.Frame(f"{side}_toe", jids[toe], tip, pin.FrameType.OP_FRAME))
+    model.armature = np.array([0.0] * root + list(p.armature))
     model.gravity.linear = np.array([0.0, 0.0, -p.g])
     return SimpleNamespace(model=model, roles=roles)
 
@@ -415,8 +425,21 @@ def test_from_model_rejects_non_planar_chains(rng: np.random.Generator) -> None:
         bp.LegParams.from_model(_hand_model(p, 0.2), "left")
     with pytest.raises(ConfigError, match="side"):
         bp.LegParams.from_model(_hand_model(p, 0.2), "middle")
-    # within tolerance is accepted
+    with pytest.raises(ModelError, match=r"right_toe.* is not attached to right_ankle"):
+        bp.LegParams.from_model(_hand_model(p, 0.2, toe="knee"), "right")
+    with pytest.raises(ModelError, match=r"right thigh: link line deviates 1\.000e-05 m"):
+        bp.LegParams.from_model(_hand_model(p, 0.2, knee_y=1e-5), "right")
+    with pytest.raises(ModelError, match="right_hip: the closed form needs the hip fixed"):
+        bp.LegParams.from_model(_hand_model(p, 0.2, root=True), "right")
+    bm = _hand_model(p, 0.2)
+    bm.model.gravity.linear = np.array([0.0, 1.0, -9.81])
+    with pytest.raises(ModelError, match="gravity"):
+        bp.LegParams.from_model(bm, "right")
+    # within tolerance is accepted; without a toe frame l3 = 2 lc3
     bp.LegParams.from_model(_hand_model(p, 0.2, com_off=1e-11), "right")
+    assert bp.LegParams.from_model(_hand_model(p, 0.2, toe=None), "right").l3 == pytest.approx(
+        2 * p.lc3, rel=1e-12
+    )
 
 
 def test_closed_form_matches_pinocchio_on_shipped_model(biped: Any) -> None:

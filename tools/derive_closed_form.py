@@ -96,12 +96,16 @@ def derive(simplify: bool = False) -> Derivation:
         K += sp.Rational(1, 2) * m * (v.T * v)[0, 0] + sp.Rational(1, 2) * inertia * w**2
         U += m * g * com[1]  # z up, zero at the hip
     K = _canon(K)
-    M = sp.Matrix(3, 3, lambda i, j: tidy(sp.diff(K, dtheta[i], dtheta[j])))
+    M = sp.zeros(3, 3)
+    for i in range(3):
+        for j in range(i, 3):
+            M[i, j] = M[j, i] = tidy(sp.diff(K, dtheta[i], dtheta[j]))
     G = sp.Matrix([tidy(sp.diff(U, th)) for th in theta])
+    # C and h are derivatives of the (compact) M: expanding keeps them compact.
     C = sp.zeros(3, 3)
     for k in range(3):
         for j in range(3):
-            C[k, j] = tidy(
+            C[k, j] = sp.expand(
                 sum(
                     sp.Rational(1, 2)
                     * (
@@ -116,7 +120,7 @@ def derive(simplify: bool = False) -> Derivation:
     # Coriolis/centrifugal vector straight from the Euler-Lagrange equations (independent of C):
     # d/dt dK/ddq - dK/dq = M ddq + h, with h the terms free of ddq.
     p = M * qd
-    h = sp.Matrix([tidy((p[k].diff(q.T) * qd)[0, 0] - sp.diff(K, theta[k])) for k in range(3)])
+    h = sp.Matrix([sp.expand((p[k].diff(q.T) * qd)[0, 0] - sp.diff(K, theta[k])) for k in range(3)])
     positions = sp.Matrix.vstack(*(c.T for c in coms), *(j.T for j in joints))
     return Derivation(theta, dtheta, params, M, C, G, K, U, h, positions)
 

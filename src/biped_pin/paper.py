@@ -2,23 +2,18 @@
 
 One leg of "Simulator Based on a Simple Biped System" (Research in Computing Science 80, 2014):
 a planar 3-link chain (thigh, shank, foot) hanging from a fixed hip, revolute joints about the
-base x axis, ``theta = 0`` hanging straight down, positive angles turning about +x (so the
-link tips move towards +y). Link i has length ``l_i`` [m], mass ``m_i`` [kg], centre of mass
-(COM) at ``lc_i`` [m] from its proximal joint on the line through its joints, and inertia
-``I_i`` [kg m^2] about its COM about the joint axis; gravity ``g`` [m/s^2] acts along -z.
+base x axis, ``theta = 0`` hanging straight down, positive angles about +x. Link i: length
+``l_i`` [m], mass ``m_i`` [kg], COM at ``lc_i`` [m] from its proximal joint on the link line,
+inertia ``I_i`` [kg m^2] about its COM about the joint axis; gravity ``g`` [m/s^2] along -z.
 
-``M(theta) ddtheta + C(theta, dtheta) dtheta + g(theta) = tau`` with ``C`` built from the
-Christoffel symbols of the first kind, so that ``Mdot - 2 C`` is skew-symmetric. The potential
-energy is zero at the hip height: ``U = g * sum_i m_i z_ci`` with ``z_ci <= 0`` the (upward)
-height of COM i below the hip. Joint armature ``armature_i`` [kg m^2] (reflected rotor inertia)
-is added to ``M_ii`` everywhere: M, kinetic energy, both dynamics, and the printed M as well, so
-that comparisons isolate the printed errors. It changes neither C nor g (it is constant).
-
-Angles are the Pinocchio model coordinates ``q`` of the shipped URDF (not anatomical angles).
-All functions accept a leading batch axis: ``theta`` of shape ``(..., 3)``. The left leg uses
-the same equations with theta4..6 and ``x = -L``; :func:`biped` stacks both legs.
-The printed entries (``printed_*``) reproduce eq. 9-26 including their typos; see
-``docs/paper_errata.md``.
+``M ddtheta + C dtheta + g = tau`` with ``C`` from the Christoffel symbols of the first kind
+(``Mdot - 2 C`` skew-symmetric). Potential energy is zero at the hip: ``U = g sum_i m_i z_ci``,
+``z_ci <= 0`` the height of COM i. Joint ``armature`` [kg m^2] is added to ``M_ii`` everywhere
+(M, K, both dynamics, and the printed M, so comparisons isolate the printed errors); C and g do
+not change. Angles are the model coordinates ``q`` of the shipped URDF (not anatomical angles).
+Every function takes a leading batch axis (``theta`` of shape ``(..., 3)``); the left leg uses
+the same equations (theta4..6, ``x = -L``), :func:`biped` stacks both. ``printed_*`` reproduce
+eq. 9-26 with their typos: see ``docs/paper_errata.md``.
 """
 
 from __future__ import annotations
@@ -147,15 +142,14 @@ class LegParams:
                 raise ModelError(f"{n}: joint axis {axis} in the base frame is not +x")
             axes.append(axis)
             origins.append(data.oMi[jid].translation.copy())
+        fnames = (t.format(side=side) for t in _TIP_FRAMES)
+        fname = next((n for n in fnames if model.existFrame(n)), None)
         tip = None
-        for pattern in _TIP_FRAMES:
-            fname = pattern.format(side=side)
-            if model.existFrame(fname):
-                fid = model.getFrameId(fname)
-                if model.frames[fid].parentJoint != jids[2]:
-                    raise ModelError(f"frame {fname!r} is not attached to {names[2]}")
-                tip = data.oMf[fid].translation.copy()
-                break
+        if fname is not None:
+            fid = model.getFrameId(fname)
+            if model.frames[fid].parentJoint != jids[2]:
+                raise ModelError(f"frame {fname!r} is not attached to {names[2]}")
+            tip = data.oMf[fid].translation.copy()
         links = ("thigh", "shank", "foot")
         ends = [origins[1], origins[2], tip]
         vals: dict[str, float] = {}
@@ -308,16 +302,14 @@ def forward_dynamics(theta: ArrayLike, dtheta: ArrayLike, tau: ArrayLike, p: Leg
 def kinetic_energy(theta: ArrayLike, dtheta: ArrayLike, p: LegParams) -> Array:
     """Kinetic energy K = 1/2 dtheta^T M dtheta [J] (armature included), shape (...)."""
     dth = _vec3(dtheta, "dtheta")
-    out: Array = 0.5 * np.einsum("...i,...ij,...j->...", dth, mass_matrix(theta, p), dth)
-    return out
+    return np.asarray(0.5 * np.einsum("...i,...ij,...j->...", dth, mass_matrix(theta, p), dth))
 
 
 def potential_energy(theta: ArrayLike, p: LegParams) -> Array:
     """Potential energy U = g sum m_i z_ci [J], zero at the hip (U <= 0 hanging), shape (...)."""
     pts = forward_kinematics(theta, p)
     z = p.m1 * pts.com1[..., 1] + p.m2 * pts.com2[..., 1] + p.m3 * pts.com3[..., 1]
-    out: Array = p.g * z
-    return out
+    return np.asarray(p.g * z, dtype=float)
 
 
 def forward_kinematics(theta: ArrayLike, p: LegParams) -> LegPoints:
@@ -344,14 +336,12 @@ def dh_transforms(theta: ArrayLike, p: LegParams, L: float) -> tuple[Array, Arra
     """
     th = _vec3(theta, "theta")
     a = np.cumsum(th, axis=-1)
-    lengths = (p.l1, p.l2, p.l3)
-    z, one = np.zeros(th.shape[:-1]), np.ones(th.shape[:-1])
+    y = zz = z = np.zeros(th.shape[:-1])
+    one = z + 1.0
     out = [_mat([[0, 0, 1, L], [0, 1, 0, 0], [-1, 0, 0, 0], [0, 0, 0, 1]], th)]
-    y = np.zeros(th.shape[:-1])
-    zz = np.zeros(th.shape[:-1])
-    for i in range(3):
+    for i, ln in enumerate((p.l1, p.l2, p.l3)):
         s, c = np.sin(a[..., i]), np.cos(a[..., i])
-        y, zz = y + lengths[i] * s, zz - lengths[i] * c
+        y, zz = y + ln * s, zz - ln * c
         out.append(_mat([[z, z, one, L], [s, c, z, y], [-c, s, z, zz], [z, z, z, one]], th))
     return out[0], out[1], out[2], out[3]
 
