@@ -163,6 +163,8 @@ def test_mapping_to_model_coordinates(ref) -> None:
     np.testing.assert_allclose(q[:, [0, 3]], anat[:, [0, 3]], atol=1e-14)
     np.testing.assert_allclose(q[:, [1, 4]], -anat[:, [1, 4]], atol=1e-14)
     np.testing.assert_allclose(q[:, [2, 5]], math.pi / 2 + anat[:, [2, 5]], atol=1e-14)
+    for arr in (ref.role_index, ref.role_sign, ref.role_offset, ref.rest_q, ref.waypoint_pct):
+        assert not arr.flags.writeable
     # Independent: the right knee at cycle % 72 from the table, through the map.
     i = int(np.argmin(abs(t - (ref.cycle_start + 0.72 * ref.period))))
     assert q[i, 1] == pytest.approx(-math.radians(58.18), abs=math.radians(0.2))
@@ -239,6 +241,7 @@ def test_scalar_and_vector_evaluation_agree(ref) -> None:
         ({"period": 0.0}, "period=0.0"),
         ({"period": -1.1}, "period=-1.1"),
         ({"period": math.nan}, "period=nan"),
+        ({"period": "fast"}, "period='fast'"),
         ({"transition_time": 0.0}, "transition_time=0.0"),
         ({"cycles": 0}, "cycles=0"),
         ({"cycles": 2.5}, "cycles=2.5"),

@@ -186,7 +186,10 @@ def _cycle_spline(table: GaitTable, rows: NDArray[np.intp], period: float) -> Qu
 
 
 def _positive(name: str, value: Any) -> float:
-    x = float(value)
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = math.nan
     if not (math.isfinite(x) and x > 0.0):
         raise TrajectoryError(f"{name}={value!r}: give a finite value > 0 [s]")
     return x
@@ -374,22 +377,13 @@ def gait_reference(
         start = QuinticSegment(c0 - ttr, c0, rest, z, z, e[0], e[1], e[2])
         stop = QuinticSegment(c1, c1 + ttr, e[0], e[1], e[2], rest, z, z)
     traj = concatenate([start, model_cycle.repeated(cycles), stop], atol=1e-8)
+    index = np.array([r[1] for r in roles], dtype=np.intp)
+    index.flags.writeable = False
     return GaitReference(
-        traj,
-        cyc,
-        table,
-        _ro(table.cycle_pct[rows]),
-        names,
-        tuple(r[0] for r in roles),
-        np.array([r[1] for r in roles]),
-        _ro([r[2] for r in roles]),
-        _ro([r[3] for r in roles]),
-        _ro(rest),
-        period,
-        float(phase_shift),
-        cycles,
-        ttr,
-    )
+        traj, cyc, table, _ro(table.cycle_pct[rows]), names, tuple(r[0] for r in roles), index,
+        _ro([r[2] for r in roles]), _ro([r[3] for r in roles]), _ro(rest), period,
+        float(phase_shift), cycles, ttr,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
