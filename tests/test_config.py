@@ -1,0 +1,81 @@
+"""The run TOML schema: defaults, strict keys and types, docs and example kept in sync."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+
+from biped_pin.config import RunConfig, load_config
+from biped_pin.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_example_holds_every_key_with_its_default() -> None:
+    data = tomllib.loads((ROOT / "examples" / "run.toml").read_text())
+    example = RunConfig.from_dict(data)
+    default = RunConfig()
+    for section in ("gait", "controller", "simulation"):
+        assert getattr(example, section) == getattr(default, section)
+    for section in fields(RunConfig):
+        sub = getattr(default, section.name)
+        documented = set(
+            re.findall(r"^#? ?(\w+) =", (ROOT / "examples" / "run.toml").read_text(), re.M)
+        )
+        for f in fields(sub):
+            assert f.name in documented, f"{section.name}.{f.name} missing from examples/run.toml"
+
+
+def test_docs_list_every_key() -> None:
+    doc = (ROOT / "docs" / "configuration.md").read_text()
+    for section in fields(RunConfig):
+        assert f"## `[{section.name}]`" in doc
+        for f in fields(getattr(RunConfig(), section.name)):
+            assert f"| `{f.name}` |" in doc, f"{section.name}.{f.name} undocumented"
+
+
+def test_digest_is_stable_and_discriminates() -> None:
+    a, b = RunConfig(), RunConfig.from_dict({"controller": {"kp": 1600.0}})
+    assert a.digest() == b.digest()
+    assert a.digest() != a.with_overrides(controller={"kp": 900.0}).digest()
+    assert RunConfig.from_dict(a.to_dict()) == a
+
+
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        ({"simulaton": {}}, r"unknown table\(s\) \['simulaton'\]"),
+        ({"simulation": {"dtt": 1}}, r"unknown key\(s\) \['dtt'\]; valid keys are"),
+        ({"simulation": {"dt": "fast"}}, "dt = 'fast' must be float/int"),
+        ({"simulation": {"dt": -1.0}}, r"\[simulation\] dt = -1.0 must be finite and > 0"),
+        ({"simulation": {"dt": float("nan")}}, "must be finite"),
+        ({"simulation": {"integrator": "euler"}}, "integrator = 'euler' is unknown; choose one of"),
+        ({"simulation": {"kernel": "gpu"}}, "kernel = 'gpu' is unknown"),
+        ({"simulation": {"saturate": 1}}, "saturate = 1 must be bool"),
+        ({"simulation": {"record_every": True}}, "wrong type"),
+        ({"controller": {"kind": "lqr"}}, "kind = 'lqr' is unknown; choose one of"),
+        ({"controller": {"kp": -5.0}}, "kp = -5.0 must be > 0"),
+        ({"controller": {"kv": [1.0, "x"]}}, "gains must be finite numbers"),
+        ({"gait": {"period": 0}}, r"\[gait\] period = 0 must be finite and > 0"),
+        ({"gait": {"cycles": 0}}, "cycles = 0 must be >= 1"),
+        ({"gait": {"phase_shift": 1.5}}, r"phase_shift = 1.5 must be in \[0, 1\)"),
+        ({"model": {"robot": "bolt", "urdf": "x.urdf"}}, "either robot or urdf"),
+        ({"model": []}, "must be a table"),
+    ],
+)
+def test_bad_config_values_name_the_key(data, match) -> None:
+    with pytest.raises(ConfigError, match=match):
+        RunConfig.from_dict(data)
+
+
+def test_load_config_errors(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_config(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[simulation\ndt = 1")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_config(bad)

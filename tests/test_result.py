@@ -1,0 +1,82 @@
+"""Results: read-only arrays, the summary against hand-computed integrals, files."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from biped_pin.control import PDGravity
+from biped_pin.errors import ResultsFileError
+from biped_pin.gait import gait_reference
+from biped_pin.result import ARRAY_KEYS, SimulationResult
+from biped_pin.simulate import simulate
+
+
+@pytest.fixture(scope="module")
+def result(biped):
+    return simulate(
+        biped,
+        gait_reference(biped, cycles=1, transition_time=0.5),
+        PDGravity(1600.0, 80.0),
+        duration=1.0,
+        saturate=True,
+        kernel="pinocchio",
+    )
+
+
+def test_arrays_are_read_only(result) -> None:
+    for key in ARRAY_KEYS:
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(result, key)[0] = 1.0
+
+
+def test_summary_matches_direct_computation(result) -> None:
+    j = result.index("right_knee")
+    row = next(r for r in result.summary().joints if r.role == "right_knee")
+    e, tau, v, t = result.error[:, j], result.tau[:, j], result.v[:, j], result.t
+    # trapezoid integrals done by hand
+    w = np.diff(t)
+    integral = lambda x: float(np.sum(w * (x[1:] + x[:-1]) / 2))  # noqa: E731
+    assert row.rms_error_deg == pytest.approx(math.degrees(math.sqrt(integral(e**2) / 1.0)))
+    assert row.peak_torque == pytest.approx(np.abs(tau).max())
+    assert row.net_work == pytest.approx(integral(tau * v))
+    assert row.positive_work == pytest.approx(integral(np.maximum(tau * v, 0)))
+    assert row.positive_work >= row.net_work
+    # work = change of energy: sum of joint net work = dE (+ nothing lost)
+    total = sum(r.net_work for r in result.summary().joints)
+    dE = (result.kinetic + result.potential)[-1] - (result.kinetic + result.potential)[0]
+    assert total == pytest.approx(dE, rel=1e-3)  # trapezoid rule: O(dt^2)
+
+
+def test_npz_roundtrip_and_errors(result, biped, tmp_path) -> None:
+    path = result.to_npz(tmp_path / "r.npz")
+    back = SimulationResult.from_npz(path, expect_fingerprint=biped.fingerprint)
+    for key in ARRAY_KEYS:
+        np.testing.assert_array_equal(getattr(back, key), getattr(result, key))
+    assert back.info == result.info
+    with pytest.raises(ResultsFileError, match="comes from model 'biped'"):
+        SimulationResult.from_npz(path, expect_fingerprint="0123456789abcdef")
+    truncated = tmp_path / "t.npz"
+    truncated.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with pytest.raises(ResultsFileError, match="corrupt or truncated"):
+        SimulationResult.from_npz(truncated)
+    with pytest.raises(ResultsFileError, match="does not exist"):
+        SimulationResult.from_npz(tmp_path / "none.npz")
+    pickled = tmp_path / "p.npz"
+    np.savez(pickled, format=np.array(["biped_pin.result/1", {"a": 1}], dtype=object))
+    with pytest.raises(ResultsFileError):
+        SimulationResult.from_npz(pickled)
+
+
+def test_csv_has_one_row_per_sample(result, tmp_path) -> None:
+    path = result.to_csv(tmp_path / "r.csv")
+    lines = path.read_text().splitlines()
+    assert len(lines) == len(result.t) + 1
+    header = lines[0].split(",")
+    assert header[0] == "t" and "q:right_knee" in header and "V" in header
+    first = np.array(lines[1].split(","), dtype=float)
+    assert first[header.index("q:right_knee")] == pytest.approx(
+        result.q[0, result.index("right_knee")]
+    )
