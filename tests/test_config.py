@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import re
-import tomllib
+import sys
 from dataclasses import fields
 from pathlib import Path
 
@@ -11,6 +11,11 @@ import pytest
 
 from biped_pin.config import RunConfig, load_config
 from biped_pin.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 
