@@ -17,6 +17,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from biped_pin import paper as bp
@@ -225,14 +227,32 @@ def test_property_7_corrected_form(rng: np.random.Generator) -> None:
 # --------------------------------------------------------------------------- dynamics
 
 
-def test_forward_dynamics_inverts_inverse_dynamics(rng: np.random.Generator) -> None:
-    p = random_params(rng, armature=True)
-    th, dth, dd = (rng.uniform(-5, 5, (100, 3)) for _ in range(3))
-    tau = bp.inverse_dynamics(th, dth, dd, p)
-    np.testing.assert_allclose(bp.forward_dynamics(th, dth, tau, p), dd, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(
-        bp.inverse_dynamics(th, dth, bp.forward_dynamics(th, dth, tau, p), p), tau, atol=1e-9
-    )
+@settings(derandomize=True, max_examples=60, deadline=None)
+@given(
+    lengths=st.lists(st.floats(0.05, 2.0), min_size=3, max_size=3),
+    com=st.lists(st.floats(0.1, 1.0), min_size=3, max_size=3),
+    gyration=st.lists(st.floats(0.05, 0.5), min_size=3, max_size=3),
+    masses=st.lists(st.floats(0.05, 50.0), min_size=3, max_size=3),
+    th=st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3),
+    dth=st.lists(st.floats(-5.0, 5.0), min_size=3, max_size=3),
+)
+def test_any_valid_leg_has_spd_mass_matrix_and_consistent_dynamics(
+    lengths: list[float],
+    com: list[float],
+    gyration: list[float],
+    masses: list[float],
+    th: list[float],
+    dth: list[float],
+) -> None:
+    """Property 1 for every valid leg; forward dynamics inverts inverse dynamics."""
+    lc = [f * ln for f, ln in zip(com, lengths, strict=True)]
+    inertia = [m * (k * ln) ** 2 for m, k, ln in zip(masses, gyration, lengths, strict=True)]
+    p = bp.LegParams(*lengths, *lc, *masses, *inertia)
+    lam = np.linalg.eigvalsh(bp.mass_matrix(th, p))
+    assert lam[0] > 1e-9 * lam[-1]
+    tau = bp.inverse_dynamics(th, dth, dth, p)
+    back = bp.inverse_dynamics(th, dth, bp.forward_dynamics(th, dth, tau, p), p)
+    np.testing.assert_allclose(back, tau, atol=1e-8 * (1 + np.abs(tau).max()))
 
 
 @pytest.mark.parametrize("forced", [False, True])
@@ -321,11 +341,14 @@ def test_biped_stacks_both_legs_block_diagonally(rng: np.random.Generator) -> No
         ("m3", True, "m3"),
         ("armature", (0.1, -0.1, 0.0), "armature"),
         ("armature", (0.1, 0.1), "armature"),
+        ("lc2", 0.0, "link 2 has no inertia"),
     ],
 )
 def test_legparams_validation_names_the_field(field: str, value: Any, match: str) -> None:
     kw = {f: getattr(REAL, f) for f in PFIELDS}
     kw[field] = value
+    if field == "lc2":
+        kw["I2"] = 0.0
     with pytest.raises(ConfigError, match=match):
         bp.LegParams(**kw)
 

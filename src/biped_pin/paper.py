@@ -59,7 +59,8 @@ class LegParams:
     Lengths ``l1 l2 l3`` [m] (hip-knee, knee-ankle, ankle-toe), COM distances ``lc1 lc2 lc3``
     [m] from the proximal joint (``0 <= lc_i <= l_i``), masses ``m1 m2 m3`` [kg], inertias
     ``I1 I2 I3`` [kg m^2] about the COM about the joint axis, gravity ``g`` [m/s^2] (>= 0) and
-    ``armature`` [kg m^2], three values added to the diagonal of M.
+    ``armature`` [kg m^2], three values added to the diagonal of M. Each link needs inertia about
+    its joint (``I_i + m_i lc_i^2 + armature_i > 0``), which makes M positive definite.
     """
 
     l1: float
@@ -102,6 +103,13 @@ class LegParams:
                 f"LegParams.armature = {self.armature!r} must be three finite values >= 0"
             )
         object.__setattr__(self, "armature", tuple(float(a) for a in arm))
+        for i in (1, 2, 3):  # J_i > 0 for every link makes M positive definite for all theta
+            j = getattr(self, f"I{i}") + getattr(self, f"m{i}") * getattr(self, f"lc{i}") ** 2
+            if j + self.armature[i - 1] <= 0.0:
+                raise ConfigError(
+                    f"LegParams: link {i} has no inertia about its joint (I{i} = 0, lc{i} = 0, "
+                    "no armature): M would be singular"
+                )
 
     @classmethod
     def from_model(cls, bm: Any, side: str) -> LegParams:
