@@ -403,6 +403,11 @@ def _hand_model(
     return SimpleNamespace(model=model, roles=roles)
 
 
+def with_lc2(p: bp.LegParams, lc2: float) -> Any:
+    """A duck-typed parameter set with an out-of-range lc2 (bypasses LegParams validation)."""
+    return SimpleNamespace(**{f: getattr(p, f) for f in (*PFIELDS, "armature")} | {"lc2": lc2})
+
+
 def _pin_vs_closed_form(
     bm: Any, params: dict[str, bp.LegParams], rng: np.random.Generator
 ) -> float:
@@ -454,6 +459,8 @@ def test_from_model_rejects_non_planar_chains(rng: np.random.Generator) -> None:
         bp.LegParams.from_model(_hand_model(p, 0.2, knee_y=1e-5), "right")
     with pytest.raises(ModelError, match="right_hip: the closed form needs the hip fixed"):
         bp.LegParams.from_model(_hand_model(p, 0.2, root=True), "right")
+    with pytest.raises(ModelError, match=r"right leg of the model: LegParams\.lc2"):
+        bp.LegParams.from_model(_hand_model(with_lc2(p, -0.01), 0.2), "right")
     bm = _hand_model(p, 0.2)
     bm.model.gravity.linear = np.array([0.0, 1.0, -9.81])
     with pytest.raises(ModelError, match="gravity"):

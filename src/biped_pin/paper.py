@@ -119,7 +119,8 @@ class LegParams:
         ``model.jointPlacements`` / ``model.inertias`` through forward kinematics; ``l3`` comes
         from a foot-tip frame (``<side>_toe``) if present, else ``2 lc3``. Raises
         :class:`ModelError` if the chain is not a fixed-hip planar chain about +x hanging
-        along -z with each COM on its link line (tolerance 1e-9 m).
+        along -z with each COM on its link line (tolerance 1e-9 m). The closed-form angles are
+        ``q[bm.roles[<side>_<joint>].index]``; the roles' anatomical sign/offset do not enter.
         """
         import pinocchio as pin
 
@@ -193,7 +194,10 @@ class LegParams:
         if np.linalg.norm(grav[:2]) > _PLANAR_TOL or grav[2] > 0:
             raise ModelError(f"model gravity {grav} is not along -z")
         arm = tuple(float(model.armature[model.joints[j].idx_v]) for j in jids)
-        return cls(**vals, g=float(-grav[2]), armature=(arm[0], arm[1], arm[2]))
+        try:
+            return cls(**vals, g=float(-grav[2]), armature=(arm[0], arm[1], arm[2]))
+        except ConfigError as exc:  # e.g. a COM above its joint: the model, not the user, is wrong
+            raise ModelError(f"{side} leg of the model: {exc}") from exc
 
 
 @dataclass(frozen=True)
