@@ -307,6 +307,7 @@ def load_model(
     model.armature[:] = _armature_vector(jm, roles, model.nq, armature, default_arm)
     if "gravity" in params:
         model.gravity.linear = np.array([0.0, 0.0, -float(params["gravity"])])
+    _check_driven_bodies(model, roles, inertials, str(path))
     _check_mass_matrix(model, roles, inertials, str(path))
     for side, frame in jm.feet.items():
         if not model.existFrame(frame):
@@ -331,6 +332,26 @@ def load_model(
         _locked=locked,
         _package_dirs=dirs,
     )
+
+
+def _check_driven_bodies(
+    model: pin.Model, roles: Mapping[str, JointRole], inertials: Mapping[str, Any], source: str
+) -> None:
+    """The rigid body a mapped joint moves (its links, locked ones merged) must have mass."""
+    for r in roles.values():
+        if model.inertias[r.joint_id].mass > 0.0:
+            continue
+        links = [
+            f.name
+            for f in model.frames
+            if f.parentJoint == r.joint_id and f.type == pin.FrameType.BODY
+        ]
+        bare = [n for n in links if inertials.get(n) is None]
+        raise ModelError(
+            f"joint {r.joint!r} (role {r.role}) moves a body of zero mass in "
+            f"{source}: its links {bare or links} have no <inertial> (or mass 0);"
+            " give them a mass and an inertia"
+        )
 
 
 def _check_mass_matrix(

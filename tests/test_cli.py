@@ -1,0 +1,122 @@
+"""The command line: the main job writes its files, bad input is one line and exit code 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from biped_pin.cli import main
+from biped_pin.result import SimulationResult
+
+
+def test_simulate_writes_every_output(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    code = main(["simulate", "--cycles", "1", "--out", str(out), "--quiet", "--no-report"])
+    assert code == 0
+    for name in ("results.npz", "summary.csv", "summary.json", "config.json"):
+        assert (out / name).stat().st_size > 0
+    for stem in ("fig7_right", "fig7_left", "torques", "lyapunov"):
+        for ext in ("png", "svg"):
+            assert (out / f"{stem}.{ext}").stat().st_size > 1000
+    assert (out / "fig7_right.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert b"<svg" in (out / "torques.svg").read_bytes()[:500]
+    table = capsys.readouterr().out
+    assert "RMS err [deg]" in table and "right_knee" in table
+    summary = json.loads((out / "summary.json").read_text())
+    result = SimulationResult.from_npz(out / "results.npz")
+    knee = next(j for j in summary["joints"] if j["role"] == "right_knee")
+    e = result.error[:, result.index("right_knee")]
+    assert knee["peak_error_deg"] == pytest.approx(np.degrees(np.abs(e).max()))
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["gait"]["cycles"] == 1 and len(cfg["digest"]) == 16
+
+
+def test_options_override_the_config_file(tmp_path) -> None:
+    cfg = tmp_path / "run.toml"
+    cfg.write_text("[controller]\nkp = 900.0\nkv = 60.0\n[gait]\ncycles = 1\n")
+    out = tmp_path / "o"
+    assert (
+        main(
+            [
+                "simulate",
+                "--config",
+                str(cfg),
+                "--kv",
+                "70",
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-figures",
+                "--no-report",
+            ]
+        )
+        == 0
+    )
+    info = SimulationResult.from_npz(out / "results.npz").info
+    assert info.kp[0][0] == 900.0 and info.kv[0][0] == 70.0
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["simulate", "--dt", "0.01"], "outside RK4's stability region"),
+        (["simulate", "--kp", "-3"], "must be > 0"),
+        (["simulate", "--robot", "atlas"], "robot 'atlas' is not shipped; choose one of"),
+        (["simulate", "--urdf", "/nonexistent.urdf"], "does not exist"),
+        (["check", "--samples", "0"], "samples = 0 must be an integer >= 1"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, match) -> None:
+    code = main([*argv, "--out", str(tmp_path / "x")] if argv[0] == "simulate" else argv)
+    err = capsys.readouterr().err
+    assert code == 2
+    assert match in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_output_path_that_is_a_file(tmp_path, capsys) -> None:
+    target = tmp_path / "file"
+    target.write_text("keep me")
+    assert main(["simulate", "--out", str(target), "--quiet"]) == 2
+    assert "is a file, not a folder" in capsys.readouterr().err
+    assert target.read_text() == "keep me"
+
+
+def test_debug_shows_the_traceback(tmp_path) -> None:
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "biped_pin.cli",
+            "--debug",
+            "simulate",
+            "--dt",
+            "-1",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode != 0 and "Traceback" in proc.stderr and "dt = -1.0" in proc.stderr
+
+
+def test_check_passes_on_shipped_and_third_party_robots(capsys) -> None:
+    for argv in (["check", "--samples", "10"], ["check", "--robot", "talos", "--samples", "5"]):
+        assert main(argv) == 0
+        out = capsys.readouterr().out
+        assert "all checks passed" in out
+    assert main(["check", "--samples", "5"]) == 0
+    assert "closed form (paper) = Pinocchio" in capsys.readouterr().out
+
+
+def test_gait_command_writes_csv_and_plot(tmp_path) -> None:
+    assert main(["gait", "--out", str(tmp_path)]) == 0
+    csv = next(tmp_path.glob("*.csv")).read_text().splitlines()
+    assert len(csv) > 100
+    assert any(p.suffix == ".png" and p.stat().st_size > 1000 for p in tmp_path.iterdir())
