@@ -102,7 +102,7 @@ def test_bad_urdf(tmp_path, text, error, match) -> None:
 def test_missing_file_and_suffix(tmp_path) -> None:
     with pytest.raises(UrdfError, match="does not exist"):
         biped_pin.load_model(tmp_path / "nope.urdf")
-    with pytest.raises(UrdfError, match="expected '.urdf' or '.xacro'"):
+    with pytest.raises(UrdfError, match=r"expected '\.urdf' or '\.xacro'"):
         biped_pin.load_model(_write(tmp_path, GOOD, "robot.sdf"))
 
 
