@@ -80,6 +80,17 @@ def _grad(f, x: np.ndarray, h: float = 1e-6) -> np.ndarray:
     return np.array([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(x.size)])
 
 
+def _twist_kinetic_energy(bm: BipedModel, q: np.ndarray, v: np.ndarray) -> float:
+    """K from the body twists, sum 1/2 v_i' I_i v_i, plus the rotors' 1/2 armature v^2 [J].
+
+    Independent of CRBA. (Pinocchio 4.1's computeKineticEnergy leaves out the armature of
+    RevoluteUnaligned joints, so it is not used here.)
+    """
+    pin.forwardKinematics(bm.model, bm.data, q, v)
+    bodies = sum(bm.model.inertias[i].vtiv(bm.data.v[i]) for i in range(1, bm.model.njoints))
+    return 0.5 * float(bodies) + 0.5 * float(bm.armature @ v**2)
+
+
 def verify_model(bm: BipedModel, *, samples: int = 50, seed: int = 0) -> VerifyReport:
     """Measure properties 1-7, RNEA consistency, energy balance and the closed form."""
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
@@ -95,8 +106,8 @@ def verify_model(bm: BipedModel, *, samples: int = 50, seed: int = 0) -> VerifyR
         eig = np.linalg.eigvalsh(M)
         lam_min, lam_max = min(lam_min, float(eig[0])), max(lam_max, float(eig[-1]))
         worst["pd"] = max(worst["pd"], float(-eig[0]))
-        kin = 0.5 * v @ M @ v  # CRBA-based; Pinocchio's energy comes from the body twists
-        worst["k"] = max(worst["k"], abs(kin - pin.computeKineticEnergy(bm.model, bm.data, q, v)))
+        kin = 0.5 * v @ M @ v
+        worst["k"] = max(worst["k"], abs(kin - _twist_kinetic_energy(bm, q, v)))
         x, y = v, a / 10.0
         c5 = dynamics.coriolis_matrix(bm, q, x) @ y - dynamics.coriolis_matrix(bm, q, y) @ x
         worst["c5"] = max(worst["c5"], float(np.abs(c5).max()))
@@ -119,7 +130,7 @@ def verify_model(bm: BipedModel, *, samples: int = 50, seed: int = 0) -> VerifyR
             0.0,
             f"eigenvalues in [{lam_min:.4g}, {lam_max:.4g}] kg m^2",
         ),
-        Check("P4 K = 1/2 v'Mv", worst["k"], 1e-10, "vs Pinocchio's kinetic energy [J]"),
+        Check("P4 K = 1/2 v'Mv", worst["k"], 1e-10, "vs sum of 1/2 v_i' I_i v_i + rotors [J]"),
         Check("P5 C(q,x)y = C(q,y)x", worst["c5"], 1e-9, "[N m]"),
         Check("P6 Mdot - 2C skew", worst["skew"], 1e-6, "Mdot by central differences"),
         Check("P7 C(q,v)'v = dK/dq", worst["p7"], 1e-6, "dK/dq by central differences [N m]"),
