@@ -159,6 +159,21 @@ def test_zero_order_hold_holds_the_torque(biped, gait) -> None:
     assert err(fine) < err(r)  # a slower controller departs further from the continuous loop
 
 
+def test_zoh_period_check_predicts_the_sampled_stability_limit(biped, gait) -> None:
+    ctrl = PDGravity(1600.0, 80.0)
+    with pytest.raises(biped_pin.errors.StepSizeError) as info:
+        simulate(biped, gait, ctrl, control="zoh", control_period=4e-3, duration=1.0)
+    t_max = float(str(info.value).split("largest stable period is about ")[1].split(" s")[0])
+    assert 1e-3 < t_max < 4e-3
+    dt = 1e-4
+    below, above = int(0.9 * t_max / dt) * dt, (int(1.1 * t_max / dt) + 1) * dt
+    kw = dict(control="zoh", dt=dt, duration=1.0, kernel="pinocchio", check_step=False)
+    ok = simulate(biped, gait, ctrl, control_period=below, **kw)
+    assert np.abs(ok.error).max() < 0.1
+    with pytest.raises(biped_pin.errors.DivergenceError):
+        simulate(biped, gait, ctrl, control_period=above, **kw)
+
+
 def test_saturation_clips_and_counts(biped, gait) -> None:
     r = simulate(biped, gait, PDGravity(1600.0, 80.0), saturate=True, kernel="pinocchio")
     assert sum(r.info.saturation_counts) == 0

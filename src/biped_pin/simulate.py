@@ -23,7 +23,7 @@ from biped_pin.errors import ConfigError, DivergenceError, SimulationError
 from biped_pin.model import BipedModel
 from biped_pin.reference import as_reference
 from biped_pin.result import RunInfo, SimulationResult
-from biped_pin.stability import check_rk4_step
+from biped_pin.stability import check_rk4_step, check_zoh_period
 
 __all__ = ["INTEGRATORS", "KERNELS", "simulate"]
 
@@ -147,6 +147,8 @@ def simulate(
     v = _initial(v0, vd0, model.nq, "v0")
     if integrator == "rk4" and check_step:
         check_rk4_step(model, controller, bound, ref, dt, n_steps * dt, saturate=limit)
+    if control == "zoh" and check_step and hold > 1:
+        check_zoh_period(model, bound, ref, hold * dt, n_steps * dt)
     if kernel not in KERNELS:
         raise ConfigError(f"unknown kernel {kernel!r}; choose one of {list(KERNELS)}")
     bar = _Progress(progress, n_steps * dt)
