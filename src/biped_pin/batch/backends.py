@@ -1,0 +1,207 @@
+"""Where runs execute: in-process, a local process pool, or Dask's distributed scheduler.
+
+Every backend runs :func:`biped_pin.batch.worker.execute` on a :class:`RunTask` and hands back
+a :class:`RunOutcome`; the driver keeps at most ``capacity`` runs in flight (memory stays
+bounded whatever the sweep size). A worker process that dies raises :class:`WorkerLost` for
+the runs it held: the driver resubmits them (the pool is rebuilt) or, after
+``max_attempts``, records them as failed. On Dask the scheduler itself reschedules the runs
+of a dead worker; a run that kills ``distributed.scheduler.allowed-failures`` workers comes
+back as ``KilledWorker`` and is recorded as failed.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import signal
+from collections.abc import Iterable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from biped_pin.batch.worker import RunOutcome, RunTask, execute
+from biped_pin.errors import MissingDependencyError, SweepError
+
+__all__ = [
+    "BACKENDS",
+    "DaskBackend",
+    "PoolBackend",
+    "SerialBackend",
+    "WorkerLost",
+    "make_backend",
+]
+
+BACKENDS: tuple[str, ...] = ("serial", "process", "dask-local", "dask")
+
+
+class WorkerLost(Exception):  # noqa: N818 (an event, not a bug)
+    """The process running a task died before returning (killed, out of memory)."""
+
+
+class SerialBackend:
+    """Runs each task in this process when submitted."""
+
+    name = "serial"
+    capacity = 1
+
+    def submit(self, task: RunTask) -> Future[RunOutcome]:
+        fut: Future[RunOutcome] = Future()
+        fut.set_result(execute(task))
+        return fut
+
+    def wait(self, handles: Iterable[Any]) -> list[Any]:
+        return list(handles)
+
+    def outcome(self, handle: Any) -> RunOutcome:
+        return handle.result()
+
+    def close(self) -> None:
+        pass
+
+
+def _ignore_sigint() -> None:  # the driver handles Ctrl-C and stops the pool
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class PoolBackend:
+    """A local process pool (``spawn`` processes: Pinocchio is never forked)."""
+
+    name = "process"
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = workers or os.cpu_count() or 1
+        self.capacity = 2 * self.workers
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _executor(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_ignore_sigint,
+            )
+        return self._pool
+
+    def submit(self, task: RunTask) -> Future[RunOutcome]:
+        try:
+            return self._executor().submit(execute, task)
+        except BrokenProcessPool:
+            self._restart()
+            return self._executor().submit(execute, task)
+
+    def wait(self, handles: Iterable[Any]) -> list[Any]:
+        done, _ = wait(list(handles), return_when=FIRST_COMPLETED)
+        return list(done)
+
+    def outcome(self, handle: Any) -> RunOutcome:
+        try:
+            return handle.result()
+        except BrokenProcessPool as exc:
+            self._restart()
+            raise WorkerLost(f"a pool process died: {exc}") from exc
+
+    def _restart(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class DaskBackend:
+    """Dask distributed: a ``LocalCluster`` on 127.0.0.1, or an existing scheduler."""
+
+    def __init__(
+        self,
+        scheduler: str | None = None,
+        *,
+        workers: int | None = None,
+        timeout: float = 5.0,
+    ) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as exc:
+            raise MissingDependencyError("distributed", "batch") from exc
+        self.name = "dask" if scheduler else "dask-local"
+        self._cluster = None
+        if scheduler is None:
+            self._cluster = LocalCluster(
+                n_workers=workers or os.cpu_count() or 1,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+            address = self._cluster.scheduler_address
+        else:
+            address = scheduler
+        try:
+            self.client = Client(address, timeout=f"{timeout}s", set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            self.close()
+            raise SweepError(
+                f"cannot reach the Dask scheduler at {address!r} within {timeout:g} s ({exc}); "
+                "check the address (tcp://HOST:PORT) and that the scheduler is running"
+            ) from exc
+        n = len(self.client.scheduler_info().get("workers", {})) or (workers or 1)
+        self.capacity = 2 * n
+
+    def submit(self, task: RunTask) -> Any:
+        return self.client.submit(
+            execute, task, key=f"biped-run-{task.index}-{task.key}", pure=False, retries=0
+        )
+
+    def wait(self, handles: Iterable[Any]) -> list[Any]:
+        from distributed import wait as dwait
+
+        with self.client.as_current():
+            done, _ = dwait(list(handles), return_when="FIRST_COMPLETED")
+        return list(done)
+
+    def outcome(self, handle: Any) -> RunOutcome:
+        from distributed import KilledWorker
+
+        try:
+            return handle.result()
+        except KilledWorker as exc:
+            raise WorkerLost(f"KilledWorker: {exc}") from exc
+        finally:
+            handle.release()
+
+    def close(self) -> None:
+        client, cluster = self.__dict__.pop("client", None), self._cluster
+        self._cluster = None
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def make_backend(
+    backend: str | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    timeout: float = 5.0,
+) -> SerialBackend | PoolBackend | DaskBackend:
+    """The backend by name (``None``: dask if a scheduler is given, else a process pool)."""
+    if backend is None:
+        backend = "dask" if scheduler else ("serial" if workers == 1 else "process")
+    if backend not in BACKENDS:
+        raise SweepError(f"backend {backend!r} is unknown; choose one of {list(BACKENDS)}")
+    if workers is not None and (isinstance(workers, bool) or workers < 1):
+        raise SweepError(f"workers = {workers!r} must be an integer >= 1")
+    if backend == "serial":
+        return SerialBackend()
+    if backend == "process":
+        return PoolBackend(workers)
+    if backend == "dask" and not scheduler:
+        raise SweepError("backend 'dask' needs a scheduler address (--scheduler tcp://HOST:PORT)")
+    if backend == "dask-local" and scheduler:
+        raise SweepError("give either --dask-local or --scheduler, not both")
+    return DaskBackend(scheduler if backend == "dask" else None, workers=workers, timeout=timeout)

@@ -1,0 +1,242 @@
+"""The results table of a sweep: Parquet chunks written atomically, a journal, resume.
+
+Layout of a sweep folder::
+
+    DIR/sweep.json                  spec digest, name, run count, columns (written first)
+    DIR/table/part-000000.parquet   row chunks, each written atomically (tmp file + rename)
+    DIR/journal.jsonl               rows finished since the last chunk, one fsync'd JSON line
+                                    each (survives a killed process; folded into a chunk on
+                                    the next flush, resume or load)
+    DIR/trajectories/<key>.npz      decimated trajectories (if the spec asks for them)
+
+``pandas.read_parquet(DIR / "table")`` reads the chunks; :func:`load_sweep` also reads the
+journal, keeps the last row of each run key and sorts by ``run_index``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import time
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from biped_pin._files import atomic_write_bytes, atomic_write_text, ensure_output_dir
+from biped_pin.batch.worker import METRIC_KEYS, ROLE_METRICS
+from biped_pin.errors import MissingDependencyError, SweepError
+from biped_pin.joint_map import ROLES
+
+__all__ = ["FORMAT", "SweepTable", "infer_param_type", "load_sweep", "table_columns"]
+
+FORMAT = "biped_pin.sweep/1"
+_FIXED: tuple[tuple[str, str], ...] = (
+    ("run_index", "int"),
+    ("key", "str"),
+    ("case", "str"),
+    ("status", "str"),
+    ("error_type", "str"),
+    ("error", "str"),
+    ("wall_time", "float"),
+    ("config", "str"),
+)
+_METRIC_TYPES = {
+    "model_name": "str",
+    "kernel": "str",
+    "nq": "int",
+    "samples": "int",
+    "saturation_count": "int",
+    "lyapunov_nonincreasing": "bool",
+    "lyapunov_certified": "bool",
+}
+
+
+def _pa() -> Any:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet
+    except ImportError as exc:
+        raise MissingDependencyError("pyarrow", "batch") from exc
+    return pa
+
+
+def infer_param_type(values: Iterable[Any]) -> str:
+    """Column type of a parameter: bool, int, float, str, or json (lists and tables)."""
+    vals = list(values)
+    if all(isinstance(v, bool) for v in vals):
+        return "bool"
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+        return "int"
+    if all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals):
+        return "float"
+    if all(isinstance(v, str) for v in vals):
+        return "str"
+    return "json"
+
+
+def table_columns(param_types: Mapping[str, str]) -> list[tuple[str, str]]:
+    """Every column of the table with its type, in order: fixed, parameters, metrics."""
+    cols = list(_FIXED)
+    cols += list(param_types.items())
+    cols += [(k, _METRIC_TYPES.get(k, "float")) for k in METRIC_KEYS]
+    for m in ROLE_METRICS:
+        kind = "int" if m == "saturated_samples" else "float"
+        cols += [(f"{m}:{role}", kind) for role in ROLES]
+    return cols
+
+
+def _schema(columns: list[tuple[str, str]]) -> Any:
+    pa = _pa()
+    types = {
+        "int": pa.int64(),
+        "float": pa.float64(),
+        "str": pa.string(),
+        "json": pa.string(),
+        "bool": pa.bool_(),
+    }
+    return pa.schema([(name, types[kind]) for name, kind in columns])
+
+
+class SweepTable:
+    """Appends rows to a sweep folder: journal per row, an atomic Parquet chunk per batch."""
+
+    def __init__(
+        self,
+        out: str | Path,
+        meta: Mapping[str, Any],
+        *,
+        resume: bool = False,
+        chunk_rows: int = 64,
+        flush_seconds: float = 30.0,
+    ) -> None:
+        self.out = ensure_output_dir(out)
+        self.meta = dict(meta)
+        self.columns: list[tuple[str, str]] = [(c[0], c[1]) for c in meta["columns"]]
+        self.schema = _schema(self.columns)
+        self.chunk_rows, self.flush_seconds = chunk_rows, flush_seconds
+        self._buffer: list[dict[str, Any]] = []
+        self._last_flush = time.monotonic()
+        _check_target(self.out, self.meta, resume)
+        (self.out / "table").mkdir(exist_ok=True)
+        atomic_write_text(self.out / "sweep.json", json.dumps(self.meta, indent=1))
+        self._seq = 1 + max((int(p.stem.split("-")[1]) for p in self._chunks()), default=-1)
+        pending = _read_journal(self.out / "journal.jsonl")
+        if pending:
+            self._buffer = pending
+            self.flush()
+
+    def _chunks(self) -> list[Path]:
+        return sorted((self.out / "table").glob("part-*.parquet"))
+
+    def existing(self) -> list[dict[str, Any]]:
+        """Rows already in the folder (key, status, error_type of each)."""
+        return [
+            {k: row.get(k) for k in ("key", "status", "error_type")}
+            for row in _read_rows(self.out, ("key", "status", "error_type"))
+        ]
+
+    def add(self, row: Mapping[str, Any], trajectory: Mapping[str, Any] | None = None) -> None:
+        """Record one finished run (trajectory first, then the journal line)."""
+        if trajectory is not None:
+            import numpy as np
+
+            buf = io.BytesIO()
+            np.savez_compressed(buf, **trajectory)
+            folder = self.out / "trajectories"
+            folder.mkdir(exist_ok=True)
+            atomic_write_bytes(folder / f"{row['key']}.npz", buf.getvalue())
+        clean = {name: row.get(name) for name, _ in self.columns}
+        with open(self.out / "journal.jsonl", "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(clean) + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        self._buffer.append(clean)
+        due = time.monotonic() - self._last_flush > self.flush_seconds
+        if len(self._buffer) >= self.chunk_rows or due:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the buffered rows as one Parquet chunk, then empty the journal."""
+        self._last_flush = time.monotonic()
+        if not self._buffer:
+            return
+        pa = _pa()
+        table = pa.Table.from_pylist(self._buffer, schema=self.schema)
+        sink = pa.BufferOutputStream()
+        pa.parquet.write_table(table, sink)
+        name = f"part-{self._seq:06d}.parquet"
+        atomic_write_bytes(self.out / "table" / name, sink.getvalue().to_pybytes())
+        self._seq += 1
+        self._buffer = []
+        atomic_write_text(self.out / "journal.jsonl", "")
+
+    def close(self) -> None:
+        self.flush()
+
+
+def _check_target(out: Path, meta: Mapping[str, Any], resume: bool) -> None:
+    path = out / "sweep.json"
+    if not path.is_file():
+        return
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise SweepError(f"{str(path)!r} is unreadable ({exc}); choose another --out") from exc
+    if not resume:
+        raise SweepError(
+            f"output folder {str(out)!r} already holds sweep {old.get('name')!r}; "
+            "pass --resume (resume=True) to continue it, or choose another --out"
+        )
+    if old.get("format") != FORMAT or old.get("spec_digest") != meta["spec_digest"]:
+        differs = [k for k in meta.get("spec", {}) if old.get("spec", {}).get(k) != meta["spec"][k]]
+        raise SweepError(
+            f"cannot resume: {str(out)!r} holds sweep {old.get('name')!r} with spec digest "
+            f"{old.get('spec_digest')!r}, this spec has digest {meta['spec_digest']!r} "
+            f"(differs in: {', '.join(differs) or 'format'}); use the original spec or "
+            "another --out"
+        )
+
+
+def _read_journal(path: Path) -> list[dict[str, Any]]:
+    if not path.is_file():
+        return []
+    rows = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:  # a line torn by a killed process: that run re-runs
+            continue
+    return rows
+
+
+def _read_rows(out: Path, columns: tuple[str, ...] | None = None) -> list[dict[str, Any]]:
+    pa = _pa()
+    rows: list[dict[str, Any]] = []
+    names = None if columns is None else list(columns)
+    for chunk in sorted((out / "table").glob("part-*.parquet")):
+        rows += pa.parquet.read_table(chunk, columns=names).to_pylist()
+    rows += _read_journal(out / "journal.jsonl")
+    return rows
+
+
+def load_sweep(out: str | Path) -> Any:
+    """The table of a sweep folder as a pandas DataFrame: one row per run, by ``run_index``."""
+    out = Path(out)
+    meta_path = out / "sweep.json"
+    if not meta_path.is_file():
+        raise SweepError(f"{str(out)!r} holds no sweep (no sweep.json); run biped-pin sweep first")
+    meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    schema = _schema([(c[0], c[1]) for c in meta["columns"]])
+    latest: dict[str, dict[str, Any]] = {}
+    for row in _read_rows(out):
+        latest[row["key"]] = row
+    pa = _pa()
+    try:
+        import pandas as pd
+    except ImportError as exc:
+        raise MissingDependencyError("pandas", "batch") from exc
+    rows = sorted(latest.values(), key=lambda r: r["run_index"])
+    table = pa.Table.from_pylist(rows, schema=schema)
+    nullable = {pa.int64(): pd.Int64Dtype(), pa.bool_(): pd.BooleanDtype()}
+    return table.to_pandas(types_mapper=nullable.get).reset_index(drop=True)
