@@ -1,0 +1,210 @@
+"""Record a run as a meshcat ``Animation`` and export it as one standalone HTML file.
+
+The animation samples the run at a chosen frame rate, t_k = k / fps, plus a last frame at the
+end of the run, so the clip's duration equals the simulated time exactly. The HTML file holds
+meshcat's viewer script and the scene; it plays from ``file://`` with no server and no
+network, with meshcat's play / pause / reset buttons and time scrubber (Open Controls ->
+Animations).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from biped_pin._files import atomic_write_text
+from biped_pin.errors import ConfigError, ResultsFileError, VisualizationError
+from biped_pin.model import BipedModel
+from biped_pin.result import SimulationResult
+from biped_pin.viz._deps import require
+from biped_pin.viz.scene import BipedScene, SceneStyle
+
+__all__ = [
+    "AnimationInfo",
+    "AnimationOptions",
+    "build_scene_html",
+    "check_model",
+    "check_writable",
+    "export_animation_html",
+    "frame_times",
+    "record_animation",
+    "sample",
+]
+
+
+@dataclass(frozen=True)
+class AnimationOptions:
+    """How a run is recorded: ``fps`` [1/s], ghost of q_des, foot traces, autoplay."""
+
+    fps: float = 30.0
+    ghost: bool = True
+    traces: bool = True
+    play: bool = True
+    repetitions: int = 1
+    style: SceneStyle = field(default_factory=SceneStyle)
+
+    def __post_init__(self) -> None:
+        fps = self.fps
+        if isinstance(fps, bool) or not isinstance(fps, int | float) or not math.isfinite(fps):
+            raise ConfigError(f"fps = {fps!r} must be a finite number [1/s]")
+        if not 1.0 <= float(fps) <= 240.0:
+            raise ConfigError(f"fps = {fps!r} must lie in [1, 240] frames per second")
+        if type(self.repetitions) is not int or self.repetitions < 1:
+            raise ConfigError(f"repetitions = {self.repetitions!r} must be an integer >= 1")
+
+
+@dataclass(frozen=True)
+class AnimationInfo:
+    """What was recorded: ``duration`` [s] (== the run's), frames, ``fps`` [1/s], meshes."""
+
+    duration: float
+    n_frames: int
+    fps: float
+    n_meshes: int
+    n_ghost_meshes: int
+    n_traces: int
+
+
+def check_model(result: SimulationResult, model: BipedModel) -> None:
+    """Raise :class:`ResultsFileError` unless ``result`` was made with ``model``."""
+    if result.info.model_fingerprint != model.fingerprint:
+        raise ResultsFileError(
+            f"the result comes from model {result.info.model_name!r} (fingerprint "
+            f"{result.info.model_fingerprint}), not from the given model {model.name!r} "
+            f"(fingerprint {model.fingerprint}); load the model the result was made with"
+        )
+    if result.q.shape[1:] != (model.nq,):
+        raise ResultsFileError(
+            f"the result has {result.q.shape[1:]} joints, model {model.name!r} has {model.nq}"
+        )
+
+
+def check_writable(out_path: str | Path) -> Path:
+    """Fail early (VisualizationError) if ``out_path`` cannot be written as a file."""
+    path = Path(out_path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise VisualizationError(f"cannot write {str(path)!r}: it is a folder; name a file")
+    if not folder.is_dir():
+        raise VisualizationError(
+            f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist; create it first"
+        )
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise VisualizationError(f"cannot write {str(path)!r}: permission denied")
+    return path
+
+
+def write_text(out_path: str | Path, text: str) -> Path:
+    """Atomic write (a reader never sees half a file), errors as VisualizationError."""
+    path = check_writable(out_path)
+    try:
+        return atomic_write_text(path, text)
+    except (ConfigError, OSError) as exc:
+        raise VisualizationError(f"cannot write {str(path)!r}: {exc}") from exc
+
+
+def frame_times(duration: float, fps: float) -> np.ndarray:
+    """Frame times [s] from 0: k / fps for k / fps < duration, then ``duration`` itself."""
+    n = math.floor(duration * fps * (1 + 1e-12))
+    t = np.arange(n + 1) / fps
+    if duration - t[-1] > 1e-9 / fps:
+        t = np.append(t, duration)
+    else:
+        t[-1] = duration
+    return t
+
+
+def sample(result: SimulationResult, times: np.ndarray, key: str = "q") -> np.ndarray:
+    """``result.<key>`` linearly interpolated at ``times`` [s] from the run's start: (K, nq)."""
+    x = getattr(result, key)
+    tt = result.t[0] + np.asarray(times, dtype=float)
+    return np.stack([np.interp(tt, result.t, x[:, j]) for j in range(x.shape[1])], axis=1)
+
+
+def _tracks(paths: list[Any], frames: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> Any:
+    anim_mod = require("meshcat.animation")
+    frames_list = [float(f) for f in frames]
+    clips = {}
+    for g, path in enumerate(paths):
+        tracks = {
+            "position": anim_mod.AnimationTrack(
+                "position", "vector3", list(frames_list), pos[:, g].tolist()
+            ),
+            "quaternion": anim_mod.AnimationTrack(
+                "quaternion", "quaternion", list(frames_list), quat[:, g].tolist()
+            ),
+        }
+        clips[path] = tracks
+    return clips
+
+
+def record_animation(
+    scene: BipedScene, result: SimulationResult, options: AnimationOptions
+) -> tuple[Any, AnimationInfo]:
+    """A meshcat ``Animation`` of ``result`` on ``scene`` (robot q, ghost q_des) and its info."""
+    anim_mod = require("meshcat.animation")
+    if len(result.t) == 0:
+        raise ResultsFileError("the result holds no samples: nothing to animate")
+    fps = float(options.fps)
+    times = frame_times(result.duration, fps)
+    q = sample(result, times, "q")
+    q_des = sample(result, times, "q_des")
+    frames = times * fps
+    anim = anim_mod.Animation(default_framerate=fps)
+    groups = [(scene.node_paths(ghost=False), q)]
+    if scene.ghost is not None:
+        groups.append((scene.node_paths(ghost=True), q_des))
+    for paths, qs in groups:
+        pos, quat = scene.placements(qs)
+        for path, tracks in _tracks(paths, frames, pos, quat).items():
+            anim.clips[path] = anim_mod.AnimationClip(tracks=tracks, fps=fps)
+    n_traces = scene.add_traces(q) if options.traces else 0
+    scene.display(q[0], q_des[0])
+    info = AnimationInfo(
+        duration=float(times[-1]),
+        n_frames=len(times),
+        fps=fps,
+        n_meshes=scene.n_meshes,
+        n_ghost_meshes=scene.n_meshes if scene.ghost is not None else 0,
+        n_traces=n_traces,
+    )
+    return anim, info
+
+
+def build_scene_html(
+    result: SimulationResult, model: BipedModel, options: AnimationOptions | None = None
+) -> tuple[str, AnimationInfo]:
+    """Standalone HTML (no server, no network) of the recorded run, and what it holds."""
+    from biped_pin.viz._offline import offline_visualizer
+
+    options = options or AnimationOptions()
+    check_model(result, model)
+    vis = offline_visualizer(title=f"biped_pin: {model.name}, {result.duration:.3f} s")
+    scene = BipedScene(vis, model, ghost=options.ghost, style=options.style)
+    anim, info = record_animation(scene, result, options)
+    vis.set_animation(anim, play=options.play, repetitions=options.repetitions)
+    return str(vis.static_html()), info
+
+
+def export_animation_html(
+    result: SimulationResult,
+    model: BipedModel,
+    out_path: str | Path,
+    *,
+    fps: float = 30,
+    ghost: bool = True,
+    traces: bool = True,
+) -> Path:
+    """Write the standalone animation HTML of ``result`` to ``out_path`` atomically.
+
+    ``fps`` [1/s]: frame rate of the recording; the clip lasts the simulated time. Raises
+    ResultsFileError (result of another model), VisualizationError (path not writable).
+    """
+    check_writable(out_path)
+    page, _ = build_scene_html(result, model, AnimationOptions(fps=fps, ghost=ghost, traces=traces))
+    return write_text(out_path, page)
