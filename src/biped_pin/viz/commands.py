@@ -1,0 +1,82 @@
+"""``biped-pin animate`` and ``biped-pin report``: visualise saved results.
+
+``biped-pin animate RESULTS.npz -o FILE.html`` writes the standalone animation;
+``biped-pin report RESULTS_DIR -o FILE.html`` the self-contained run report. Both reload the
+model the result was made with and check its fingerprint. Heavy modules are imported inside
+the handlers only; errors are :class:`~biped_pin.errors.BipedError` (one line, exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+__all__ = ["register"]
+
+
+def _fps(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of frames per second") from exc
+    if not 1.0 <= value <= 240.0:
+        raise argparse.ArgumentTypeError(f"--fps {text}: give 1..240 frames per second")
+    return value
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from biped_pin.viz.animation import check_writable, export_animation_html
+    from biped_pin.viz.results import find_results_file, load_result_with_model
+
+    check_writable(args.output)
+    result, model = load_result_with_model(find_results_file(args.results))
+    path = export_animation_html(
+        result, model, args.output, fps=args.fps, ghost=not args.no_ghost, traces=not args.no_traces
+    )
+    print(f"wrote {path} ({result.duration:.3f} s at {args.fps:g} frames/s)")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from biped_pin.viz.animation import check_writable
+    from biped_pin.viz.report import cycle_from_run_folder, write_report
+    from biped_pin.viz.results import find_results_file, load_result_with_model
+
+    check_writable(args.output)
+    source = find_results_file(args.results)
+    result, model = load_result_with_model(source)
+    cycle = cycle_from_run_folder(source.parent, result)
+    path = write_report(
+        result,
+        args.output,
+        animation=not args.no_animation,
+        fps=args.fps,
+        model=model,
+        cycle=cycle,
+        figures_dir=args.figures_dir,
+    )
+    print(f"wrote {path}")
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``animate`` and ``report`` subcommands to ``biped-pin``'s subparsers."""
+    anim = subparsers.add_parser(
+        "animate", help="standalone HTML animation of a results file (no server needed)"
+    )
+    anim.add_argument("results", help="results file (results.npz) or a run folder")
+    anim.add_argument("-o", "--output", required=True, help="HTML file to write")
+    anim.add_argument("--fps", type=_fps, default=30.0, help="frames per second (default 30)")
+    anim.add_argument("--no-ghost", action="store_true", help="hide the desired-pose ghost")
+    anim.add_argument("--no-traces", action="store_true", help="hide the foot traces")
+    anim.set_defaults(func=_cmd_animate)
+
+    rep = subparsers.add_parser(
+        "report", help="self-contained HTML run report (animation, Fig. 7, Fig. 8, summary)"
+    )
+    rep.add_argument("results", help="run folder (with results.npz) or a results file")
+    rep.add_argument("-o", "--output", required=True, help="HTML file to write")
+    rep.add_argument("--fps", type=_fps, default=30.0, help="animation frames per second")
+    rep.add_argument("--no-animation", action="store_true", help="leave the animation out")
+    rep.add_argument("--figures-dir", help="also write Fig. 8 (PNG, SVG) to this folder")
+    rep.set_defaults(func=_cmd_report)

@@ -1,0 +1,196 @@
+"""Fig. 8, the movement sequence: both legs in the sagittal plane over one gait cycle.
+
+Drawn from forward kinematics (:func:`biped_pin.dynamics.forward_kinematics`) with
+matplotlib (no display needed): the horizontal axis is the base y axis (forward) [m], the
+vertical one the base z axis (up) [m]. :func:`plot_sequence` is the stroboscopic view, each
+pose shifted forward by ``spacing`` [m] (0 overlays them); :func:`plot_frame_strip` puts each
+pose in its own panel.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from biped_pin._files import atomic_write_bytes, ensure_output_dir
+from biped_pin.errors import ConfigError
+from biped_pin.model import BipedModel
+from biped_pin.result import SimulationResult
+from biped_pin.viz._deps import require
+from biped_pin.viz.animation import check_model, sample
+from biped_pin.viz.scene import LEG_COLOURS
+
+__all__ = ["cycle_window", "leg_points", "plot_frame_strip", "plot_sequence", "save_sequence"]
+
+_CHAIN = ("hip", "knee", "ankle", "toe")
+
+
+def cycle_window(result: SimulationResult, cycle: Any = None) -> tuple[float, float]:
+    """Start and end [s] of the cycle to draw.
+
+    ``cycle``: a ``(start, end)`` pair [s]; or an object with ``cycle_start`` and ``period``
+    [s] (a :class:`~biped_pin.gait.GaitReference`: its first cycle); or ``None``: the
+    ``gait`` entry of ``result.info.extra`` if there is one, else the whole run.
+    """
+    t0, t1 = float(result.t[0]), float(result.t[-1])
+    if cycle is None:
+        cycle = result.info.extra.get("gait") if isinstance(result.info.extra, dict) else None
+    if isinstance(cycle, dict):
+        cycle = (cycle["cycle_start"], cycle["cycle_start"] + cycle["period"]) if cycle else None
+    elif cycle is not None and hasattr(cycle, "cycle_start") and hasattr(cycle, "period"):
+        cycle = (cycle.cycle_start, cycle.cycle_start + cycle.period)
+    if cycle is None:
+        return t0, t1
+    a, b = (float(c) for c in cycle)
+    if not (t0 - 1e-9 <= a < b <= t1 + 1e-9):
+        raise ConfigError(
+            f"cycle [{a:.3f}, {b:.3f}] s is not inside the run [{t0:.3f}, {t1:.3f}] s"
+        )
+    return a, b
+
+
+def leg_points(model: BipedModel, q: np.ndarray) -> dict[str, np.ndarray]:
+    """Per side, the (y, z) [m] of hip, knee, ankle, toe (those present) at pose q [rad]."""
+    from biped_pin.dynamics import forward_kinematics
+
+    out = {}
+    for side, pts in forward_kinematics(model, q).items():
+        out[side] = np.array([pts[k][1:] for k in _CHAIN if k in pts])
+    return out
+
+
+def _poses(
+    result: SimulationResult, model: BipedModel, cycle: Any, n: int, key: str
+) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+    check_model(result, model)
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 200:
+        raise ConfigError(f"number of poses {n!r} must be an integer in 1..200")
+    a, b = cycle_window(result, cycle)
+    times = np.linspace(a, b, n)
+    return times, sample(result, times - float(result.t[0]), key), (a, b)
+
+
+def _draw_pose(ax: Any, pts: dict[str, np.ndarray], dy: float, alpha: float) -> None:
+    for side in ("left", "right"):
+        if side not in pts:
+            continue
+        p = pts[side]
+        colour = LEG_COLOURS[side]
+        ax.plot(
+            p[:, 0] + dy,
+            p[:, 1],
+            "-",
+            color=colour,
+            lw=2.2,
+            alpha=alpha,
+            solid_capstyle="round",
+            zorder=3 if side == "right" else 2,
+        )
+        ax.plot(
+            p[:-1, 0] + dy,
+            p[:-1, 1],
+            "o",
+            color=colour,
+            ms=3.5,
+            alpha=alpha,
+            zorder=4 if side == "right" else 2,
+        )
+
+
+def _legend(ax: Any) -> None:
+    for side in ("right", "left"):
+        ax.plot([], [], "-", color=LEG_COLOURS[side], lw=2.2, label=f"{side} leg")
+    ax.legend(loc="upper right", fontsize=8, frameon=False)
+
+
+def plot_sequence(
+    result: SimulationResult,
+    model: BipedModel,
+    *,
+    cycle: Any = None,
+    n_poses: int = 11,
+    spacing: float | None = None,
+    desired: bool = False,
+    title: str | None = None,
+) -> Any:
+    """Fig. 8: ``n_poses`` poses over one cycle (see :func:`cycle_window`), both legs.
+
+    ``spacing`` [m]: forward shift between successive poses (default: 0.3 leg lengths; 0
+    overlays them, later poses darker). ``desired``: draw q_des instead of q.
+    Returns a matplotlib Figure.
+    """
+    figure = require("matplotlib.figure", package="matplotlib")
+    times, qs, (a, b) = _poses(result, model, cycle, n_poses, "q_des" if desired else "q")
+    rest = np.concatenate(list(leg_points(model, model.q_rest).values()))
+    leg = float(np.ptp(rest[:, 1])) or 1.0
+    dy = 0.3 * leg if spacing is None else float(spacing)
+    poses = [leg_points(model, q) for q in qs]
+    ys = np.concatenate([p[:, 0] + k * dy for k, pp in enumerate(poses) for p in pp.values()])
+    zs = np.concatenate([p[:, 1] for pp in poses for p in pp.values()])
+    aspect = float(np.ptp(ys)) / max(float(np.ptp(zs)), 1e-6)
+    fig = figure.Figure(figsize=(min(18.0, max(4.5, 1.4 + 3.0 * aspect)), 4.0), layout="tight")
+    ax = fig.add_subplot(1, 1, 1)
+    for k, pts in enumerate(poses):
+        alpha = 1.0 if dy > 0 else 0.25 + 0.75 * k / max(n_poses - 1, 1)
+        _draw_pose(ax, pts, k * dy, alpha)
+        if dy > 0:
+            ax.annotate(f"{times[k] - a:.2f}", (k * dy, 0.04 * leg), ha="center", fontsize=7)
+    ax.set_aspect("equal")
+    ax.set_xlabel("forward y [m]" + (f" (+{dy:.2f} m per pose)" if dy > 0 else ""))
+    ax.set_ylabel("height z [m]")
+    what = "desired" if desired else "simulated"
+    ax.set_title(title or f"Movement sequence ({what}), t = {a:.2f} .. {b:.2f} s")
+    _legend(ax)
+    return fig
+
+
+def plot_frame_strip(
+    result: SimulationResult,
+    model: BipedModel,
+    *,
+    cycle: Any = None,
+    n_frames: int = 8,
+    desired: bool = False,
+) -> Any:
+    """Fig. 8 as a strip: one panel per pose over one cycle, with time and cycle percent."""
+    figure = require("matplotlib.figure", package="matplotlib")
+    times, qs, (a, b) = _poses(result, model, cycle, n_frames, "q_des" if desired else "q")
+    poses = [leg_points(model, q) for q in qs]
+    pts = np.concatenate([p for pp in poses for p in pp.values()])
+    ratio = float(np.ptp(pts[:, 1])) / max(float(np.ptp(pts[:, 0])), 1e-6)
+    height = 1.1 + 1.5 * min(max(ratio, 0.3), 3.0)
+    fig = figure.Figure(figsize=(1.5 * n_frames + 0.4, height), layout="constrained")
+    axes = fig.subplots(1, n_frames, sharex=True, sharey=True, squeeze=False)[0]
+    for k, (ax, pose) in enumerate(zip(axes, poses, strict=True)):
+        _draw_pose(ax, pose, 0.0, 1.0)
+        pct = 100.0 * (times[k] - a) / (b - a) if b > a else 0.0
+        ax.set_title(f"t = {times[k]:.2f} s\n{pct:.0f} %", fontsize=8)
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=7)
+    axes[0].set_ylabel("z [m]")
+    fig.supxlabel("forward y [m]", fontsize=8)
+    return fig
+
+
+def save_sequence(
+    fig: Any,
+    out_dir: str | Path,
+    stem: str = "fig8_sequence",
+    *,
+    formats: Sequence[str] = ("png", "svg"),
+) -> list[Path]:
+    """Save ``fig`` as ``out_dir/stem.png`` and ``.svg`` (atomically); return the paths."""
+    folder = ensure_output_dir(out_dir)
+    paths = []
+    for fmt in formats:
+        if fmt not in ("png", "svg", "pdf"):
+            raise ConfigError(f"figure format {fmt!r} unknown; use png, svg or pdf")
+        buf = io.BytesIO()
+        meta = {"Date": None} if fmt == "svg" else {}
+        fig.savefig(buf, format=fmt, dpi=150, metadata=meta)
+        paths.append(atomic_write_bytes(folder / f"{stem}.{fmt}", buf.getvalue()))
+    return paths
