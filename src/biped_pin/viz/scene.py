@@ -48,7 +48,7 @@ class SceneStyle:
     ghost_rgba: tuple[float, float, float, float] = (0.55, 0.57, 0.62, 0.35)
     background_top: tuple[float, float, float] = (0.98, 0.98, 0.98)
     background_bottom: tuple[float, float, float] = (0.80, 0.82, 0.85)
-    camera_offset: tuple[float, float, float] = (1.5, 0.9, 0.45)
+    camera_offset: tuple[float, float, float] = (1.15, 0.75, 0.35)
     camera_target: tuple[float, float, float] | None = None
     show_axes: bool = False
     show_grid: bool = True
