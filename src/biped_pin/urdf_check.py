@@ -12,6 +12,7 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from xml.parsers.expat import ExpatError
 
 import numpy as np
 
@@ -42,7 +43,13 @@ def read_description(path: str | Path, *, subargs: dict[str, str] | None = None)
             ".urdf or .xacro file"
         )
     if path.suffix == ".urdf":
-        return path.read_text(encoding="utf-8")
+        try:
+            return path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise UrdfError(
+                f"robot description {str(path)!r} is not UTF-8 text ({exc.reason} at byte "
+                f"{exc.start}); save it as UTF-8 XML"
+            ) from exc
     if path.suffix != ".xacro":
         raise UrdfError(
             f"robot description {str(path)!r} has suffix {path.suffix!r}; "
@@ -54,9 +61,18 @@ def read_description(path: str | Path, *, subargs: dict[str, str] | None = None)
     try:
         doc = XacroDoc.from_file(str(path), subargs=dict(subargs or {}), resolve_packages=False)
         return doc.to_urdf_string()
-    except (xacro.XacroException, ET.ParseError, OSError, KeyError, TypeError) as exc:
+    except (
+        xacro.XacroException,
+        ET.ParseError,
+        ExpatError,
+        UnicodeDecodeError,
+        OSError,
+        KeyError,
+        TypeError,
+    ) as exc:
+        reason = " ".join(str(exc).split())  # xacro's messages span several lines
         raise UrdfError(
-            f"xacro expansion of {str(path)!r} failed: {exc}; fix the macro or "
+            f"xacro expansion of {str(path)!r} failed: {reason}; fix the macro or "
             "its arguments (run 'xacro' on the file to see the full trace)"
         ) from exc
 
@@ -93,7 +109,9 @@ def _check_inertial(link: str, el: ET.Element, lenient_inertials: bool) -> LinkI
     try:
         vals = [float(ine.get(k, "0")) for k in keys]
     except ValueError as exc:
-        raise InertiaError(f"inertia of link {link!r} must hold numbers: {ine.attrib}") from exc
+        raise InertiaError(
+            f"inertia of link {link!r} must hold numbers: {ine.attrib}; give ixx..izz in kg m^2"
+        ) from exc
     if not all(math.isfinite(v) for v in vals):
         named = dict(zip(keys, vals, strict=True))
         raise InertiaError(f"inertia of link {link!r} is not finite: {named}; give numbers")
@@ -157,8 +175,14 @@ def check_urdf(
         )
     if not links:
         raise UrdfError(f"{source}: the robot has no <link>")
+    _check_names(root, source)
     for joint_el in root.iter("joint"):
         name = joint_el.get("name", "?")
+        limit = joint_el.find("limit")
+        if limit is not None:
+            for key in ("lower", "upper", "effort", "velocity"):
+                if key in limit.attrib:
+                    _floats(limit.get(key), 1, f"limit {key} of joint {name!r}")
         origin = joint_el.find("origin")
         if origin is not None:
             _floats(origin.get("xyz", "0 0 0"), 3, f"origin xyz of joint {name!r}")
@@ -169,3 +193,36 @@ def check_urdf(
             if math.hypot(*xyz) == 0.0:
                 raise UrdfError(f"joint {name!r} has a zero axis; give a unit vector")
     return links
+
+
+def _check_names(root: ET.Element, source: str) -> None:
+    """Unique link and joint names; every joint's parent and child is a link of the robot.
+
+    urdfdom reports these only on stderr; checked here, the error names the element.
+    """
+    links = [el.get("name") for el in root.findall("link")]  # not <transmission>/<gazebo> ones
+    seen: set[str | None] = set()
+    for name in links:
+        if name in seen:
+            raise UrdfError(
+                f"{source}: link {name!r} is defined twice; give each link a unique name"
+            )
+        seen.add(name)
+    joints: set[str] = set()
+    for joint_el in root.findall("joint"):
+        name = joint_el.get("name")
+        if not name:
+            raise UrdfError(f"{source}: a <joint> has no name attribute")
+        if name in joints:
+            raise UrdfError(
+                f"{source}: joint {name!r} is defined twice; give each joint a unique name"
+            )
+        joints.add(name)
+        for end in ("parent", "child"):
+            el = joint_el.find(end)
+            link = None if el is None else el.get("link")
+            if link not in seen:
+                raise UrdfError(
+                    f"{source}: joint {name!r} has {end} link {link!r}, which is not a <link> "
+                    "of the robot; add the link or fix the name"
+                )
