@@ -237,10 +237,24 @@ def _section(cls: type, data: Any, where: str) -> Any:
             raise ConfigError(f"{where} {key} = {value!r} must be {names_}")
         if isinstance(value, float) and not math.isfinite(value):
             raise ConfigError(f"{where} {key} = {value!r} must be finite")
+        if isinstance(value, int) and float in allowed and not _finite(value):
+            digits = len(str(abs(value)))
+            raise ConfigError(
+                f"{where} {key} is an integer of {digits} digits, too large for a float; "
+                "give a finite number"
+            )
         if isinstance(value, list):
             value = tuple(value)
         values[key] = value
     return replace(cls(), **values)
+
+
+def _finite(x: float) -> bool:
+    """True for a finite number (an int too large for a float is not)."""
+    try:
+        return math.isfinite(x)
+    except OverflowError:
+        return False
 
 
 def _plain(value: Any) -> Any:
@@ -257,7 +271,7 @@ def _choice(name: str, value: str, valid: tuple[str, ...]) -> None:
 
 
 def _positive(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value > 0):
+    if not (_finite(value) and value > 0):
         raise ConfigError(f"{name} = {value!r} must be finite and > 0")
 
 
@@ -276,7 +290,7 @@ def _check_gain(name: str, gain: Any) -> None:
 
     walk(gain)
     for x in flat:
-        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+        if isinstance(x, bool) or not isinstance(x, int | float) or not _finite(x):
             raise ConfigError(f"{name} holds {x!r}; gains must be finite numbers")
     if not isinstance(gain, Mapping | list | tuple) and gain <= 0:
         raise ConfigError(f"{name} = {gain!r} must be > 0 (positive definite)")
@@ -291,6 +305,9 @@ def load_config(path: str | Path | None) -> RunConfig:
         raise ConfigError(f"config file {str(path)!r} does not exist")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {str(path)!r} is not valid TOML: {exc}") from exc
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(
+            f"config file {str(path)!r} is not valid TOML: {exc}; fix the syntax "
+            "(see docs/configuration.md)"
+        ) from exc
     return RunConfig.from_dict(data, source=str(path))
