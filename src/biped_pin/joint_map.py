@@ -210,6 +210,9 @@ def load_joint_map(path: str | Path | Mapping[str, Any] | JointMap) -> JointMap:
         )
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise JointMapError(f"joint map {str(path)!r} is not valid TOML: {exc}") from exc
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise JointMapError(
+            f"joint map {str(path)!r} is not valid TOML: {exc}; fix the syntax "
+            "(format: the biped_pin.joint_map docstring)"
+        ) from exc
     return JointMap.from_dict(data, source=str(path))
