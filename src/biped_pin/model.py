@@ -219,12 +219,23 @@ def _armature_vector(
                 f"roles present: {list(roles)}"
             )
         for role, a in value.items():
-            arm[roles[role].index] = float(a)
+            arm[roles[role].index] = _armature_value(a, value)
     else:
-        arm[:] = float(value)
+        arm[:] = _armature_value(value, value)
     if not np.all(np.isfinite(arm)) or np.any(arm < 0):
         raise JointMapError(f"armature {value!r} must be finite and >= 0 [kg m^2]")
     return arm
+
+
+def _armature_value(a: Any, given: Any) -> float:
+    if isinstance(a, bool) or not isinstance(a, int | float | np.floating | np.integer):
+        raise JointMapError(
+            f"armature {given!r} holds {a!r}; give a number >= 0 [kg m^2] or a table by role"
+        )
+    try:
+        return float(a)
+    except OverflowError as exc:
+        raise JointMapError(f"armature {a!r} is too large; give a finite number [kg m^2]") from exc
 
 
 def _resolve_joint_map(urdf: Path | None, joint_map: Any) -> tuple[JointMap, Path]:
