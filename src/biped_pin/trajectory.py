@@ -51,10 +51,29 @@ _HERMITE = (
 )
 
 
-def _readonly(a: ArrayLike) -> FloatArray:
-    out = np.array(a, dtype=float, copy=True)
+def _floats(name: str, a: Any) -> FloatArray:
+    """``a`` as a float array, or TrajectoryError naming it (text, ragged lists, complex)."""
+    try:
+        return np.array(a, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise TrajectoryError(
+            f"{name} = {a!r} is not an array of real numbers ({exc}); give numbers"
+        ) from exc
+
+
+def _readonly(a: ArrayLike, name: str = "value") -> FloatArray:
+    out = _floats(name, a).copy()
     out.flags.writeable = False
     return out
+
+
+def _overflow(times: FloatArray, exc: Exception) -> TrajectoryError:
+    gaps = np.diff(times)
+    return TrajectoryError(
+        f"knot times from {float(times[0])!r} to {float(times[-1])!r} s with gaps down to "
+        f"{float(gaps.min())!r} s overflow the quintic coefficients ({exc}); rescale time to "
+        "moderate values, without gaps many orders of magnitude apart"
+    )
 
 
 def _finite(name: str, a: FloatArray) -> None:
@@ -142,11 +161,15 @@ class _Evaluator:
         Returns ``derivatives + 1`` arrays of shape ``np.shape(t) + (n,)``: position,
         velocity [unit/s], acceleration [unit/s^2], jerk [unit/s^3], ...
         """
-        if not 0 <= derivatives <= 5:
+        if (
+            isinstance(derivatives, bool)
+            or not isinstance(derivatives, int | np.integer)
+            or not 0 <= derivatives <= 5
+        ):
             raise TrajectoryError(f"derivatives={derivatives!r}; use 0..5")
         if isinstance(t, float | int) and not isinstance(t, bool):
             return self._scalar(float(t), derivatives)
-        ta = np.asarray(t, dtype=float)
+        ta = _floats("evaluation time t", t)
         tw, held = self._map_time(ta.ravel())
         i = np.clip(np.searchsorted(self.breaks, tw, side="right") - 1, 0, len(self._blist) - 2)
         tau = (tw - self.breaks[i])[:, None]
@@ -203,7 +226,7 @@ class PiecewiseQuintic(_Evaluator):
     t0: float = field(init=False)
 
     def __post_init__(self) -> None:
-        b, c = _readonly(self.breaks), _readonly(self.coeffs)
+        b, c = _readonly(self.breaks, "breaks"), _readonly(self.coeffs, "coeffs")
         if b.ndim != 1 or b.size < 2 or c.ndim != 3 or c.shape[:2] != (b.size - 1, 6):
             raise TrajectoryError(
                 f"breaks {b.shape} / coeffs {c.shape}: need (M+1,) and (M, 6, n), M >= 1"
@@ -252,17 +275,24 @@ class QuinticSegment(_Evaluator):
     extrapolate: Extrapolate = "hold"
 
     def __post_init__(self) -> None:
-        t0, t1 = float(self.t0), float(self.t1)
+        ts = [_floats(k, getattr(self, k)) for k in ("t0", "t1")]
+        if any(x.size != 1 for x in ts):
+            raise TrajectoryError(f"segment times t0={self.t0!r}, t1={self.t1!r}: give numbers [s]")
+        t0, t1 = (float(x.reshape(-1)[0]) for x in ts)
         if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
             raise TrajectoryError(f"segment times t0={t0!r}, t1={t1!r} [s]: need finite t1 > t0")
         names = ("p0", "v0", "a0", "p1", "v1", "a1")
-        vals = [np.atleast_1d(np.array(getattr(self, k), dtype=float)) for k in names]
+        vals = [np.atleast_1d(_floats(k, getattr(self, k))) for k in names]
         for k, v in zip(names, vals, strict=True):
             if v.ndim != 1 or v.shape != vals[0].shape:
                 raise TrajectoryError(f"{k} has shape {v.shape}; every state needs {vals[0].shape}")
             _finite(k, v)
             object.__setattr__(self, k, _readonly(v))
-        c = _hermite_coeffs(np.array([t1 - t0]), *(v[None] for v in vals))
+        try:
+            with np.errstate(over="raise", divide="raise", invalid="raise"):
+                c = _hermite_coeffs(np.array([t1 - t0]), *(v[None] for v in vals))
+        except FloatingPointError as exc:
+            raise _overflow(np.array([t0, t1]), exc) from exc
         for k, val in (("t0", t0), ("t1", t1), ("periodic", False)):
             object.__setattr__(self, k, val)
         object.__setattr__(self, "breaks", _readonly([t0, t1]))
@@ -341,18 +371,21 @@ class QuinticSpline(_Evaluator):
     knot_accelerations: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        t = np.array(self.times, dtype=float)
+        t = _floats("times", self.times)
         if t.ndim != 1 or t.size < 2:
             raise TrajectoryError(f"times has shape {t.shape}; give at least 2 knot times (K,)")
         _finite("times", t)
         _increasing("times", t)
-        p = np.array(self.positions, dtype=float)
+        p = _floats("positions", self.positions)
         p = p[:, None] if p.ndim == 1 else p
         if p.ndim != 2 or p.shape[0] != t.size:
             raise TrajectoryError(f"positions has shape {p.shape}; expected ({t.size}, n)")
         _finite("positions", p)
         if self.mode not in ("smooth", "matlab"):
             raise TrajectoryError(f"mode={self.mode!r}; use 'smooth' or 'matlab'")
+        tol = self.periodic_tol
+        if isinstance(tol, bool) or not isinstance(tol, int | float) or not tol >= 0.0:
+            raise TrajectoryError(f"periodic_tol={tol!r}; give a number >= 0")
         if self.periodic:
             gap = np.abs(p[-1] - p[0])
             if gap.max() > self.periodic_tol:
@@ -365,20 +398,13 @@ class QuinticSpline(_Evaluator):
             p[-1] = p[0]
         K, h = t.size, (t[-1] - t[0]) / (t.size - 1)  # time scale of the solve [s]
         kv = K - 1 if self.periodic else K
-        x0 = np.empty((2 * kv, p.shape[1]))
-        x0[0::2] = self._knot_values("velocities", self.velocities, p.shape)[:kv] * h
-        x0[1::2] = self._knot_values("accelerations", self.accelerations, p.shape)[:kv] * h * h
-        free = np.isnan(x0)
-        if not self.periodic and K == 2 and free.all(axis=0).any():
-            raise TrajectoryError(
-                "a 2-knot spline with all four end derivatives free is underdetermined; give "
-                "at least one end velocity or acceleration"
-            )
-        if free.any():
-            x0 = _min_jerk(np.diff(t) / h, p, np.where(free, 0.0, x0), free, self.periodic)
-        k = np.arange(K) % kv
-        v, a = x0[0::2][k] / h, x0[1::2][k] / (h * h)
-        c = _hermite_coeffs(np.diff(t), p[:-1], v[:-1], a[:-1], p[1:], v[1:], a[1:])
+        vel = self._knot_values("velocities", self.velocities, p.shape)[:kv]
+        acc = self._knot_values("accelerations", self.accelerations, p.shape)[:kv]
+        try:
+            with np.errstate(over="raise", divide="raise", invalid="raise"):
+                v, a, c = self._solve(t, p, h, vel, acc)
+        except FloatingPointError as exc:
+            raise _overflow(t, exc) from exc
         for name, val in (
             ("times", t),
             ("positions", p),
@@ -394,13 +420,34 @@ class QuinticSpline(_Evaluator):
         object.__setattr__(self, "t0", float(t[0]))
         self._init_eval()
 
+    def _solve(
+        self, t: FloatArray, p: FloatArray, h: float, vel: FloatArray, acc: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Knot velocities, accelerations and the coefficients (free values by min jerk)."""
+        K, kv = t.size, vel.shape[0]
+        x0 = np.empty((2 * kv, p.shape[1]))
+        x0[0::2] = vel * h
+        x0[1::2] = acc * h * h
+        free = np.isnan(x0)
+        if not self.periodic and K == 2 and free.all(axis=0).any():
+            raise TrajectoryError(
+                "a 2-knot spline with all four end derivatives free is underdetermined; give "
+                "at least one end velocity or acceleration"
+            )
+        if free.any():
+            x0 = _min_jerk(np.diff(t) / h, p, np.where(free, 0.0, x0), free, self.periodic)
+        k = np.arange(K) % kv
+        v, a = x0[0::2][k] / h, x0[1::2][k] / (h * h)
+        c = _hermite_coeffs(np.diff(t), p[:-1], v[:-1], a[:-1], p[1:], v[1:], a[1:])
+        return v, a, c
+
     def _knot_values(self, name: str, given: Any, shape: tuple[int, ...]) -> FloatArray:
         if given is None:
             a = np.full(shape, 0.0 if self.mode == "matlab" else np.nan)
             if not self.periodic:
                 a[[0, -1]] = 0.0
             return a
-        a = np.array(given, dtype=float)
+        a = _floats(name, given)
         a = a[:, None] if a.ndim == 1 and shape[1] == 1 else a
         if a.shape != shape:
             raise TrajectoryError(f"{name} has shape {a.shape}; expected {shape} (knots x joints)")
