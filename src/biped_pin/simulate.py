@@ -241,7 +241,71 @@ def _try_compiled(
     The kernel must give the same trajectory as the Pinocchio path (to 1e-9) and raise
     DivergenceError (with the partial result) the same way.
     """
-    return None, "the compiled kernel is not available in this build"
+    import dataclasses
+
+    try:
+        from biped_pin.fast import single
+    except ImportError as exc:  # numba missing or broken
+        return None, f"the compiled kernel cannot be imported ({exc}); pip install numba"
+    prep, reason = single.prepare(model, ref, bound, limit, n_steps * dt, integrator)
+    if prep is None:
+        return None, reason
+    raw = single.run(
+        prep,
+        q0,
+        v0,
+        dt,
+        n_steps,
+        hold,
+        record_every,
+        max_velocity,
+        progress=bar.update if bar.enabled else None,
+    )
+    failure = None if raw.failure is None else (raw.failure[0], model.joint_names[raw.failure[1]])
+    info = _run_info(
+        model,
+        bound,
+        integrator,
+        dt,
+        control,
+        hold * dt if control == "zoh" else None,
+        raw.wall,
+        failure,
+    )
+    info = dataclasses.replace(
+        info,
+        kernel="compiled",
+        saturation_counts=tuple(int(s) for s in raw.sat) if limit is not None else (),
+    )
+    r6, r1 = raw.rec6, raw.rec1
+    result = SimulationResult(
+        t=r1[0],
+        q=r6[0],
+        v=r6[1],
+        a=r6[2],
+        tau=r6[3],
+        q_des=r6[4],
+        v_des=r6[5],
+        a_des=r6[6],
+        error=r6[7],
+        power=r6[8],
+        V=r1[1],
+        Vdot=r1[2],
+        kinetic=r1[3],
+        potential=r1[4],
+        info=info,
+    )
+    if failure is not None:
+        t_fail, joint = failure
+        raise DivergenceError(
+            f"simulation diverged at t = {t_fail:.4f} s in joint {joint!r} (state non-finite "
+            f"or |v| > {max_velocity:g} rad/s); lower dt or the gains, or add armature; the "
+            f"partial result up to t = {result.t[-1]:.4f} s is attached (error.partial)",
+            partial=result,
+            time=t_fail,
+            joint=joint,
+        )
+    return result, ""
 
 
 def _initial(x: Any, default: np.ndarray, n: int, name: str) -> np.ndarray:

@@ -1,0 +1,23 @@
+"""Compiled fast path: closed-form planar-leg dynamics in numba, single runs and batches.
+
+:func:`biped_pin.simulate` selects it automatically (``kernel="auto"``) when the model's legs
+are the paper's planar chains (checked against Pinocchio, :mod:`biped_pin.fast.planar`), the
+controller is PD + gravity, PD or computed torque, the integrator RK4 and the reference a
+piecewise quintic or a set point. :func:`simulate_batch` runs many gain sets in parallel
+threads and returns per-run metrics (and optionally decimated trajectories).
+See ``docs/performance.md``.
+"""
+
+from __future__ import annotations
+
+from biped_pin.fast.batch import BatchResult, simulate_batch
+from biped_pin.fast.planar import PlanarBiped, clear_cache, planar_biped, try_planar_biped
+
+__all__ = [
+    "BatchResult",
+    "PlanarBiped",
+    "clear_cache",
+    "planar_biped",
+    "simulate_batch",
+    "try_planar_biped",
+]

@@ -1,0 +1,209 @@
+"""One closed-loop run on the compiled kernel: what it accepts, and the recorded arrays.
+
+:func:`prepare` decides whether the kernel applies (model, controller, reference, integrator)
+and gives the reason when it does not; :func:`run` integrates and returns every array of
+:class:`~biped_pin.result.SimulationResult` with the Pinocchio path's definitions.
+:func:`biped_pin.simulate` calls both (``kernel="auto"`` or ``"compiled"``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from biped_pin.fast import kernel as kn
+from biped_pin.fast.planar import PlanarBiped, try_planar_biped
+from biped_pin.model import BipedModel
+from biped_pin.reference import SetPoint
+from biped_pin.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline
+
+__all__ = [
+    "CONTROLLER_CODES",
+    "CompiledRun",
+    "RawRun",
+    "controller_tuple",
+    "model_tuple",
+    "piecewise_of",
+    "prepare",
+    "run",
+]
+
+CONTROLLER_CODES: dict[str, int] = {
+    "pd-gravity": kn.PD_GRAVITY,
+    "pd": kn.PD,
+    "computed-torque": kn.COMPUTED_TORQUE,
+}
+"""``BoundController.kind`` -> kernel code, for the controllers the kernel compiles."""
+
+_LAW_TOL = 1e-9
+_N_PROGRESS = 100
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledRun:
+    """Checked kernel inputs: the verified model, and the tuples the kernels take
+    (:mod:`biped_pin.fast.kernel`): ``mo = (P, idx, offset)``, ``re = (breaks [s], coeffs,
+    periodic)``, ``co = (kind, Kp [N m/rad], Kv [N m s/rad], lim [N m], diag)``."""
+
+    planar: PlanarBiped
+    mo: tuple[np.ndarray, np.ndarray, float]
+    re: tuple[np.ndarray, np.ndarray, bool]
+    co: tuple[int, np.ndarray, np.ndarray, np.ndarray, bool]
+
+
+def model_tuple(planar: PlanarBiped) -> tuple[np.ndarray, np.ndarray, float]:
+    """The kernels' ``mo`` tuple (writable copies, so every call has the same types)."""
+    return (
+        np.array(planar.packed, dtype=float),
+        np.array(planar.index, dtype=np.int64),
+        float(planar.potential_offset),
+    )
+
+
+def controller_tuple(
+    code: int, kp: np.ndarray, kv: np.ndarray, lim: np.ndarray
+) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """The kernels' ``co`` tuple; ``diag`` when both gains are diagonal (same results)."""
+    kp, kv = np.array(kp, dtype=float), np.array(kv, dtype=float)
+    diag = bool(np.count_nonzero(kp - np.diag(np.diag(kp))) == 0) and bool(
+        np.count_nonzero(kv - np.diag(np.diag(kv))) == 0
+    )
+    return int(code), kp, kv, np.array(lim, dtype=float), diag
+
+
+@dataclass(frozen=True, eq=False)
+class RawRun:
+    """Kernel output: ``rec6`` (9, N, 6) q, v, a, tau, q_des, v_des, a_des, error, power and
+    ``rec1`` (5, N) t, V, Vdot, kinetic, potential; ``sat`` (6,) saturated samples; ``failure``
+    (time [s], joint index) of a divergence or None; ``wall`` [s] of the integration."""
+
+    rec6: np.ndarray
+    rec1: np.ndarray
+    sat: np.ndarray
+    failure: tuple[float, int] | None
+    wall: float
+
+
+def piecewise_of(ref: Any, t_end: float) -> tuple[np.ndarray, np.ndarray, bool] | str:
+    """(breaks, coeffs, periodic) of a reference the kernel evaluates, else the reason.
+
+    Accepted: :class:`~biped_pin.trajectory.PiecewiseQuintic`, ``QuinticSpline`` and
+    ``QuinticSegment`` (exact types), :class:`~biped_pin.reference.SetPoint`, and any object
+    whose ``trajectory`` attribute is one of those and which returns the same values (a gait
+    reference; checked at a few times). Copies are writable float64 arrays.
+    """
+    curve = ref
+    if type(ref) is SetPoint:
+        coeffs = np.zeros((1, 6, ref.q.size))
+        coeffs[0, 0] = ref.q
+        return np.array([0.0, 1.0]), coeffs, False
+    if type(ref) not in (PiecewiseQuintic, QuinticSpline, QuinticSegment):
+        curve = getattr(ref, "trajectory", None)
+        if type(curve) not in (PiecewiseQuintic, QuinticSpline, QuinticSegment):
+            return (
+                f"reference {type(ref).__name__} is not a piecewise quintic (nor a SetPoint, "
+                "nor exposes one as .trajectory)"
+            )
+        assert curve is not None
+        for t in (curve.t0, 0.5 * (curve.t0 + curve.t_end), t_end):
+            mine, theirs = curve(float(t)), ref(float(t))
+            if not all(np.array_equal(a, b) for a, b in zip(mine, theirs, strict=True)):
+                return f"reference {type(ref).__name__} differs from its .trajectory at t = {t:g}"
+    inside = curve.t0 <= 0.0 and curve.t_end >= t_end
+    if not curve.periodic and curve.extrapolate != "hold" and not inside:
+        return "the reference raises outside its time range (extrapolate='raise')"
+    return (
+        np.array(curve.breaks, dtype=float),
+        np.ascontiguousarray(curve.coeffs, dtype=float).copy(),
+        bool(curve.periodic),
+    )
+
+
+def prepare(
+    model: BipedModel,
+    ref: Any,
+    bound: Any,
+    limit: np.ndarray | None,
+    t_end: float,
+    integrator: str,
+) -> tuple[CompiledRun | None, str]:
+    """Kernel inputs for this run, or ``(None, reason)`` when the kernel does not apply."""
+    if integrator != "rk4":
+        return None, f"integrator {integrator!r}: the kernel integrates with fixed-step rk4 only"
+    code = CONTROLLER_CODES.get(bound.kind)
+    if code is None or bound.kp is None or bound.kv is None:
+        return None, f"controller {bound.kind!r} is not one of {list(CONTROLLER_CODES)}"
+    planar, reason = try_planar_biped(model)
+    if planar is None:
+        return None, reason
+    pw = piecewise_of(ref, t_end)
+    if isinstance(pw, str):
+        return None, pw
+    breaks, coeffs, periodic = pw
+    if coeffs.shape[2] != model.nq:
+        return None, f"the reference has {coeffs.shape[2]} joints, the model {model.nq}"
+    lim = np.full(model.nq, np.inf) if limit is None else np.array(limit, dtype=float)
+    prep = CompiledRun(
+        planar,
+        model_tuple(planar),
+        (breaks, coeffs, periodic),
+        controller_tuple(code, bound.kp, bound.kv, lim),
+    )
+    err = _law_mismatch(prep, bound)
+    if err is not None:
+        return None, err
+    return prep, ""
+
+
+def _law_mismatch(prep: CompiledRun, bound: Any) -> str | None:
+    """The bound controller must be the law the kernel compiles: checked at one state."""
+    rng = np.random.default_rng(7)
+    q, v, qd, vd, ad = rng.uniform(-1.0, 1.0, (5, 6))
+    mine = kn.law_at(prep.mo, prep.co, q, v, qd, vd, ad)
+    theirs = np.asarray(bound(0.0, q, v, qd, vd, ad), dtype=float)
+    gap = float(np.max(np.abs(theirs - mine))) if theirs.shape == (6,) else math.inf
+    if not gap <= _LAW_TOL * (1.0 + float(np.max(np.abs(mine)))):
+        return f"controller {bound.kind!r} does not compute the {bound.kind} law (gap {gap:.3g})"
+    return None
+
+
+def run(
+    prep: CompiledRun,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    dt: float,
+    n_steps: int,
+    hold: int,
+    every: int,
+    vmax: float,
+    progress: Callable[[float], None] | None = None,
+) -> RawRun:
+    """Integrate n_steps RK4 steps of size dt [s] from (q0, v0); record every ``every``-th
+    sample and the last; ZOH torque held over ``hold`` steps (1: continuous control)."""
+    n_rec = -(-n_steps // every) + 1
+    rec6 = np.empty((9, n_rec, 6))
+    rec1 = np.empty((5, n_rec))
+    sat = np.zeros(6, dtype=np.int64)
+    W, Mp = kn.workspace()
+    kn.state_in(W, q0, v0)
+    chunk = n_steps if progress is None else max(1, -(-n_steps // _N_PROGRESS))
+    row, hint, failure = 0, 0, None
+    wall = time.perf_counter()
+    for k0 in range(0, n_steps, chunk):
+        k1 = min(n_steps, k0 + chunk)
+        row, fail, joint, hint = kn.run_chunk(
+            prep.mo, prep.re, prep.co, W, Mp, dt, k0, k1, n_steps, hold, every, vmax, rec6,
+            rec1, sat, row, hint,
+        )  # fmt: skip
+        if fail >= 0:
+            failure = ((fail + 1) * dt, int(joint))
+            break
+        if progress is not None:
+            progress(k1 * dt)
+    wall = time.perf_counter() - wall
+    return RawRun(rec6[:, :row], rec1[:, :row], sat, failure, wall)

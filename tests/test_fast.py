@@ -1,0 +1,212 @@
+"""The compiled kernel (biped_pin.fast) against the Pinocchio path: same trajectories to 1e-9,
+the same errors and fall-backs, and batches equal to single runs. No timing assertions."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import biped_pin
+from biped_pin.control import PD, ComputedTorque, PDGravity
+from biped_pin.errors import ConfigError, DivergenceError, ModelError
+from biped_pin.fast import planar_biped, simulate_batch, try_planar_biped
+from biped_pin.reference import SetPoint
+from biped_pin.result import ARRAY_KEYS
+from biped_pin.simulate import simulate
+from biped_pin.trajectory import QuinticSpline
+
+TOL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def gait(biped: Any) -> Any:
+    from biped_pin.gait import gait_reference
+
+    return gait_reference(biped, cycles=1, transition_time=0.4)
+
+
+def _both(bm: Any, ref: Any, ctrl: Any, **kw: Any) -> tuple[Any, Any]:
+    kw.setdefault("duration", 0.6)
+    kw.setdefault("check_step", False)
+    fast = simulate(bm, ref, ctrl, kernel="compiled", **kw)
+    slow = simulate(bm, ref, ctrl, kernel="pinocchio", **kw)
+    return fast, slow
+
+
+def _assert_same(fast: Any, slow: Any) -> None:
+    assert fast.info.kernel == "compiled" and slow.info.kernel == "pinocchio"
+    for key in ARRAY_KEYS:
+        a, b = getattr(fast, key), getattr(slow, key)
+        assert a.shape == b.shape, key
+        scale = max(1.0, float(np.max(np.abs(b)))) if b.size else 1.0
+        assert float(np.max(np.abs(a - b), initial=0.0)) <= TOL * scale, key
+    same = {"kernel", "wall_time"}
+    for f in dataclasses.fields(slow.info):
+        if f.name not in same:
+            assert getattr(fast.info, f.name) == getattr(slow.info, f.name), f.name
+
+
+def test_closed_form_is_verified_against_pinocchio(biped: Any) -> None:
+    pb = planar_biped(biped)
+    assert pb.max_error < 1e-10
+    assert pb.index.tolist() == [
+        [biped.roles[f"{s}_{k}"].index for k in ("hip", "knee", "ankle")] for s in ("right", "left")
+    ]
+    q = np.random.default_rng(1).uniform(-2, 2, 6)
+    from biped_pin.fast import kernel
+
+    U = kernel.potential(pb.packed, pb.index, pb.potential_offset, q)
+    expected = pin.computePotentialEnergy(biped.model, biped.data, q)
+    assert abs(U - expected) < 1e-10
+
+
+@pytest.mark.parametrize(
+    ("ctrl", "kw"),
+    [
+        (PDGravity(1600.0, 80.0), {}),
+        (PD(900.0, 60.0), {}),
+        (ComputedTorque(400.0, 40.0), {}),
+        (PDGravity(900.0, 30.0), {"control": "zoh", "control_period": 3e-3, "record_every": 3}),
+        (PDGravity(1600.0, 80.0), {"control": "zoh", "control_period": 2e-3}),
+        (PD(1200.0, 70.0), {"record_every": 7}),
+        (PDGravity(2500.0, 90.0), {"saturate": True, "q0_offset": 0.3}),
+        (ComputedTorque(900.0, 60.0), {"saturate": True, "q0_offset": 0.5, "record_every": 4}),
+    ],
+    ids=["pd-g", "pd", "ct", "zoh-decimated", "zoh", "decimated", "sat", "ct-sat-decimated"],
+)
+def test_compiled_equals_pinocchio(biped: Any, gait: Any, ctrl: Any, kw: dict[str, Any]) -> None:
+    kw = dict(kw)
+    off = kw.pop("q0_offset", 0.0)
+    if off:
+        kw["q0"] = gait(0.0)[0] + off
+    fast, slow = _both(biped, gait, ctrl, **kw)
+    _assert_same(fast, slow)
+    if kw.get("saturate"):
+        assert sum(fast.info.saturation_counts) > 0
+
+
+def test_full_gain_matrices_and_other_references(biped: Any) -> None:
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(6, 6))
+    kp = 1000.0 * np.eye(6) + 30.0 * (X + X.T)
+    kv = 60.0 * np.eye(6) + 2.0 * (X @ X.T)
+    q_rest = biped.q_rest
+    t = np.linspace(0.0, 0.5, 6)
+    pos = q_rest + 0.2 * np.sin(2 * np.pi * t / 0.5)[:, None] * np.ones(6)
+    spline = QuinticSpline(t, pos, periodic=True)
+    _assert_same(*_both(biped, spline, PDGravity(kp, kv), duration=0.8))
+    _assert_same(*_both(biped, SetPoint(q_rest + 0.1), PD(kp, kv), duration=0.3))
+    _assert_same(*_both(biped, q_rest - 0.1, ComputedTorque(kp, kv), duration=0.3))
+
+
+def test_auto_uses_the_compiled_kernel_for_the_biped(biped: Any, gait: Any) -> None:
+    res = simulate(biped, gait, PDGravity(1600.0, 80.0), duration=0.05)
+    assert res.info.kernel == "compiled"
+
+
+def test_not_applicable_cases_fall_back_or_raise(biped: Any, gait: Any) -> None:
+    def law(t: float, q: Any, v: Any, qd: Any, vd: Any, ad: Any) -> Any:
+        return 1000.0 * (qd - q) + 50.0 * (vd - v)
+
+    cases: list[tuple[Any, Any, dict[str, Any], str]] = [
+        (gait, law, {}, "controller 'custom'"),
+        (gait, PDGravity(1600.0, 80.0), {"integrator": "rk45"}, "fixed-step rk4"),
+        (lambda t: gait(t), PDGravity(1600.0, 80.0), {}, "not a piecewise quintic"),
+    ]
+    for ref, ctrl, kw, reason in cases:
+        auto = simulate(biped, ref, ctrl, duration=0.02, check_step=False, **kw)
+        assert auto.info.kernel == "pinocchio"
+        with pytest.raises(ConfigError, match=reason):
+            simulate(biped, ref, ctrl, duration=0.02, check_step=False, kernel="compiled", **kw)
+
+
+def test_non_planar_model_is_rejected_with_the_reason(gait: Any) -> None:
+    talos = biped_pin.load_robot("talos")
+    pb, reason = try_planar_biped(talos)
+    assert pb is None and "joint axis" in reason
+    ref = SetPoint(np.zeros(6))
+    with pytest.raises(ConfigError, match="joint axis"):
+        simulate(talos, ref, PDGravity(400.0, 40.0), duration=0.01, kernel="compiled")
+    auto = simulate(talos, ref, PDGravity(400.0, 40.0), duration=0.01, check_step=False)
+    assert auto.info.kernel == "pinocchio"
+
+
+def test_a_model_off_the_closed_form_is_not_used(biped: Any) -> None:
+    model = biped.model.copy()
+    jid = biped.roles["right_knee"].joint_id
+    inertia = model.inertias[jid]
+    model.inertias[jid] = pin.Inertia(
+        inertia.mass, inertia.lever + np.array([0.0, 1e-3, 0.0]), inertia.inertia
+    )
+    bent = dataclasses.replace(biped, model=model, data=model.createData())
+    pb, reason = try_planar_biped(bent)
+    assert pb is None and "off the link line" in reason
+    with pytest.raises(ModelError, match="off the link line"):
+        planar_biped(bent)
+
+
+def test_divergence_raises_with_the_same_partial_result(biped: Any, gait: Any) -> None:
+    kw = {"duration": 0.5, "dt": 4e-3, "check_step": False, "record_every": 2}
+    errors = []
+    for kernel in ("compiled", "pinocchio"):
+        with pytest.raises(DivergenceError) as info:
+            simulate(biped, gait, PDGravity(1600.0, 400.0), kernel=kernel, **kw)
+        errors.append(info.value)
+    fast, slow = errors
+    assert fast.time == slow.time and fast.joint == slow.joint
+    assert str(fast) == str(slow)
+    assert fast.partial.info.status == "diverged"
+    _assert_same(fast.partial, slow.partial)
+
+
+def test_batch_equals_single_runs(biped: Any, gait: Any, tmp_path: Any) -> None:
+    kp = np.array([900.0, 1600.0, 2500.0])
+    kv = np.array([[50.0] * 6, [80.0] * 6, [100.0] * 3 + [90.0] * 3])
+    path = tmp_path / "traj.npy"
+    q0 = gait(0.0)[0] + 0.2
+    kw: dict[str, Any] = {"duration": 0.5, "saturate": True, "q0": q0}
+    batch = simulate_batch(biped, gait, kp, kv, record_every=5, trajectory_file=path, **kw)
+    assert len(batch) == 3 and np.all(batch.status == 0)
+    stored = np.load(path, mmap_mode="r")
+    for i in range(3):
+        single = simulate(biped, gait, PDGravity(kp[i], np.diag(kv[i])), check_step=False, **kw)
+        a, b = single.summary(), batch.summary(i)
+        assert a.duration == pytest.approx(b.duration, abs=1e-12)
+        for ja, jb in zip(a.joints, b.joints, strict=True):
+            for f in dataclasses.fields(ja):
+                x, y = getattr(ja, f.name), getattr(jb, f.name)
+                if isinstance(x, float):
+                    assert y == pytest.approx(x, rel=1e-9, abs=1e-9), f.name
+                else:
+                    assert x == y, f.name
+        np.testing.assert_allclose(stored[i, :, 0], single.q[::5], atol=TOL)
+        np.testing.assert_allclose(stored[i, :, 1], single.v[::5], atol=TOL)
+        np.testing.assert_allclose(stored[i, :, 2], single.tau[::5], atol=TOL)
+        np.testing.assert_allclose(batch.q_final[i], single.q[-1], atol=TOL)
+        assert batch.V_max_increase[i] == pytest.approx(float(np.diff(single.V).max()), abs=1e-9)
+    np.testing.assert_allclose(batch.t, np.arange(0, 501, 5) * 1e-3, atol=1e-15)
+
+
+def test_batch_reports_divergence_per_run(biped: Any, gait: Any) -> None:
+    batch = simulate_batch(
+        biped, gait, [400.0, 1600.0], [20.0, 400.0], duration=0.5, dt=4e-3, record_every=1
+    )
+    assert batch.status.tolist() == [0, 1]
+    with pytest.raises(DivergenceError) as info:
+        simulate(biped, gait, PDGravity(1600.0, 400.0), duration=0.5, dt=4e-3, check_step=False)
+    assert batch.fail_time[1] == pytest.approx(info.value.time)
+    assert biped.joint_names[batch.fail_joint[1]] == info.value.joint
+    assert np.isnan(batch.trajectories[1, -1]).all()
+
+
+def test_batch_rejects_bad_input(biped: Any, gait: Any) -> None:
+    with pytest.raises(ConfigError, match="positive definite"):
+        simulate_batch(biped, gait, [1600.0, -1.0], [80.0, 80.0], duration=0.01)
+    with pytest.raises(ConfigError, match="2 runs"):
+        simulate_batch(biped, gait, [1600.0, 900.0], [80.0], duration=0.01)
+    with pytest.raises(ConfigError, match="joint axis"):
+        simulate_batch(biped_pin.load_robot("talos"), np.zeros(6), [1.0], [1.0], duration=0.01)
