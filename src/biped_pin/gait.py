@@ -34,6 +34,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from biped_pin._files import ensure_output_dir
 from biped_pin.errors import JointMapError, TrajectoryError
 from biped_pin.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
 
@@ -107,7 +108,7 @@ class GaitTable:
 def load_gait_table(source: str = "opensim") -> GaitTable:
     """Read a shipped table (package data) by name; see :func:`gait_sources`."""
     specs = _specs()
-    if source not in specs:
+    if not isinstance(source, str) or source not in specs:
         raise TrajectoryError(f"unknown gait source {source!r}; valid names: {list(specs)}")
     spec = specs[source]
     text = files("biped_pin").joinpath("data", "gait", spec["file"]).read_text("utf-8")
@@ -158,7 +159,13 @@ def _waypoint_rows(table: GaitTable, waypoints: Waypoints) -> NDArray[np.intp]:
             )
         rows = np.arange(0, n + 1, int(step / _STEP_PCT))
     else:
-        pct = np.array(waypoints, dtype=float).ravel()
+        try:
+            pct = np.array(waypoints, dtype=float).ravel()
+        except (TypeError, ValueError) as exc:
+            raise TrajectoryError(
+                f"waypoints {waypoints!r}: give a step [%], 'events' or a flat list of "
+                "cycle percentages (numbers)"
+            ) from exc
         if not (
             pct.size
             and np.all(np.isfinite(pct))
@@ -185,13 +192,33 @@ def _cycle_spline(table: GaitTable, rows: NDArray[np.intp], period: float) -> Qu
     return QuinticSpline(t, np.deg2rad(_closed(table)[rows]), periodic=True)
 
 
-def _positive(name: str, value: Any) -> float:
+def _number(value: Any) -> float:
+    """``float(value)``, NaN for anything that is not a real number."""
+    if isinstance(value, bool):
+        return math.nan
     try:
-        x = float(value)
-    except (TypeError, ValueError):
-        x = math.nan
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        return math.nan
+
+
+def _positive(name: str, value: Any) -> float:
+    x = _number(value)
     if not (math.isfinite(x) and x > 0.0):
         raise TrajectoryError(f"{name}={value!r}: give a finite value > 0 [s]")
+    return x
+
+
+_TIME_RANGE = (1e-3, 1e4)  # [s] periods and transitions the quintic pieces represent well
+MAX_CYCLES = 10_000
+"""Most gait cycles of one reference (it is unrolled: memory grows with the cycles)."""
+
+
+def _duration(name: str, value: Any) -> float:
+    x = _positive(name, value)
+    lo, hi = _TIME_RANGE
+    if not lo <= x <= hi:
+        raise TrajectoryError(f"{name}={value!r}: give a value in [{lo:g}, {hi:g}] s")
     return x
 
 
@@ -330,13 +357,15 @@ def gait_reference(
     [s] of each transition (default one period), ``transition`` its kind (module docstring),
     ``t0`` [s] the start time.
     """
-    period = _positive("period", period)
-    ttr = period if transition_time is None else _positive("transition_time", transition_time)
-    if type(cycles) is not int or cycles < 1:
-        raise TrajectoryError(f"cycles={cycles!r}: give an integer >= 1")
-    if not (math.isfinite(float(phase_shift)) and 0.0 <= phase_shift < 1.0):
+    period = _duration("period", period)
+    ttr = period if transition_time is None else _duration("transition_time", transition_time)
+    if type(cycles) is not int or not 1 <= cycles <= MAX_CYCLES:
+        raise TrajectoryError(
+            f"cycles={cycles!r}: give an integer in [1, {MAX_CYCLES}] (split longer runs)"
+        )
+    if not (math.isfinite(_number(phase_shift)) and 0.0 <= phase_shift < 1.0):
         raise TrajectoryError(f"phase_shift={phase_shift!r}: give a fraction in [0, 1)")
-    if not math.isfinite(float(t0)) or transition not in ("ramp", "quintic"):
+    if not math.isfinite(_number(t0)) or transition not in ("ramp", "quintic"):
         raise TrajectoryError(
             f"t0={t0!r}, transition={transition!r}: need a finite start "
             "time [s] and 'ramp' or 'quintic'"
@@ -450,7 +479,8 @@ class GaitOutputs:
 
 
 def _atomic(path: Path, write: Callable[[Path], None]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    """``write(tmp)`` then rename; ``tmp`` (``.<name>.*.tmp``) never looks like an output."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
         write(Path(tmp))
@@ -474,9 +504,14 @@ def write_gait_outputs(
     (``source``, ``period``, ``waypoints``, ``cycles``, ...). Each file is written atomically."""
     ref = gait_reference(model, **options)
     dt = _positive("dt", dt)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    t = np.linspace(ref.t0, ref.t_end, round(ref.duration / dt) + 1)
+    rows = ref.duration / dt
+    if rows > 1e7:
+        raise TrajectoryError(
+            f"dt={dt!r} s gives {rows:.3g} rows over {ref.duration:g} s; give dt >= "
+            f"{ref.duration / 1e7:.3g} s"
+        )
+    out = ensure_output_dir(out_dir)
+    t = np.linspace(ref.t0, ref.t_end, round(rows) + 1)
     data = np.column_stack([t, ref(t, 0)[0], ref.anatomical(t)[0]])
     head = ["time_s", *(f"q_{n}_rad" for n in ref.joint_names), *(f"{r}_deg" for r in ref.roles)]
 
