@@ -26,6 +26,7 @@ import io
 import json
 import math
 import zipfile
+import zlib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -265,37 +266,66 @@ class SimulationResult:
         """
         path = Path(path)
         if not path.is_file():
-            raise ResultsFileError(f"results file {str(path)!r} does not exist")
+            raise ResultsFileError(
+                f"results file {str(path)!r} does not exist; give the results.npz of a run"
+            )
+        name = str(path)
         try:
             with np.load(path, allow_pickle=False) as npz:
                 if str(npz["format"]) != _FORMAT:
                     raise ResultsFileError(
-                        f"{str(path)!r} has format {str(npz['format'])!r}, expected {_FORMAT!r}"
+                        f"{name!r} has format {str(npz['format'])!r}, expected {_FORMAT!r}; "
+                        "it is not a biped_pin results file"
                     )
-                info = RunInfo.from_json(str(npz["info"]))
+                info_text = str(npz["info"])
                 arrays = {k: npz[k] for k in ARRAY_KEYS}
-        except ResultsFileError:
-            raise
+            info = RunInfo.from_json(info_text)
+        except ResultsFileError as exc:
+            if name in str(exc):
+                raise
+            raise ResultsFileError(f"{name!r}: {exc}; re-run the simulation") from exc
+        except ValueError as exc:
+            if "pickle" not in str(exc):
+                raise _unreadable(name, exc) from exc
+            raise ResultsFileError(
+                f"{name!r} holds pickled Python objects (or is no npz file at all); biped_pin "
+                "never unpickles (allow_pickle=False) and writes none, so it is not a results "
+                "file of biped_pin: re-run the simulation"
+            ) from exc
         except (
             OSError,
-            ValueError,
             KeyError,
             EOFError,
             zipfile.BadZipFile,
+            zlib.error,
             json.JSONDecodeError,
             TypeError,
         ) as exc:
-            raise ResultsFileError(
-                f"{str(path)!r} is not a readable biped_pin results file "
-                f"(corrupt or truncated: {exc}); re-run the simulation"
-            ) from exc
+            raise _unreadable(name, exc) from exc
         if expect_fingerprint is not None and info.model_fingerprint != expect_fingerprint:
             raise ResultsFileError(
-                f"{str(path)!r} comes from model {info.model_name!r} "
+                f"{name!r} comes from model {info.model_name!r} "
                 f"(fingerprint {info.model_fingerprint}), not the loaded one "
                 f"({expect_fingerprint}); load the model it was made with"
             )
-        return cls(**arrays, info=info)
+        nq = len(info.joint_names)
+        for key, arr in arrays.items():
+            ok = arr.ndim == 1 if key in _SCALAR_KEYS else arr.shape[1:] == (nq,)
+            if not ok or arr.dtype.kind not in "fiu":
+                expected = "(N,)" if key in _SCALAR_KEYS else f"(N, {nq})"
+                raise ResultsFileError(
+                    f"{name!r}: array {key!r} has shape {arr.shape} and dtype {arr.dtype}; "
+                    f"expected {expected} floats for joints {list(info.joint_names)}: the file "
+                    "is corrupt, re-run the simulation"
+                )
+        try:
+            return cls(**arrays, info=info)
+        except ResultsFileError as exc:
+            raise ResultsFileError(
+                f"{name!r}: {exc}; the file is corrupt, re-run the simulation"
+            ) from exc
+        except (TypeError, ValueError) as exc:
+            raise _unreadable(name, exc) from exc
 
     def to_csv(self, path: str | Path) -> Path:
         """Write the time series as CSV: one row per sample, columns ``<key>:<joint>``."""
@@ -311,6 +341,16 @@ class SimulationResult:
         buf.write(",".join(cols) + "\n")
         np.savetxt(buf, table, delimiter=",", fmt="%.10g")
         return atomic_write_text(path, buf.getvalue())
+
+
+_SCALAR_KEYS = frozenset({"t", "V", "Vdot", "kinetic", "potential"})
+
+
+def _unreadable(name: str, exc: BaseException) -> ResultsFileError:
+    return ResultsFileError(
+        f"{name!r} is not a readable biped_pin results file (corrupt or truncated: {exc}); "
+        "re-run the simulation"
+    )
 
 
 def _rms(x: np.ndarray, t: np.ndarray) -> float:
