@@ -10,6 +10,8 @@ MeshcatServer              a meshcat server subprocess bound to 127.0.0.1, never
 Player                     live meshcat viewer of a model: display, play, record
 AnimationOptions           frame rate, ghost, traces, camera of a recorded animation
 build_scene_html           standalone HTML (no server, no network) of a recorded run
+build_pose_html            the same for one pose of a model
+notebook_iframe            a standalone page in a notebook cell (never blocks)
 export_animation_html      the same, written atomically to a file
 plot_sequence              Fig. 8: stroboscopic sagittal view over one gait cycle
 plot_frame_strip           Fig. 8 as a strip of poses, one panel each
@@ -27,7 +29,9 @@ from typing import Any
 _EXPORTS: dict[str, str] = {
     "AnimationInfo": "biped_pin.viz.animation",
     "AnimationOptions": "biped_pin.viz.animation",
+    "build_pose_html": "biped_pin.viz.animation",
     "build_scene_html": "biped_pin.viz.animation",
+    "notebook_iframe": "biped_pin.viz.animation",
     "export_animation_html": "biped_pin.viz.animation",
     "MeshcatServer": "biped_pin.viz.server",
     "server_processes": "biped_pin.viz.server",

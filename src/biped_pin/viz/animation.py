@@ -27,11 +27,13 @@ from biped_pin.viz.scene import BipedScene, SceneStyle
 __all__ = [
     "AnimationInfo",
     "AnimationOptions",
+    "build_pose_html",
     "build_scene_html",
     "check_model",
     "check_writable",
     "export_animation_html",
     "frame_times",
+    "notebook_iframe",
     "record_animation",
     "sample",
 ]
@@ -208,3 +210,32 @@ def export_animation_html(
     check_writable(out_path)
     page, _ = build_scene_html(result, model, AnimationOptions(fps=fps, ghost=ghost, traces=traces))
     return write_text(out_path, page)
+
+
+def build_pose_html(
+    model: BipedModel, q: Any = None, *, style: SceneStyle | None = None, title: str = ""
+) -> str:
+    """Standalone HTML (no server, no network) of the model at pose q [rad] (default: rest)."""
+    from biped_pin.viz._offline import offline_visualizer
+
+    vis = offline_visualizer(title=title or f"biped_pin: {model.name}")
+    scene = BipedScene(vis, model, style=style)
+    scene.display(model.q_rest if q is None else q)
+    return str(vis.static_html())
+
+
+def notebook_iframe(page: str, height: int = 420) -> Any:
+    """A standalone page in a notebook cell: an ``<iframe srcdoc>`` (IPython HTML object).
+
+    Unlike a live viewer it never blocks, needs no server and survives in the saved notebook.
+    """
+    display = require("IPython.display", package="ipython")
+    import html
+
+    if isinstance(height, bool) or not isinstance(height, int) or not 50 <= height <= 4000:
+        raise ConfigError(f"height = {height!r} must be an integer in 50..4000 [px]")
+    doc = html.escape(page, quote=True)
+    return display.HTML(
+        f'<div style="width: 100%; height: {height}px">'
+        f'<iframe srcdoc="{doc}" style="width: 100%; height: 100%; border: none"></iframe></div>'
+    )
