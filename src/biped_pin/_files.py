@@ -22,7 +22,10 @@ def ensure_output_dir(path: str | Path) -> Path:
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ConfigError(f"cannot create output folder {str(path)!r}: {exc.strerror}") from exc
+        raise ConfigError(
+            f"cannot create output folder {str(path)!r}: {exc.strerror}; choose another "
+            "output folder (--out)"
+        ) from exc
     if not os.access(path, os.W_OK | os.X_OK):
         raise ConfigError(f"output folder {str(path)!r} is not writable; choose another --out")
     return path
@@ -46,6 +49,12 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
+    except OSError as exc:  # disk full, quota, I/O error: the earlier file is untouched
+        Path(tmp).unlink(missing_ok=True)
+        raise ConfigError(
+            f"cannot write {str(path)!r}: {exc.strerror or exc}; free some space or choose "
+            "another output folder (an earlier file of that name is intact)"
+        ) from exc
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
