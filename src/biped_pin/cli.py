@@ -10,11 +10,18 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from biped_pin.errors import BipedError
 
 __all__ = ["build_parser", "main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """A usage error is one line on stderr (exit code 2), like every other bad input."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}; see '{self.prog} --help'\n")
 
 
 def _floats(text: str) -> float | list[float]:
@@ -102,7 +109,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``biped-pin`` with every subcommand."""
-    parser = argparse.ArgumentParser(prog="biped-pin", description=__doc__)
+    parser = _Parser(prog="biped-pin", description=__doc__)
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -164,7 +171,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BipedError as exc:
         if args.debug:
             raise
-        print(f"biped-pin {args.command}: error: {exc}", file=sys.stderr)
+        message = " ".join(str(exc).split())  # one line, whatever the message holds
+        print(f"biped-pin {args.command}: error: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"biped-pin {args.command}: interrupted", file=sys.stderr)
