@@ -71,6 +71,14 @@ def test_import_is_light_and_needs_no_display() -> None:
     assert out.stdout.strip() == "[]"
 
 
+def test_missing_optional_dependency_names_the_extra() -> None:
+    from biped_pin.errors import MissingDependencyError
+    from biped_pin.viz._deps import require
+
+    with pytest.raises(MissingDependencyError, match=r"pip install 'biped_pin\[viz\]'"):
+        require("no_such_module_for_biped_pin")
+
+
 def test_frame_times_end_exactly_at_the_duration() -> None:
     from biped_pin.viz.animation import frame_times
 
@@ -325,6 +333,7 @@ def _listeners(port: int) -> list[str]:
         ("wait", "SIGTERM"),
         ("wait", "SIGKILL"),
         ("plain-exit", None),
+        ("plain-wait", "SIGINT"),
         ("plain-wait", "SIGTERM"),
         ("plain-wait", "SIGKILL"),
     ],
