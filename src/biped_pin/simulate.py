@@ -30,6 +30,10 @@ __all__ = ["INTEGRATORS", "KERNELS", "simulate"]
 INTEGRATORS: tuple[str, ...] = ("rk4", "rk45", "dop853")
 KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled")
 _CONTROL_MODES = ("continuous", "zoh")
+MAX_STEPS = 1e9
+"""Most integration steps of one run (about a day of Pinocchio RK4)."""
+MAX_SAMPLES = 1e7
+"""Most recorded samples of one run (about 10 GB of result arrays)."""
 
 
 def _positive(name: str, value: Any) -> float:
@@ -126,6 +130,18 @@ def simulate(
     duration = _positive("duration", duration)
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
         raise ConfigError(f"record_every = {record_every!r} must be an integer >= 1")
+    steps = duration / dt
+    if not steps <= MAX_STEPS:
+        raise ConfigError(
+            f"duration / dt = {duration:g} s / {dt:g} s = {steps:.3g} steps, more than "
+            f"{MAX_STEPS:.0e}; raise dt or split the run"
+        )
+    if steps / record_every > MAX_SAMPLES:
+        raise ConfigError(
+            f"{steps:.3g} steps recorded every {record_every} give {steps / record_every:.3g} "
+            f"samples, more than the {MAX_SAMPLES:.0e} that fit in memory; set record_every >= "
+            f"{math.ceil(steps / MAX_SAMPLES)}"
+        )
     hold = 1
     if control == "zoh":
         period = _positive("control_period", control_period if control_period is not None else dt)
