@@ -235,6 +235,38 @@ def test_process_pool_gives_the_same_table(serial_table: Any, tmp_path: Path) ->
     _same(df, serial_table)
 
 
+def test_a_pool_process_killed_mid_sweep_loses_no_row(
+    serial_table: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    psutil = pytest.importorskip("psutil")
+    from biped_pin.batch.backends import PoolBackend
+
+    killed: list[int] = []
+    lost: list[int] = []
+    restart = PoolBackend._restart
+
+    def spy(self: PoolBackend, generation: int) -> None:
+        lost.append(generation)
+        restart(self, generation)
+
+    monkeypatch.setattr(PoolBackend, "_restart", spy)
+
+    def kill_a_pool_process(row: Any) -> None:
+        if killed:
+            return
+        for child in psutil.Process().children():
+            if "spawn_main" in " ".join(child.cmdline()):
+                killed.append(child.pid)
+                os.kill(child.pid, signal.SIGKILL)
+                return
+
+    df = run_sweep(
+        _spec(GAINS), tmp_path / "pool", backend="process", workers=2, on_row=kill_a_pool_process
+    )
+    assert killed and lost  # the pool broke, its runs were resubmitted to a new one
+    _same(df, serial_table)
+
+
 def test_interrupted_sweep_is_readable_and_resume_runs_only_the_missing(
     serial_table: Any, tmp_path: Path
 ) -> None:

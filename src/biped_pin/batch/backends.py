@@ -16,7 +16,7 @@ import multiprocessing
 import os
 import signal
 from collections.abc import Iterable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
@@ -73,6 +73,8 @@ class PoolBackend:
         self.workers = workers or os.cpu_count() or 1
         self.capacity = 2 * self.workers
         self._pool: ProcessPoolExecutor | None = None
+        self._generation = 0
+        self._born: dict[Future[RunOutcome], int] = {}
 
     def _executor(self) -> ProcessPoolExecutor:
         if self._pool is None:
@@ -85,26 +87,31 @@ class PoolBackend:
 
     def submit(self, task: RunTask) -> Future[RunOutcome]:
         try:
-            return self._executor().submit(execute, task)
+            fut = self._executor().submit(execute, task)
         except BrokenProcessPool:
-            self._restart()
-            return self._executor().submit(execute, task)
+            self._restart(self._generation)
+            fut = self._executor().submit(execute, task)
+        self._born[fut] = self._generation
+        return fut
 
     def wait(self, handles: Iterable[Any]) -> list[Any]:
         done, _ = wait(list(handles), return_when=FIRST_COMPLETED)
         return list(done)
 
     def outcome(self, handle: Any) -> RunOutcome:
+        generation = self._born.pop(handle, self._generation)
         try:
             return handle.result()
-        except BrokenProcessPool as exc:
-            self._restart()
-            raise WorkerLost(f"a pool process died: {exc}") from exc
+        except (BrokenProcessPool, CancelledError) as exc:
+            self._restart(generation)
+            raise WorkerLost(f"a pool process died: {exc or type(exc).__name__}") from exc
 
-    def _restart(self) -> None:
-        if self._pool is not None:
+    def _restart(self, generation: int) -> None:
+        """Drop the pool the lost future came from (not a newer one), once."""
+        if self._pool is not None and generation == self._generation:
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
+            self._generation += 1
 
     def close(self) -> None:
         if self._pool is not None:
