@@ -161,7 +161,7 @@ class RunConfig:
     def validate(self) -> None:
         """Check value ranges and names (gains are checked against the model at bind time)."""
         from biped_pin.control import _CONTROLLERS
-        from biped_pin.simulate import INTEGRATORS, KERNELS
+        from biped_pin.simulation import INTEGRATORS, KERNELS
 
         sim, gait, ctl = self.simulation, self.gait, self.controller
         _choice("[controller] kind", ctl.kind, tuple(_CONTROLLERS))
@@ -302,7 +302,10 @@ def load_config(path: str | Path | None) -> RunConfig:
         return RunConfig()
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r} does not exist")
+        raise ConfigError(
+            f"config file {str(path)!r} does not exist; give the path of a run TOML "
+            "(example: examples/run.toml)"
+        )
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
