@@ -323,7 +323,8 @@ def load_model(
     for side, frame in jm.feet.items():
         if not model.existFrame(frame):
             raise JointMapError(
-                f"joint map {jm.source!r}: foot frame {frame!r} ({side}) is not in {str(path)!r}"
+                f"joint map {jm.source!r}: foot frame {frame!r} ({side}) is not in "
+                f"{str(path)!r}; name a link or frame of the URDF under [feet]"
             )
     feet = dict(jm.feet)
     for side in SIDES:
