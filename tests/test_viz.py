@@ -15,8 +15,8 @@ import pytest
 import biped_pin
 from biped_pin.control import PDGravity
 from biped_pin.errors import ConfigError, ResultsFileError, VisualizationError
-from biped_pin.result import SimulationResult
-from biped_pin.simulate import simulate
+from biped_pin.result import ARRAY_KEYS, SimulationResult
+from biped_pin.simulation import simulate
 
 DURATION = 1.2  # [s]
 
@@ -167,6 +167,13 @@ def test_results_of_another_model_are_refused(run, npz, biped, tmp_path) -> None
         load_result_with_model(npz, bolt)
     result, model = load_result_with_model(npz)
     assert model.fingerprint == biped.fingerprint and result.duration == pytest.approx(DURATION)
+    import dataclasses
+
+    info = dataclasses.replace(run.info, model_fingerprint="0123456789abcdef")
+    arrays = {k: getattr(run, k) for k in ARRAY_KEYS}
+    other = SimulationResult(**arrays, info=info).to_npz(tmp_path / "other.npz")
+    with pytest.raises(ResultsFileError, match=f"0123456789abcdef.*{biped.fingerprint}"):
+        load_result_with_model(other)
     with pytest.raises(ResultsFileError, match="does not exist"):
         load_result_with_model(tmp_path / "nothing.npz")
     bad = tmp_path / "bad.npz"

@@ -37,7 +37,7 @@ HOST = "127.0.0.1"
 _MODULE = "biped_pin.viz._meshcat_server"
 _PATTERN = re.compile(r"meshcat\.servers\.zmqserver|meshcat-server|biped_pin\.viz\._meshcat_server")
 _LIVE: set[MeshcatServer] = set()
-_LOCK = threading.Lock()
+_LOCK = threading.RLock()  # re-entrant: signal handlers run stop() on the main thread
 _HANDLED = (signal.SIGTERM, signal.SIGHUP)
 _previous: dict[int, Any] = {}
 
