@@ -20,7 +20,7 @@ import pytest
 import biped_pin
 from biped_pin.control import PDGravity
 from biped_pin.result import SimulationResult
-from biped_pin.simulate import simulate
+from biped_pin.simulation import simulate
 from conftest import IN_CI
 
 CHROMIUM = "/usr/bin/chromium"

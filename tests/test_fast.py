@@ -16,7 +16,7 @@ from biped_pin.errors import ConfigError, DivergenceError, ModelError
 from biped_pin.fast import planar_biped, simulate_batch, try_planar_biped
 from biped_pin.reference import SetPoint
 from biped_pin.result import ARRAY_KEYS
-from biped_pin.simulate import simulate
+from biped_pin.simulation import simulate
 from biped_pin.trajectory import QuinticSpline
 
 TOL = 1e-9

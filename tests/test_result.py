@@ -11,7 +11,7 @@ from biped_pin.control import PDGravity
 from biped_pin.errors import ResultsFileError
 from biped_pin.gait import gait_reference
 from biped_pin.result import ARRAY_KEYS, SimulationResult
-from biped_pin.simulate import simulate
+from biped_pin.simulation import simulate
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ from biped_pin import dynamics, paper
 from biped_pin.control import PD, ComputedTorque, PDGravity
 from biped_pin.gait import gait_reference
 from biped_pin.lyapunov import lyapunov_certificate
-from biped_pin.simulate import simulate
+from biped_pin.simulation import simulate
 
 
 def _zero(t, q, v, qd, vd, ad):

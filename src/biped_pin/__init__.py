@@ -14,9 +14,19 @@ __version__ = "0.1.0"
 _EXPORTS: dict[str, str] = {
     "BipedError": "biped_pin.errors",
     "BipedModel": "biped_pin.model",
+    "ComputedTorque": "biped_pin.control",
+    "PD": "biped_pin.control",
+    "PDGravity": "biped_pin.control",
+    "RunConfig": "biped_pin.config",
+    "SetPoint": "biped_pin.reference",
+    "SimulationResult": "biped_pin.result",
+    "gait_reference": "biped_pin.gait",
+    "list_robots": "biped_pin.robots",
     "load_model": "biped_pin.model",
     "load_robot": "biped_pin.robots",
-    "list_robots": "biped_pin.robots",
+    "lyapunov_certificate": "biped_pin.lyapunov",
+    "simulate": "biped_pin.simulation",
+    "verify_model": "biped_pin.verify",
 }
 
 __all__ = [*sorted(_EXPORTS), "__version__"]
@@ -26,7 +36,9 @@ def __getattr__(name: str) -> Any:
     module = _EXPORTS.get(name)
     if module is None:
         raise AttributeError(f"module 'biped_pin' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # cache: later lookups skip __getattr__
+    return value
 
 
 def __dir__() -> list[str]:

@@ -77,7 +77,7 @@ def run_config(
     config: RunConfig, *, model: BipedModel | None = None, progress: bool = False
 ) -> SimulationResult:
     """Simulate a configuration and return the result."""
-    from biped_pin.simulate import simulate
+    from biped_pin.simulation import simulate
 
     run = prepare(config, model)
     return simulate(run.model, run.reference, run.controller, progress=progress, **run.options)
