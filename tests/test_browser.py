@@ -244,3 +244,28 @@ def test_report_animation_runs_in_its_iframe(browser: Any, run: Any, tmp_path: P
     assert abs(info["d"] - result.duration) < 1.0 / 15 and not info["lost"]
     assert pg.locator("img").count() == 6
     pg.close()
+
+
+def test_live_player_reaches_a_browser(browser: Any, run: Any) -> None:
+    """The live path: meshcat's own page from the Player's 127.0.0.1 server, over websocket."""
+    from biped_pin.viz import Player
+
+    result, bm = run
+    with Player(bm) as player:
+        pg = browser.new_page(viewport=VIEWPORT)
+        pg.goto(player.url)
+        pg.wait_for_function(
+            """() => { try {
+                let n = 0;
+                viewer.scene_tree.find(["meshcat", "biped", "visuals"]).object
+                    .traverse(o => { if (o.isMesh) n++; });
+                return n === 13;
+            } catch (e) { return false; } }""",
+            timeout=30_000,
+        )
+        info = player.record(result)
+        pg.wait_for_function(_READY, timeout=30_000)
+        duration = pg.evaluate("() => viewer.animator.duration")
+        assert abs(duration - info.duration) < 1.0 / FPS and info.duration == result.duration
+        assert player.play(result, speed=8.0, fps=10) >= 2
+        pg.close()
