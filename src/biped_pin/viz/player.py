@@ -1,9 +1,11 @@
 """Live meshcat viewer of a biped: show poses, play a run in (scaled) real time, record it.
 
->>> with Player(bm) as player:          # starts a server on 127.0.0.1, stops it on exit
-...     print(player.url)               # open in a browser tab, or player.jupyter_cell()
-...     player.play(result, speed=0.5)  # half real time
-...     player.record(result, fps=30)   # meshcat Animation: play/pause/scrub in the page
+Example::
+
+    with Player(bm) as player:          # starts a server on 127.0.0.1, stops it on exit
+        print(player.url)               # open in a browser tab, or player.jupyter_cell()
+        player.play(result, speed=0.5)  # half real time
+        player.record(result, AnimationOptions(fps=30))  # play/pause/scrub in the page
 
 Nothing here blocks without a browser: meshcat's ``wait()`` and ``get_image()`` are refused
 (they never return headless), and every server call times out.
