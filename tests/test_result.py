@@ -80,3 +80,15 @@ def test_csv_has_one_row_per_sample(result, tmp_path) -> None:
     assert first[header.index("q:right_knee")] == pytest.approx(
         result.q[0, result.index("right_knee")]
     )
+
+
+def test_written_files_get_the_usual_permissions(result, tmp_path) -> None:
+    import os
+    import stat
+
+    mask = os.umask(0o022)
+    try:
+        path = result.to_npz(tmp_path / "perm.npz")
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644

@@ -31,6 +31,12 @@ def ensure_output_dir(path: str | Path) -> Path:
     return path
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically; return the path."""
     path = Path(path)
@@ -45,6 +51,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         ) from exc
     try:
         with os.fdopen(fd, "wb") as fh:
+            os.fchmod(fh.fileno(), 0o666 & ~_umask())  # mkstemp's 0600 -> the usual mode
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
