@@ -133,7 +133,12 @@ class RunConfig:
         for name, section_cls in _SECTIONS.items():
             built[name] = _section(section_cls, data.get(name, {}), f"{source}: [{name}]")
         config = cls(**built)
-        config.validate()
+        try:
+            config.validate()
+        except ConfigError as exc:  # name the file (or sweep axis) as the key errors do
+            if source == "overrides":
+                raise
+            raise ConfigError(f"{source}: {exc}") from exc
         return config
 
     def with_overrides(self, **sections: Mapping[str, Any]) -> RunConfig:
