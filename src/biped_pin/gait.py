@@ -23,9 +23,7 @@ import io
 import itertools
 import json
 import math
-import os
-import tempfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
@@ -34,7 +32,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from biped_pin._files import ensure_output_dir
+from biped_pin._files import atomic_write_bytes, atomic_write_text, ensure_output_dir
 from biped_pin.errors import JointMapError, TrajectoryError
 from biped_pin.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
 
@@ -478,19 +476,6 @@ class GaitOutputs:
     reference: GaitReference
 
 
-def _atomic(path: Path, write: Callable[[Path], None]) -> None:
-    """``write(tmp)`` then rename; ``tmp`` (``.<name>.*.tmp``) never looks like an output."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def write_gait_outputs(
     out_dir: str | Path,
     *,
@@ -515,16 +500,19 @@ def write_gait_outputs(
     data = np.column_stack([t, ref(t, 0)[0], ref.anatomical(t)[0]])
     head = ["time_s", *(f"q_{n}_rad" for n in ref.joint_names), *(f"{r}_deg" for r in ref.roles)]
 
-    def write_csv(p: Path) -> None:
-        with p.open("w", encoding="utf-8", newline="") as fh:
-            fh.write(",".join(head) + "\n")
-            np.savetxt(fh, data, delimiter=",", fmt="%.10g")
-
+    text = io.StringIO()
+    text.write(",".join(head) + "\n")
+    np.savetxt(text, data, delimiter=",", fmt="%.10g")
     paths = GaitOutputs(out / f"{stem}.csv", out / f"{stem}.png", out / f"{stem}.svg", ref)
-    _atomic(paths.csv, write_csv)
+    atomic_write_text(paths.csv, text.getvalue())
     fig = _figure(ref)
-    _atomic(paths.png, lambda p: fig.savefig(p, format="png", dpi=110))
-    _atomic(paths.svg, lambda p: fig.savefig(p, format="svg"))
+    for path, options in (
+        (paths.png, {"format": "png", "dpi": 110}),
+        (paths.svg, {"format": "svg"}),
+    ):
+        buf = io.BytesIO()
+        fig.savefig(buf, **options)
+        atomic_write_bytes(path, buf.getvalue())
     return paths
 
 
