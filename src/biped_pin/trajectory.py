@@ -68,7 +68,8 @@ def _readonly(a: ArrayLike, name: str = "value") -> FloatArray:
 
 
 def _overflow(times: FloatArray, exc: Exception) -> TrajectoryError:
-    gaps = np.diff(times)
+    with np.errstate(over="ignore"):
+        gaps = np.diff(times)
     return TrajectoryError(
         f"knot times from {float(times[0])!r} to {float(times[-1])!r} s with gaps down to "
         f"{float(gaps.min())!r} s overflow the quintic coefficients ({exc}); rescale time to "
@@ -87,7 +88,7 @@ def _finite(name: str, a: FloatArray) -> None:
 
 
 def _increasing(name: str, t: FloatArray) -> None:
-    bad = np.flatnonzero(np.diff(t) <= 0.0)
+    bad = np.flatnonzero(t[1:] <= t[:-1])  # not np.diff: it overflows for |t| near 1e308
     if bad.size:
         j = int(bad[0])
         raise TrajectoryError(
@@ -396,12 +397,13 @@ class QuinticSpline(_Evaluator):
                     "close the loop first"
                 )
             p[-1] = p[0]
-        K, h = t.size, (t[-1] - t[0]) / (t.size - 1)  # time scale of the solve [s]
+        K = t.size
         kv = K - 1 if self.periodic else K
         vel = self._knot_values("velocities", self.velocities, p.shape)[:kv]
         acc = self._knot_values("accelerations", self.accelerations, p.shape)[:kv]
         try:
             with np.errstate(over="raise", divide="raise", invalid="raise"):
+                h = (t[-1] - t[0]) / (K - 1)  # time scale of the solve [s]
                 v, a, c = self._solve(t, p, h, vel, acc)
         except FloatingPointError as exc:
             raise _overflow(t, exc) from exc
