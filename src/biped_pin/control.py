@@ -90,7 +90,7 @@ def as_gain_matrix(gain: Any, bm: BipedModel, name: str) -> np.ndarray:
     if eig[0] <= 0.0:
         raise ConfigError(
             f"gain {name} must be positive definite; its smallest eigenvalue is "
-            f"{eig[0]:g} (values {np.round(eig, 6).tolist()})"
+            f"{eig[0]:g} (values {[float(f'{e:.6g}') for e in eig]})"
         )
     return arr
 
