@@ -271,7 +271,8 @@ class SimulationResult:
             )
         name = str(path)
         try:
-            with np.load(path, allow_pickle=False) as npz:
+            # our own handle: np.load leaks the one it opens when the zip is bad
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as npz:
                 if str(npz["format"]) != _FORMAT:
                     raise ResultsFileError(
                         f"{name!r} has format {str(npz['format'])!r}, expected {_FORMAT!r}; "
