@@ -85,7 +85,7 @@ def workspace() -> tuple[np.ndarray, np.ndarray]:
     return W, np.zeros((2, 6))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _terms(P, idx, W, rq, rv, Mp):
     """M(q) into Mp, C(q, v) v into W[_H], g(q) into W[_G] (q = W[rq], v = W[rv])."""
     for leg in range(2):
@@ -124,7 +124,7 @@ def _terms(P, idx, W, rq, rv, Mp):
         W[_G, i1] = P[leg, 6] * s1 + g2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _potential(P, idx, offset, W, rq):
     u = offset
     for leg in range(2):
@@ -135,7 +135,7 @@ def _potential(P, idx, offset, W, rq):
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _solve(idx, Mp, W, rr, ro):
     """W[ro] = M^-1 W[rr], per leg by an LDL^T factorisation of the 3x3 block."""
     for leg in range(2):
@@ -156,7 +156,7 @@ def _solve(idx, Mp, W, rr, ro):
         W[ro, i1] = y1 / d1 - l21 * x2 - l31 * x3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _mul_mass(idx, Mp, W, rx, ro):
     """W[ro] = M W[rx]."""
     for leg in range(2):
@@ -167,7 +167,7 @@ def _mul_mass(idx, Mp, W, rx, ro):
         W[ro, i3] = Mp[leg, 2] * x1 + Mp[leg, 4] * x2 + Mp[leg, 5] * x3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _reference(breaks, coeffs, periodic, t, W, hint):
     """Reference q, v, a at t [s] into W[_QD.._AD]; returns the segment (the next hint).
 
@@ -208,7 +208,7 @@ def _reference(breaks, coeffs, periodic, t, W, hint):
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _law(idx, kind, Kp, Kv, lim, diag, Mp, W, rq, rv):
     """Controller torque at state (W[rq], W[rv]) and the reference in W[_QD.._AD] (terms
     computed): raw W[_RAW], clipped W[_TAU], saturated flags W[_SAT] (1 where |raw| > lim)."""
@@ -241,15 +241,101 @@ def _law(idx, kind, Kp, Kv, lim, diag, Mp, W, rq, rv):
         W[_SAT, i] = 1.0 if abs(raw) > lim[i] else 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
+def _leg_stage(P, idx, leg, kind, Kp, Kv, lim, tick, W, Mp, rq, rv, ro):
+    """One leg of a stage with diagonal gains, in registers: terms, law (when ``tick``),
+    clipping and the LDL^T solve; the sample quantities are stored when ro == _A1."""
+    i1, i2, i3 = idx[leg, 0], idx[leg, 1], idx[leg, 2]
+    x1, x2, x3 = W[rq, i1], W[rq, i2], W[rq, i3]
+    d1, d2, d3 = W[rv, i1], W[rv, i2], W[rv, i3]
+    s1, c1 = math.sin(x1), math.cos(x1)
+    s2, c2 = math.sin(x2), math.cos(x2)
+    s3, c3 = math.sin(x3), math.cos(x3)
+    c23 = c2 * c3 - s2 * s3
+    s23 = s2 * c3 + c2 * s3
+    s12 = s1 * c2 + c1 * s2
+    c12 = c1 * c2 - s1 * s2
+    s123 = s12 * c3 + c12 * s3
+    A, B, D = P[leg, 3], P[leg, 4], P[leg, 5]
+    m11 = P[leg, 0] + 2.0 * A * c2 + 2.0 * B * c3 + 2.0 * D * c23 + P[leg, 9]
+    m12 = P[leg, 1] + A * c2 + 2.0 * B * c3 + D * c23
+    m13 = P[leg, 2] + B * c3 + D * c23
+    m22 = P[leg, 1] + 2.0 * B * c3 + P[leg, 10]
+    m23 = P[leg, 2] + B * c3
+    m33 = P[leg, 2] + P[leg, 11]
+    d12 = d1 + d2
+    d123 = d12 + d3
+    h2 = A * s2 + D * s23
+    h3 = B * s3 + D * s23
+    b3 = B * s3
+    hh1 = (-h2 * d2 - h3 * d3) * d1 + (-h2 * d12 - h3 * d3) * d2 - h3 * d123 * d3
+    hh2 = (h2 * d1 - b3 * d3) * d1 - b3 * d3 * d2 - b3 * d123 * d3
+    hh3 = (h3 * d1 + b3 * d2) * d1 + b3 * d12 * d2
+    g3 = P[leg, 8] * s123
+    g2 = P[leg, 7] * s12 + g3
+    g1 = P[leg, 6] * s1 + g2
+    if tick:
+        e1, e2, e3 = W[_QD, i1] - x1, W[_QD, i2] - x2, W[_QD, i3] - x3
+        f1, f2, f3 = W[_VD, i1] - d1, W[_VD, i2] - d2, W[_VD, i3] - d3
+        p1, p2, p3 = Kp[i1, i1] * e1, Kp[i2, i2] * e2, Kp[i3, i3] * e3
+        v1, v2, v3 = Kv[i1, i1] * f1, Kv[i2, i2] * f2, Kv[i3, i3] * f3
+        if kind == COMPUTED_TORQUE:
+            y1 = W[_AD, i1] + v1 + p1
+            y2 = W[_AD, i2] + v2 + p2
+            y3 = W[_AD, i3] + v3 + p3
+            r1 = m11 * y1 + m12 * y2 + m13 * y3 + hh1 + g1
+            r2 = m12 * y1 + m22 * y2 + m23 * y3 + hh2 + g2
+            r3 = m13 * y1 + m23 * y2 + m33 * y3 + hh3 + g3
+        elif kind == PD_GRAVITY:
+            r1, r2, r3 = p1 + v1 + g1, p2 + v2 + g2, p3 + v3 + g3
+        else:
+            r1, r2, r3 = p1 + v1, p2 + v2, p3 + v3
+        t1 = min(max(r1, -lim[i1]), lim[i1])
+        t2 = min(max(r2, -lim[i2]), lim[i2])
+        t3 = min(max(r3, -lim[i3]), lim[i3])
+        if ro == _A1:
+            W[_TAU, i1], W[_TAU, i2], W[_TAU, i3] = t1, t2, t3
+            W[_SAT, i1] = 1.0 if abs(r1) > lim[i1] else 0.0
+            W[_SAT, i2] = 1.0 if abs(r2) > lim[i2] else 0.0
+            W[_SAT, i3] = 1.0 if abs(r3) > lim[i3] else 0.0
+    else:
+        t1, t2, t3 = W[_TAU, i1], W[_TAU, i2], W[_TAU, i3]
+    if ro == _A1:
+        Mp[leg, 0], Mp[leg, 1], Mp[leg, 2] = m11, m12, m13
+        Mp[leg, 3], Mp[leg, 4], Mp[leg, 5] = m22, m23, m33
+        W[_G, i1], W[_G, i2], W[_G, i3] = g1, g2, g3
+        W[_CS, 3 * leg], W[_CS, 3 * leg + 1] = c1, c12
+        W[_CS, 3 * leg + 2] = c12 * c3 - s12 * s3
+    q1 = t1 - hh1 - g1
+    q2 = t2 - hh2 - g2
+    q3 = t3 - hh3 - g3
+    l21 = m12 / m11
+    l31 = m13 / m11
+    e22 = m22 - l21 * m12
+    l32 = (m23 - l31 * m12) / e22
+    e33 = m33 - l31 * m13 - l32 * l32 * e22
+    z2 = q2 - l21 * q1
+    z3 = q3 - l31 * q1 - l32 * z2
+    a3 = z3 / e33
+    a2 = z2 / e22 - l32 * a3
+    W[ro, i3] = a3
+    W[ro, i2] = a2
+    W[ro, i1] = q1 / m11 - l21 * a2 - l31 * a3
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _stage(mo, re, co, t, rq, rv, tick, Mp, W, hint, ro):
     """One RK4 stage: acceleration W[ro] at (W[rq], W[rv]); with ``tick`` the law runs at t,
     else the torque held in W[_TAU] is applied. Returns the reference hint."""
     P, idx = mo[0], mo[1]
+    if tick and t != W[_TREF, 0]:
+        hint = _reference(re[0], re[1], re[2], t, W, hint)
+    if co[4]:  # diagonal gains: both legs straight in registers
+        _leg_stage(P, idx, 0, co[0], co[1], co[2], co[3], tick, W, Mp, rq, rv, ro)
+        _leg_stage(P, idx, 1, co[0], co[1], co[2], co[3], tick, W, Mp, rq, rv, ro)
+        return hint
     _terms(P, idx, W, rq, rv, Mp)
     if tick:
-        if t != W[_TREF, 0]:
-            hint = _reference(re[0], re[1], re[2], t, W, hint)
         _law(idx, co[0], co[1], co[2], co[3], co[4], Mp, W, rq, rv)
     for i in range(6):
         W[_RHS, i] = W[_TAU, i] - W[_H, i] - W[_G, i]
@@ -257,7 +343,7 @@ def _stage(mo, re, co, t, rq, rv, tick, Mp, W, hint, ro):
     return hint
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def stage1(mo, re, co, k, dt, hold, Mp, W, hint):
     """First RK4 stage of step k (t = k dt) from the state W[W_Q], W[W_V]: W[W_A1], W[W_TAU]
     are then the sample's acceleration and torque. With ``hold > 1`` (ZOH) the law runs only
@@ -266,7 +352,7 @@ def stage1(mo, re, co, k, dt, hold, Mp, W, hint):
     return _stage(mo, re, co, k * dt, _Q, _V, tick, Mp, W, hint, _A1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def finish(mo, re, co, k, dt, hold, Mp, W, hint):
     """Stages 2-4 of step k and the RK4 update of the state rows (after :func:`stage1`)."""
     half = 0.5 * dt
@@ -291,7 +377,7 @@ def finish(mo, re, co, k, dt, hold, Mp, W, hint):
     return hint
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bad_joint(W, vmax):
     """First joint whose state is non-finite or faster than vmax [rad/s], else -1."""
     for i in range(6):
@@ -301,7 +387,7 @@ def bad_joint(W, vmax):
     return -1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def sample(mo, re, Kp, diag, t, Mp, W, hint):
     """Sample quantities at t after :func:`stage1`: reference in W[W_QD..W_AD], error in
     W[W_E]; returns (hint, kinetic [J], potential [J], V [J], Vdot [W])."""
@@ -337,7 +423,7 @@ def sample(mo, re, Kp, diag, t, Mp, W, hint):
     return hint, kin, pot, kin + 0.5 * ekp, power - grav + ekd
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _record(mo, re, Kp, diag, t, Mp, W, hint, rec6, rec1, sat, row):
     hint, kin, pot, V, Vdot = sample(mo, re, Kp, diag, t, Mp, W, hint)
     for i in range(6):
@@ -360,7 +446,7 @@ def _record(mo, re, Kp, diag, t, Mp, W, hint, rec6, rec1, sat, row):
     return hint
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_chunk(
     mo, re, co, W, Mp, dt, k0, k1, n_steps, hold, every, vmax, rec6, rec1, sat, row, hint
 ):

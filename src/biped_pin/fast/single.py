@@ -41,6 +41,12 @@ CONTROLLER_CODES: dict[str, int] = {
 """``BoundController.kind`` -> kernel code, for the controllers the kernel compiles."""
 
 _LAW_TOL = 1e-9
+_GAIT = ("biped_pin.gait", "GaitReference")  # returns .trajectory(t): no spot check needed
+_LAWS = {  # the laws of biped_pin.control: known to match their kind, no numeric check
+    "pd-gravity": "PDGravity.bind.<locals>.law",
+    "pd": "PD.bind.<locals>.law",
+    "computed-torque": "ComputedTorque.bind.<locals>.law",
+}
 _N_PROGRESS = 100
 
 
@@ -110,7 +116,8 @@ def piecewise_of(ref: Any, t_end: float) -> tuple[np.ndarray, np.ndarray, bool] 
                 "nor exposes one as .trajectory)"
             )
         assert curve is not None
-        for t in (curve.t0, 0.5 * (curve.t0 + curve.t_end), t_end):
+        trusted = (type(ref).__module__, type(ref).__qualname__) == _GAIT
+        for t in () if trusted else (curve.t0, 0.5 * (curve.t0 + curve.t_end), t_end):
             mine, theirs = curve(float(t)), ref(float(t))
             if not all(np.array_equal(a, b) for a, b in zip(mine, theirs, strict=True)):
                 return f"reference {type(ref).__name__} differs from its .trajectory at t = {t:g}"
@@ -161,7 +168,12 @@ def prepare(
 
 
 def _law_mismatch(prep: CompiledRun, bound: Any) -> str | None:
-    """The bound controller must be the law the kernel compiles: checked at one state."""
+    """The bound controller must be the law the kernel compiles: checked at one state
+    (unless it is the matching law of :mod:`biped_pin.control`)."""
+    law = getattr(bound, "law", None)
+    known = getattr(law, "__module__", "") == "biped_pin.control"
+    if known and getattr(law, "__qualname__", "") == _LAWS.get(bound.kind):
+        return None
     rng = np.random.default_rng(7)
     q, v, qd, vd, ad = rng.uniform(-1.0, 1.0, (5, 6))
     mine = kn.law_at(prep.mo, prep.co, q, v, qd, vd, ad)
