@@ -68,7 +68,7 @@ def as_gain_matrix(gain: Any, bm: BipedModel, name: str) -> np.ndarray:
         gain = vec
     try:
         arr = np.array(gain, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ConfigError(
             f"gain {name} = {gain!r} is not numeric; give a number, a vector "
             f"of {n} or a {n}x{n} matrix"
@@ -98,7 +98,12 @@ def as_gain_matrix(gain: Any, bm: BipedModel, name: str) -> np.ndarray:
 def _finite_float(value: Any, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
         raise ConfigError(f"gain {name} entry {value!r} is not a number")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError as exc:
+        raise ConfigError(
+            f"gain {name} entry {value!r} is too large; give a finite number"
+        ) from exc
 
 
 @dataclass(frozen=True, eq=False)
