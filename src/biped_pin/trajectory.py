@@ -61,6 +61,9 @@ def _floats(name: str, a: Any) -> FloatArray:
         ) from exc
 
 
+_MAX_VALUE = 1e300  # bound on |q^(d)(t)|: evaluation never overflows
+
+
 def _readonly(a: ArrayLike, name: str = "value") -> FloatArray:
     out = _floats(name, a).copy()
     out.flags.writeable = False
@@ -134,9 +137,19 @@ class _Evaluator:
         if self.extrapolate not in ("hold", "raise"):
             raise TrajectoryError(f"extrapolate={self.extrapolate!r}; use 'hold' or 'raise'")
         dc = np.zeros((6, *self.coeffs.shape))
-        for d in range(6):
-            fac = np.array([math.perm(j + d, d) for j in range(6 - d)], dtype=float)
-            dc[d, :, : 6 - d] = self.coeffs[:, d:] * fac[None, :, None]
+        with np.errstate(over="ignore", invalid="ignore"):
+            for d in range(6):
+                fac = np.array([math.perm(j + d, d) for j in range(6 - d)], dtype=float)
+                dc[d, :, : 6 - d] = self.coeffs[:, d:] * fac[None, :, None]
+            # |q^(d)| <= sum_k |c_dk| T^k on each piece: every value stays a finite float
+            powers = np.diff(self.breaks)[:, None] ** np.arange(6)
+            bound = np.einsum("dmkn,mk->dmn", np.abs(dc), powers)
+        if not np.all(bound < _MAX_VALUE):
+            big = float(np.abs(self.coeffs).max())
+            raise TrajectoryError(
+                f"the curve or its derivatives exceed {_MAX_VALUE:g} (coefficients up to "
+                f"{big!r}): the values or the time scale are too large; rescale them"
+            )
         dc.flags.writeable = False
         object.__setattr__(self, "_dc", dc)
         object.__setattr__(self, "_blist", [float(b) for b in self.breaks])
