@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from biped_pin.fast import kernel as kn
+from biped_pin.fast import loop as lp
 from biped_pin.fast.planar import PlanarBiped, try_planar_biped
 from biped_pin.model import BipedModel
 from biped_pin.reference import SetPoint
@@ -202,15 +203,16 @@ def run(
     rec1 = np.empty((5, n_rec))
     sat = np.zeros(6, dtype=np.int64)
     W, Mp = kn.workspace()
-    kn.state_in(W, q0, v0)
+    W[kn.W_Q], W[kn.W_V] = q0, v0
+    _, _, _, m, s, traj = lp.empty_outputs()
     chunk = n_steps if progress is None else max(1, -(-n_steps // _N_PROGRESS))
     row, hint, failure = 0, 0, None
     wall = time.perf_counter()
     for k0 in range(0, n_steps, chunk):
         k1 = min(n_steps, k0 + chunk)
-        row, fail, joint, hint = kn.run_chunk(
-            prep.mo, prep.re, prep.co, W, Mp, dt, k0, k1, n_steps, hold, every, vmax, rec6,
-            rec1, sat, row, hint,
+        row, fail, joint, hint = lp.run(
+            prep.mo, prep.re, prep.co, W, Mp, dt, k0, k1, n_steps, hold, every, vmax,
+            lp.RECORD, rec6, rec1, sat, m, s, traj, 0, row, hint,
         )  # fmt: skip
         if fail >= 0:
             failure = ((fail + 1) * dt, int(joint))

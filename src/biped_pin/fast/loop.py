@@ -1,0 +1,228 @@
+"""The compiled time loop: RK4 over the closed loop, recording or accumulating samples.
+
+One loop serves single runs (``mode`` :data:`RECORD`: every ``every``-th sample into the
+arrays of :class:`~biped_pin.result.SimulationResult`) and batches (``mode``
+:data:`ACCUMULATE`: per-run metrics over every sample, optional decimated q, v, tau). The
+four RK4 stages of a step run in a loop over the rows of ``X`` (4, 18); stage s starts from
+``x + h_s * X[s - 1, 6:]`` exactly like the Pinocchio path (``q2 = q + dt/2 v``, ``v2 = v +
+dt/2 a1``, ...), and the sample of time k dt is the first stage of step k (its torque and
+acceleration are those the Pinocchio path recomputes at that sample).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from biped_pin.fast.kernel import (
+    W_A1,
+    W_AD,
+    W_E,
+    W_Q,
+    W_QD,
+    W_SAT,
+    W_TAU,
+    W_TREF,
+    W_V,
+    W_VD,
+    feedback,
+    leg,
+    reference,
+    sample,
+)
+
+__all__ = ["ACCUMULATE", "M_FIELDS", "RECORD", "S_FIELDS", "empty_outputs", "run"]
+
+RECORD, ACCUMULATE = 0, 1
+
+M_FIELDS: tuple[str, ...] = (
+    "sum_e2", "peak_e", "peak_tau", "sum_tau2", "peak_v", "peak_p", "sum_p", "sum_pos_p",
+    "saturated", "q_final", "v_final", "first_e2", "first_tau2", "first_p", "first_pos_p",
+    "last_e2", "last_tau2", "last_p", "last_pos_p",
+)  # fmt: skip
+"""Per-joint accumulators (len(M_FIELDS), 6): sums over samples, peaks, counts, ends."""
+S_FIELDS: tuple[str, ...] = (
+    "status", "fail_time", "fail_joint", "t_last", "n_samples", "dV_max", "Vdot_max", "V_first",
+    "V_last",
+)  # fmt: skip
+"""Per-run scalars: 0 complete / 1 diverged, time [s], joint, last sample time [s], samples,
+largest V increase between samples [J], largest Vdot [W], V at the first and last sample [J]."""
+
+_SE2, _PE, _PT, _ST2, _PV, _PP, _SP, _SPP, _SAT, _QF, _VF = range(11)
+_F0, _L0 = 11, 15  # first / last values of e^2, tau^2, p, max(p, 0)
+_ST, _TF, _JF, _TL, _NS, _DV, _VDOT, _V0, _VL = range(9)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _record(t, kin, pot, V, Vdot, W, rec6, rec1, sat, row):
+    for i in range(6):
+        v, tau = W[W_V, i], W[W_TAU, i]
+        rec6[0, row, i] = W[W_Q, i]
+        rec6[1, row, i] = v
+        rec6[2, row, i] = W[W_A1, i]
+        rec6[3, row, i] = tau
+        rec6[4, row, i] = W[W_QD, i]
+        rec6[5, row, i] = W[W_VD, i]
+        rec6[6, row, i] = W[W_AD, i]
+        rec6[7, row, i] = W[W_E, i]
+        rec6[8, row, i] = tau * v
+        if W[W_SAT, i] > 0.0:
+            sat[i] += 1
+    rec1[0, row] = t
+    rec1[1, row] = V
+    rec1[2, row] = Vdot
+    rec1[3, row] = kin
+    rec1[4, row] = pot
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _accumulate(m, s, W, t, V, Vdot, n):
+    for i in range(6):
+        e, tau, v = W[W_E, i], W[W_TAU, i], W[W_V, i]
+        p = tau * v
+        e2, t2, pp = e * e, tau * tau, max(p, 0.0)
+        if n == 0:
+            m[_F0, i], m[_F0 + 1, i], m[_F0 + 2, i], m[_F0 + 3, i] = e2, t2, p, pp
+        m[_L0, i], m[_L0 + 1, i], m[_L0 + 2, i], m[_L0 + 3, i] = e2, t2, p, pp
+        m[_SE2, i] += e2
+        m[_ST2, i] += t2
+        m[_SP, i] += p
+        m[_SPP, i] += pp
+        m[_PE, i] = max(m[_PE, i], abs(e))
+        m[_PT, i] = max(m[_PT, i], abs(tau))
+        m[_PV, i] = max(m[_PV, i], abs(v))
+        m[_PP, i] = max(m[_PP, i], abs(p))
+        if W[W_SAT, i] > 0.0:
+            m[_SAT, i] += 1.0
+    if n == 0:
+        s[_V0] = V
+        s[_DV] = -math.inf
+        s[_VDOT] = Vdot
+    else:
+        s[_DV] = max(s[_DV], V - s[_VL])
+        s[_VDOT] = max(s[_VDOT], Vdot)
+    s[_VL] = V
+    s[_TL] = t
+    s[_NS] = n + 1
+
+
+@njit(cache=True, error_model="numpy")
+def run(
+    mo,
+    re,
+    co,
+    W,
+    Mp,
+    dt,
+    k0,
+    k1,
+    n_steps,
+    hold,
+    every,
+    vmax,
+    mode,
+    rec6,
+    rec1,
+    sat,
+    m,
+    s,
+    traj,
+    b,
+    row,
+    hint,
+):
+    """Steps k0 <= k < k1 from the state in W[W_Q], W[W_V] (and the held torque W[W_TAU]);
+    the sample of k1 == n_steps closes the run.
+
+    RECORD: samples with k % every == 0 (and the last) into rec6 (9, N, 6) / rec1 (5, N) from
+    ``row``, saturated samples counted in ``sat``. ACCUMULATE: every sample into m
+    (len(M_FIELDS), 6) / s (len(S_FIELDS),), and with every > 0 q, v, tau into traj[b, row].
+    Returns (next row, failed step or -1, bad joint or -1, hint); after a failed step k the
+    non-finite or runaway state of time (k + 1) dt is in W.
+    """
+    P, idx = mo[0], mo[1]
+    kind, lim = co[0], co[3]
+    X = np.empty((4, 18))
+    x = np.empty(12)
+    for i in range(6):
+        x[i] = W[W_Q, i]
+        x[6 + i] = W[W_V, i]
+    half = 0.5 * dt
+    c = dt / 6.0
+    cont = hold == 1
+    kh = k0 % hold
+    ke = k0 % every if every > 0 else 1
+    for k in range(k0, k1 + 1):
+        last = k == k1
+        if last and k1 != n_steps:
+            break
+        t0 = k * dt
+        for st in range(4):
+            if st == 0:
+                for i in range(12):
+                    X[0, i] = x[i]
+                t = t0
+            else:
+                hs = dt if st == 3 else half
+                for i in range(12):
+                    X[st, i] = x[i] + hs * X[st - 1, 6 + i]
+                t = t0 + hs
+            tick = cont or (st == 0 and kh == 0)
+            if tick:
+                if t != W[W_TREF, 0]:
+                    hint = reference(re[0], re[1], re[2], t, W, hint)
+                feedback(co, X, st, W)
+            leg(P, idx, 0, kind, lim, tick, st == 0, X, st, W, Mp)
+            leg(P, idx, 1, kind, lim, tick, st == 0, X, st, W, Mp)
+            if st == 0:
+                keep = ke == 0 or last
+                if mode == ACCUMULATE or keep:
+                    for i in range(6):
+                        W[W_Q, i] = x[i]
+                        W[W_V, i] = x[6 + i]
+                        W[W_A1, i] = X[0, 12 + i]
+                    hint, kin, pot, V, Vdot = sample(mo, re, co, t0, Mp, W, hint)
+                    if mode == RECORD:
+                        _record(t0, kin, pot, V, Vdot, W, rec6, rec1, sat, row)
+                        row += 1
+                    else:
+                        _accumulate(m, s, W, t0, V, Vdot, k)
+                        if every > 0 and keep:
+                            for i in range(6):
+                                traj[b, row, 0, i] = x[i]
+                                traj[b, row, 1, i] = x[6 + i]
+                                traj[b, row, 2, i] = W[W_TAU, i]
+                            row += 1
+                if last:
+                    break
+        if last:
+            break
+        for i in range(12):
+            x[i] = x[i] + c * (X[0, 6 + i] + 2.0 * X[1, 6 + i] + 2.0 * X[2, 6 + i] + X[3, 6 + i])
+        kh = kh + 1 if kh + 1 < hold else 0
+        ke = ke + 1 if ke + 1 < every else 0
+        for i in range(6):
+            q, v = x[i], x[6 + i]
+            if not (math.isfinite(q) and math.isfinite(v)) or abs(v) > vmax:
+                for j in range(6):
+                    W[W_Q, j] = x[j]
+                    W[W_V, j] = x[6 + j]
+                return row, k, i, hint
+    for i in range(6):
+        W[W_Q, i] = x[i]
+        W[W_V, i] = x[6 + i]
+    return row, -1, -1, hint
+
+
+def empty_outputs() -> tuple[np.ndarray, ...]:
+    """Placeholders for the outputs a mode does not write (rec6, rec1, sat, m, s, traj)."""
+    return (
+        np.empty((9, 0, 6)),
+        np.empty((5, 0)),
+        np.zeros(6, dtype=np.int64),
+        np.empty((len(M_FIELDS), 6)),
+        np.empty(len(S_FIELDS)),
+        np.empty((0, 0, 3, 6)),
+    )
