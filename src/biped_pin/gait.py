@@ -384,7 +384,8 @@ def gait_reference(
     shift = phase_shift * period
     knots = np.sort(np.concatenate([cyc.times[:-1], np.mod(cyc.times[:-1] + shift, period)]))
     knots = knots[knots < period * (1.0 - 1e-9)]  # one a hair below the period is the next 0
-    knots = np.append(knots[np.diff(knots, append=np.inf) > 1e-9 * period], period)
+    # of knots closer than 1e-9 periods keep the first: the cycle starts at 0 and lasts a period
+    knots = np.append(knots[np.diff(knots, prepend=-np.inf) > 1e-9 * period], period)
     state = np.zeros((3, knots.size, nq))
     state[0] = rest
     for name, idx, sign, off in roles:
