@@ -276,6 +276,21 @@ def test_divergence_error_carries_time_joint_and_partial() -> None:
     assert f"t = {err.time:.4f} s in joint {err.joint!r}" in str(err)
 
 
+def test_animate_starts_no_server_and_leaves_no_temporary(
+    earlier: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The CLI's animation is serverless; the live-server exit paths are in test_viz.py."""
+    pytest.importorskip("biped_pin.viz.commands")
+    from biped_pin.viz.server import server_processes
+
+    before = {pid for pid, _ in server_processes()}
+    out = tmp_path / "anim.html"
+    assert main(["animate", str(earlier / "results.npz"), "-o", str(out), "--fps", "10"]) == 0
+    assert "wrote" in capsys.readouterr().out and out.stat().st_size > 10_000
+    assert {pid for pid, _ in server_processes()} <= before
+    assert [f.name for f in tmp_path.iterdir()] == ["anim.html"]
+
+
 # -- sweeps: a torn journal and a crash between chunk and journal -------------------------
 
 SPEC = (
