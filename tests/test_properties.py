@@ -296,10 +296,7 @@ def test_any_knots_are_a_spline_or_a_trajectory_error(
 
 LEG_FIELDS = ("l1", "l2", "l3", "lc1", "lc2", "lc3", "m1", "m2", "m3", "I1", "I2", "I3")
 plausible = st.floats(1e-3, 1e2)
-# Beyond 1e150 the closed form overflows: two known bugs of paper.py, xfailed below.
-leg_values = scalars.filter(
-    lambda x: not (isinstance(x, int | float) and not isinstance(x, bool) and abs(x) > 1e150)
-)
+leg_values = scalars
 SHANK = dict(l1=0.43, l2=0.43, l3=0.27, lc1=0.19, lc2=0.19, lc3=0.13)
 LEG = {**SHANK, "m1": 7.5, "m2": 3.5, "m3": 1.1, "I1": 0.14, "I2": 0.06, "I3": 0.005}
 
@@ -328,21 +325,11 @@ def test_leg_params_are_valid_with_an_spd_mass_matrix_or_a_config_error(
     assert eig[0] > -1e-12 * eig[-1]  # positive definite up to rounding (inertias 1e-3..1e22)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="paper.LegParams: an int too large for a float (10**400) raises OverflowError from "
-    "math.isfinite instead of ConfigError",
-)
 def test_leg_params_with_a_huge_integer_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="I3"):
         paper.LegParams(**{**LEG, "I3": 10**400})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="paper: a length of 1e200 m passes LegParams, then mass_matrix raises OverflowError "
-    "(float ** 2); LegParams should bound lengths or mass_matrix raise ConfigError",
-)
 def test_leg_params_with_a_huge_length_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="l1"):
         paper.mass_matrix(np.zeros(3), paper.LegParams(**{**LEG, "l1": 1e200, "lc1": 0.2}))

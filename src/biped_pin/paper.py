@@ -50,6 +50,14 @@ __all__ = [
 Array = NDArray[np.float64]
 _TIP_FRAMES = ("{side}_toe", "{side}_foot_tip", "{side}_toe_tip", "{side}_tip")
 _PLANAR_TOL = 1e-9
+_MAX_PARAM = 1e50  # products of three parameters stay far below the float range
+
+
+def _finite(v: float) -> bool:
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an int beyond the float range
+        return False
 
 
 @dataclass(frozen=True)
@@ -83,8 +91,13 @@ class LegParams:
             if f.name == "armature":
                 continue
             v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            if isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v):
                 raise ConfigError(f"LegParams.{f.name} = {v!r} must be a finite number")
+            if abs(v) > _MAX_PARAM:
+                raise ConfigError(
+                    f"LegParams.{f.name} = {v:g} is unphysically large (the closed "
+                    f"form overflows); give SI values below {_MAX_PARAM:g}"
+                )
             object.__setattr__(self, f.name, float(v))
         for name in ("l1", "l2", "l3", "m1", "m2", "m3", "I1", "I2", "I3", "g"):
             v, strict = getattr(self, name), name[0] in "lm"
