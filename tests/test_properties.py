@@ -296,7 +296,7 @@ def test_any_knots_are_a_spline_or_a_trajectory_error(
 
 LEG_FIELDS = ("l1", "l2", "l3", "lc1", "lc2", "lc3", "m1", "m2", "m3", "I1", "I2", "I3")
 plausible = st.floats(1e-3, 1e2)
-leg_values = scalars
+
 SHANK = dict(l1=0.43, l2=0.43, l3=0.27, lc1=0.19, lc2=0.19, lc3=0.13)
 LEG = {**SHANK, "m1": 7.5, "m2": 3.5, "m3": 1.1, "I1": 0.14, "I2": 0.06, "I3": 0.005}
 
@@ -304,7 +304,7 @@ LEG = {**SHANK, "m1": 7.5, "m2": 3.5, "m3": 1.1, "I1": 0.14, "I2": 0.06, "I3": 0
 @FAST
 @given(
     params=st.fixed_dictionaries({f: plausible for f in LEG_FIELDS}),
-    odd=st.dictionaries(st.sampled_from([*LEG_FIELDS, "g"]), leg_values, max_size=2),
+    odd=st.dictionaries(st.sampled_from([*LEG_FIELDS, "g"]), scalars, max_size=2),
     theta=st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3),
 )
 def test_leg_params_are_valid_with_an_spd_mass_matrix_or_a_config_error(
