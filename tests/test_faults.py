@@ -379,12 +379,6 @@ def test_sweep_crash_between_chunk_and_journal_loses_and_repeats_no_run(
     _rows_once(_crash_between_chunk_and_journal(tmp_path, monkeypatch), 5)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="batch.table: after a crash between writing a chunk and emptying the journal, "
-    "resume folds the journal into a second chunk, so the rows of the first chunk are "
-    "twice in DIR/table (load_sweep de-duplicates, pandas.read_parquet does not)",
-)
 def test_sweep_chunks_hold_each_run_once_after_that_crash(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

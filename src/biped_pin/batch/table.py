@@ -121,10 +121,26 @@ class SweepTable:
         (self.out / "table").mkdir(exist_ok=True)
         atomic_write_text(self.out / "sweep.json", json.dumps(self.meta, indent=1))
         self._seq = 1 + max((int(p.stem.split("-")[1]) for p in self._chunks()), default=-1)
-        pending = _read_journal(self.out / "journal.jsonl")
+        journal = _read_journal(self.out / "journal.jsonl")
+        pending = self._unflushed(journal)
         if pending:
             self._buffer = pending
             self.flush()
+        elif journal:  # every journal row is already in a chunk
+            atomic_write_text(self.out / "journal.jsonl", "")
+
+    def _unflushed(self, journal: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        """Journal rows not already in a chunk (a crash between chunk and journal reset leaves
+        the chunk's rows in the journal too; a re-run of a key is a different row and stays)."""
+        if not journal:
+            return []
+        pa = _pa()
+        canon = pa.Table.from_pylist(journal, schema=self.schema).to_pylist()
+        stored = set()
+        for chunk in self._chunks():
+            for row in pa.parquet.read_table(chunk).to_pylist():
+                stored.add(json.dumps(row, sort_keys=True, default=str))
+        return [r for r in canon if json.dumps(r, sort_keys=True, default=str) not in stored]
 
     def _chunks(self) -> list[Path]:
         return sorted((self.out / "table").glob("part-*.parquet"))
