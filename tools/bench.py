@@ -42,14 +42,16 @@ from biped_pin.simulation import simulate
 DT, KP, KV = 1e-3, 1600.0, 80.0
 
 
-def _median(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    out = fn()  # warm-up
-    times = []
+def _rounds(fns: dict[str, Callable[[], Any]], repeats: int) -> dict[str, float]:
+    """Median wall time [s] of each function over ``repeats`` rounds; a round runs every
+    function once, so a change of machine load hits all variants alike."""
+    times: dict[str, list[float]] = {key: [] for key in fns}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+        for key, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            times[key].append(time.perf_counter() - t0)
+    return {key: statistics.median(v) for key, v in times.items()}
 
 
 # -- Pinocchio and scipy in Python ------------------------------------------------------------
@@ -337,13 +339,13 @@ def main() -> int:
     bm = biped_pin.load_model()
     ref = gait_reference(bm, cycles=max(1, int(np.ceil((T - 2.0) / 1.1))))
     ctrl = PDGravity(KP, KV)
-    rows: list[tuple[str, float, str]] = []
-    t: dict[str, float] = {}
+    rows: list[tuple[str, str, str]] = []
+    fns: dict[str, Callable[[], Any]] = {}
 
-    def row(key: str, label: str, fn: Callable[[], Any], note: str = "", reps: int = R) -> Any:
-        t[key], out = _median(fn, reps)
-        rows.append((label, t[key], note))
-        return out
+    def row(key: str, label: str, fn: Callable[[], Any], note: str = "") -> Any:
+        rows.append((key, label, note))
+        fns[key] = fn
+        return fn()  # the warm-up; its output feeds the agreement checks
 
     pb = planar_biped(bm)
     P, idx = np.array(pb.packed), np.array(pb.index)
@@ -362,11 +364,11 @@ def main() -> int:
         lambda: simulate(bm, ref, ctrl, duration=T), "+ RK4 step-size check")  # fmt: skip
     slow = row("pin_path", "biped_pin.simulate kernel='pinocchio'",
                lambda: simulate(bm, ref, ctrl, duration=T, kernel="pinocchio", check_step=False),
-               "general path, all arrays", reps=min(R, 5))  # fmt: skip
+               "general path, all arrays")  # fmt: skip
     row("pin_loop", "Pinocchio aba + gravity, lean Python RK4 loop",
-        lambda: _pin_rk4(bm, ref, n), "reference pre-evaluated", reps=min(R, 5))  # fmt: skip
+        lambda: _pin_rk4(bm, ref, n), "reference pre-evaluated")  # fmt: skip
     row("scipy", "Pinocchio + scipy solve_ivp RK45 (rtol 1e-6)",
-        lambda: _scipy_rk45(bm, ref, T), "adaptive", reps=5)  # fmt: skip
+        lambda: _scipy_rk45(bm, ref, T), "adaptive")  # fmt: skip
     m_py, perm = _mj_model(bm, False)
     x_mj = row("mj_py", "MuJoCo RK4, Python PD + gravity each step",
                lambda: _mj_python(bm, ref, n, m_py, perm), "mj_step loop")  # fmt: skip
@@ -381,7 +383,8 @@ def main() -> int:
     models, _ = _mj_models(bm, kp_b, kv_b)
     roll_b = row("mj_batch", f"MuJoCo rollout, {B} runs (one model per gain set)",
                  lambda: _mj_rollout(models, ref, n, perm, kp_b, kv_b),
-                 f"{os.cpu_count()} threads", reps=5)  # fmt: skip
+                 f"{os.cpu_count()} threads")  # fmt: skip
+    t = _rounds(fns, R)
     # -- agreement --
     diff_arrays = max(float(np.max(np.abs(getattr(res, k) - getattr(slow, k)))) for k in ARRAY_KEYS)
     zoh = simulate(bm, ref, ctrl, duration=T, control="zoh", control_period=2 * DT,
@@ -398,10 +401,11 @@ def main() -> int:
     d_batch = float(np.max(np.abs(x_b0 - np.concatenate([batch.q_final[0], batch.v_final[0]]))))
     # -- table --
     print(f"\nbiped_pin benchmark: {T:g} s of gait tracking, 6 DOF, PD + gravity, RK4 dt = 1 ms")
-    print(f"machine: {_machine()}\nmedian of {R} runs after a warm-up (batch rows: of 5)\n")
+    print(f"machine: {_machine()}\nmedian of {R} rounds after a warm-up (a round runs each once)\n")
     print(f"| {'variant':<58} | {'wall [s]':>9} | {'x real time':>11} | {'us/step':>8} | note |")
     print(f"|{'-' * 60}|{'-' * 11}|{'-' * 13}|{'-' * 10}|------|")
-    for label, w, note in rows:
+    for key, label, note in rows:
+        w = t[key]
         runs = B if "runs" in label else 1
         print(f"| {label:<58} | {w:9.4f} | {runs * T / w:11.0f} | {w / (runs * n) * 1e6:8.3f} "
               f"| {note} |")  # fmt: skip

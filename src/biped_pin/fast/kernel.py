@@ -137,10 +137,11 @@ def feedback(co, X, s, W):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def leg(P, idx, leg, kind, lim, tick, first, X, s, W, Mp):
+def leg(P, idx, leg, co, tick, first, X, s, W, Mp):
     """One leg at the stage state X[s]: closed-form M, C v, g in registers, the law (when
-    ``tick``; :func:`feedback` done) or the held torque W[W_TAU], clipping, and the LDL^T
-    solve into X[s, 12 + i]. With ``first`` the sample quantities are stored in W and Mp."""
+    ``tick``; with full gains :func:`feedback` done) or the held torque W[W_TAU], clipping,
+    and the LDL^T solve into X[s, 12 + i]. With ``first`` the sample quantities are stored."""
+    kind, Kp, Kv, lim, diag = co
     i1, i2, i3 = idx[leg, 0], idx[leg, 1], idx[leg, 2]
     x1, x2, x3 = X[s, i1], X[s, i2], X[s, i3]
     d1, d2, d3 = X[s, 6 + i1], X[s, 6 + i2], X[s, 6 + i3]
@@ -171,8 +172,16 @@ def leg(P, idx, leg, kind, lim, tick, first, X, s, W, Mp):
     g2 = P[leg, 7] * s12 + g3
     g1 = P[leg, 6] * s1 + g2
     if tick:
-        p1, p2, p3 = W[W_PE, i1], W[W_PE, i2], W[W_PE, i3]
-        v1, v2, v3 = W[W_DV, i1], W[W_DV, i2], W[W_DV, i3]
+        if diag:  # Kp e and Kv de in registers (the same products as the matrix path)
+            p1 = Kp[i1, i1] * (W[W_QD, i1] - x1)
+            p2 = Kp[i2, i2] * (W[W_QD, i2] - x2)
+            p3 = Kp[i3, i3] * (W[W_QD, i3] - x3)
+            v1 = Kv[i1, i1] * (W[W_VD, i1] - d1)
+            v2 = Kv[i2, i2] * (W[W_VD, i2] - d2)
+            v3 = Kv[i3, i3] * (W[W_VD, i3] - d3)
+        else:
+            p1, p2, p3 = W[W_PE, i1], W[W_PE, i2], W[W_PE, i3]
+            v1, v2, v3 = W[W_DV, i1], W[W_DV, i2], W[W_DV, i3]
         if kind == COMPUTED_TORQUE:  # rnea(q, v, a_des + Kv de + Kp e)
             y1 = W[W_AD, i1] + v1 + p1
             y2 = W[W_AD, i2] + v2 + p2
@@ -263,10 +272,10 @@ def sample(mo, re, co, t, Mp, W, hint):
 @njit(cache=True, error_model="numpy")
 def _point(mo, co, X, W, Mp, tick):
     """Both legs at the state X[0] (reference in W): the law if ``tick``, else W[W_TAU]."""
-    if tick:
+    if tick and not co[4]:
         feedback(co, X, 0, W)
-    leg(mo[0], mo[1], 0, co[0], co[3], tick, True, X, 0, W, Mp)
-    leg(mo[0], mo[1], 1, co[0], co[3], tick, True, X, 0, W, Mp)
+    leg(mo[0], mo[1], 0, co, tick, True, X, 0, W, Mp)
+    leg(mo[0], mo[1], 1, co, tick, True, X, 0, W, Mp)
 
 
 def _at(

@@ -143,7 +143,7 @@ def run(
     non-finite or runaway state of time (k + 1) dt is in W.
     """
     P, idx = mo[0], mo[1]
-    kind, lim = co[0], co[3]
+    diag = co[4]
     X = np.empty((4, 18))
     x = np.empty(12)
     for i in range(6):
@@ -173,9 +173,10 @@ def run(
             if tick:
                 if t != W[W_TREF, 0]:
                     hint = reference(re[0], re[1], re[2], t, W, hint)
-                feedback(co, X, st, W)
-            leg(P, idx, 0, kind, lim, tick, st == 0, X, st, W, Mp)
-            leg(P, idx, 1, kind, lim, tick, st == 0, X, st, W, Mp)
+                if not diag:
+                    feedback(co, X, st, W)
+            leg(P, idx, 0, co, tick, st == 0, X, st, W, Mp)
+            leg(P, idx, 1, co, tick, st == 0, X, st, W, Mp)
             if st == 0:
                 keep = ke == 0 or last
                 if mode == ACCUMULATE or keep:
