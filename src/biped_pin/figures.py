@@ -23,14 +23,14 @@ _COLOURS = {"hip": "tab:blue", "knee": "tab:green", "ankle": "tab:red"}
 _KINDS = ("hip", "knee", "ankle")
 
 
-def _pyplot() -> Any:
-    import matplotlib
+def _figure(width: float, height: float) -> Any:
+    """A matplotlib Figure outside pyplot: no backend switch, no GUI, safe in any thread.
 
-    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Notebooks display it as a cell result or with ``IPython.display.display(fig)``.
+    """
+    from matplotlib.figure import Figure
 
-    return plt
+    return Figure(figsize=(width, height), layout="constrained")
 
 
 def _roles(result: SimulationResult, side: str) -> list[str]:
@@ -39,11 +39,9 @@ def _roles(result: SimulationResult, side: str) -> list[str]:
 
 def plot_tracking(result: SimulationResult, side: str = "right") -> Any:
     """Fig. 7 for one leg: desired vs actual angle [deg] (top) and error [deg] (bottom)."""
-    plt = _pyplot()
     actual, desired = result.anatomical("q"), result.anatomical("q_des")
-    fig, (ax_pos, ax_err) = plt.subplots(
-        2, 1, figsize=(9.5, 6), sharex=True, constrained_layout=True
-    )
+    fig = _figure(9.5, 6)
+    ax_pos, ax_err = fig.subplots(2, 1, sharex=True)
     for role in _roles(result, side):
         kind = role.split("_", 1)[1]
         c = _COLOURS[kind]
@@ -78,8 +76,8 @@ def plot_tracking(result: SimulationResult, side: str = "right") -> Any:
 
 def plot_torques(result: SimulationResult) -> Any:
     """Joint torques [N m] of both legs, one panel per side, effort limits not drawn."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True, constrained_layout=True)
+    fig = _figure(8, 5.5)
+    axes = fig.subplots(2, 1, sharex=True)
     for ax, side in zip(axes, SIDES, strict=True):
         for role in _roles(result, side):
             kind = role.split("_", 1)[1]
@@ -94,8 +92,8 @@ def plot_torques(result: SimulationResult) -> Any:
 
 def plot_lyapunov(result: SimulationResult) -> Any:
     """V = 1/2 v'Mv + 1/2 e'Kp e [J] (eq. 29) and dV/dt [W] against time."""
-    plt = _pyplot()
-    fig, (ax_v, ax_d) = plt.subplots(2, 1, figsize=(8, 5), sharex=True, constrained_layout=True)
+    fig = _figure(8, 5)
+    ax_v, ax_d = fig.subplots(2, 1, sharex=True)
     ax_v.plot(result.t, result.V, color="tab:purple", label="V")
     ax_v.plot(result.t, result.kinetic, color="tab:gray", lw=1, label="kinetic 1/2 v'Mv")
     ax_v.set_ylabel("V [J]")
@@ -117,13 +115,11 @@ def plot_lyapunov(result: SimulationResult) -> Any:
 
 
 def _save(fig: Any, stem: Path) -> list[Path]:
-    plt = _pyplot()
     out = []
     for ext in ("png", "svg"):
         buf = io.BytesIO()
         fig.savefig(buf, format=ext, dpi=120)
         out.append(atomic_write_bytes(stem.with_suffix(f".{ext}"), buf.getvalue()))
-    plt.close(fig)
     return out
 
 

@@ -131,10 +131,19 @@ def check_axis_path(path: str, where: str) -> None:
         raise SweepError(f"{where}: unknown axis {path!r}; keys of [{parts[0]}] are {keys}")
 
 
+def _finite_number(x: Any) -> bool:
+    """A real int/float whose float value is finite (a huge int overflows: not finite)."""
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:
+        return False
+
+
 def check_scale_value(path: str, value: Any, where: str) -> None:
-    ok = isinstance(value, int | float) and not isinstance(value, bool)
-    if not ok or not math.isfinite(value) or value <= 0:
-        raise SweepError(f"{where}: {path} = {value!r} must be a finite number > 0")
+    if not _finite_number(value) or value <= 0 or value > 1e6:
+        raise SweepError(f"{where}: {path} = {value!r} must be a finite factor in (0, 1e6]")
 
 
 def flatten(table: Any, prefix: str, where: str) -> dict[str, Any]:
@@ -168,7 +177,7 @@ def parse_axis(name: str, value: Any, mode: str, source: str) -> Axis:
         raise SweepError(f"{where} axis {name!r}: unknown key(s) {sorted(extra)}")
     lo, hi, log = value["low"], value["high"], value.get("log", False)
     for k, x in (("low", lo), ("high", hi)):
-        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+        if not _finite_number(x):
             raise SweepError(f"{where} axis {name!r}: {k} = {x!r} must be a finite number")
     if not isinstance(log, bool) or not lo < hi or (log and lo <= 0):
         raise SweepError(
