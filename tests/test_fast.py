@@ -210,3 +210,28 @@ def test_batch_rejects_bad_input(biped: Any, gait: Any) -> None:
         simulate_batch(biped, gait, [1600.0, 900.0], [80.0], duration=0.01)
     with pytest.raises(ConfigError, match="joint axis"):
         simulate_batch(biped_pin.load_robot("talos"), np.zeros(6), [1.0], [1.0], duration=0.01)
+
+
+def test_batch_full_gains_zoh_computed_torque_equal_single_runs(biped: Any, gait: Any) -> None:
+    rng = np.random.default_rng(11)
+    X = rng.normal(size=(2, 6, 6))
+    kp = np.stack([900.0 * np.eye(6) + 20.0 * (x + x.T) for x in X])
+    kv = np.stack([50.0 * np.eye(6) + 1.0 * (x @ x.T) for x in X])
+    kw: dict[str, Any] = {"duration": 0.4, "control": "zoh", "control_period": 2e-3}
+    batch = simulate_batch(biped, gait, kp, kv, controller="computed-torque", **kw)
+    for i in range(2):
+        single = simulate(biped, gait, ComputedTorque(kp[i], kv[i]), check_step=False, **kw)
+        np.testing.assert_allclose(batch.q_final[i], single.q[-1], atol=TOL)
+        np.testing.assert_allclose(batch.v_final[i], single.v[-1], atol=TOL)
+        rms = np.sqrt(np.trapezoid(single.tau**2, single.t, axis=0) / single.duration)
+        np.testing.assert_allclose(batch.rms_torque[i], rms, rtol=1e-9)
+
+
+def test_progress_runs_in_chunks_with_the_same_result(biped: Any, gait: Any) -> None:
+    kw: dict[str, Any] = {"duration": 0.3, "check_step": False, "control": "zoh"}
+    kw["control_period"] = 3e-3
+    ctrl = PDGravity(900.0, 30.0)
+    plain = simulate(biped, gait, ctrl, **kw)
+    chunked = simulate(biped, gait, ctrl, progress=True, **kw)
+    for key in ARRAY_KEYS:
+        np.testing.assert_array_equal(getattr(plain, key), getattr(chunked, key))
