@@ -627,7 +627,7 @@ CASES: tuple[Case, ...] = (
            lambda c: ["sweep", str(c.tmp / "none.toml"), "--out", str(c.tmp / "s")]),
           needs="biped_pin.batch"),
     _case("sweep-not-toml", SW, "spec with a syntax error", E.SweepError,
-          ("spec.toml is not valid TOML",), _sweep_case("'controller.kp' = [900.0"),
+          ("sweep spec", "spec.toml' is not valid TOML", "fix the syntax"), _sweep_case("'controller.kp' = [900.0"),
           needs="biped_pin.batch"),
     _case("sweep-unknown-axis", SW, "axis controller.kpp", E.SweepError,
           ("unknown axis 'controller.kpp'", "keys of [controller] are"),

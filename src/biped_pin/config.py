@@ -38,18 +38,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import sys
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from biped_pin._toml import read_toml
 from biped_pin.errors import ConfigError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = [
     "ControllerConfig",
@@ -305,17 +300,11 @@ def load_config(path: str | Path | None) -> RunConfig:
     """Read a run TOML file (``None``: all defaults)."""
     if path is None:
         return RunConfig()
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(
-            f"config file {str(path)!r} does not exist; give the path of a run TOML "
-            "(example: examples/run.toml)"
-        )
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(
-            f"config file {str(path)!r} is not valid TOML: {exc}; fix the syntax "
-            "(see docs/configuration.md)"
-        ) from exc
+    data = read_toml(
+        path,
+        error=ConfigError,
+        what="config file",
+        missing="give the path of a run TOML (example: examples/run.toml)",
+        hint=" (see docs/configuration.md)",
+    )
     return RunConfig.from_dict(data, source=str(path))

@@ -20,19 +20,14 @@ joint that no role names is locked at its neutral position.
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from biped_pin._toml import read_toml
 from biped_pin.errors import JointMapError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["ROLES", "SIDES", "JointMap", "RoleSpec", "load_joint_map"]
 
@@ -202,17 +197,11 @@ def load_joint_map(path: str | Path | Mapping[str, Any] | JointMap) -> JointMap:
         return path
     if isinstance(path, Mapping):
         return JointMap.from_dict(path)
-    path = Path(path)
-    if not path.is_file():
-        raise JointMapError(
-            f"joint map {str(path)!r} does not exist; give a TOML file (see "
-            "biped_pin.list_robots() for the shipped ones)"
-        )
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise JointMapError(
-            f"joint map {str(path)!r} is not valid TOML: {exc}; fix the syntax "
-            "(format: the biped_pin.joint_map docstring)"
-        ) from exc
+    data = read_toml(
+        path,
+        error=JointMapError,
+        what="joint map",
+        missing="give a TOML file (see biped_pin.list_robots() for the shipped ones)",
+        hint=" (format: the biped_pin.joint_map docstring)",
+    )
     return JointMap.from_dict(data, source=str(path))

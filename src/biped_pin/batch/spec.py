@@ -32,12 +32,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from biped_pin._toml import parse_toml, read_toml
 from biped_pin.batch.expand import (
     PATH_KEYS,
     Axis,
@@ -56,11 +56,6 @@ from biped_pin.batch.expand import (
 )
 from biped_pin.config import RunConfig, load_config
 from biped_pin.errors import SweepError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["MODES", "Axis", "RunSpec", "SweepSpec", "load_spec"]
 
@@ -89,10 +84,7 @@ class SweepSpec:
 
     @classmethod
     def from_toml(cls, text: str, *, base_dir: str | Path = ".", source: str = "spec") -> SweepSpec:
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise SweepError(f"{source} is not valid TOML: {exc}") from exc
+        data = parse_toml(text, error=SweepError, source=source, hint=" (see docs/batch.md)")
         return cls.from_dict(data, base_dir=base_dir, source=source)
 
     @classmethod
@@ -161,10 +153,14 @@ class SweepSpec:
 def load_spec(path: str | Path) -> SweepSpec:
     """Read a sweep spec TOML file; relative model paths resolve against its folder."""
     path = Path(path)
-    if not path.is_file():
-        raise SweepError(f"sweep spec {str(path)!r} does not exist")
-    text = path.read_text(encoding="utf-8")
-    return SweepSpec.from_toml(text, base_dir=path.parent, source=str(path))
+    data = read_toml(
+        path,
+        error=SweepError,
+        what="sweep spec",
+        missing="give the path of a sweep TOML (examples/sweep_gains.toml)",
+        hint=" (see docs/batch.md)",
+    )
+    return SweepSpec.from_dict(data, base_dir=path.parent, source=str(path))
 
 
 # -- validation helpers ------------------------------------------------------------------
