@@ -68,8 +68,14 @@ class DivergenceError(SimulationError):
     ``partial`` holds the result recorded up to the last good sample.
     """
 
-    def __init__(self, message: str, *, partial: Any = None, time: float | None = None,
-                 joint: str | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        *,
+        partial: Any = None,
+        time: float | None = None,
+        joint: str | None = None,
+    ) -> None:
         super().__init__(message)
         self.partial = partial
         self.time = time
