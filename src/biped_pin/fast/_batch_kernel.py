@@ -19,7 +19,7 @@ _QF, _VF = M_FIELDS.index("q_final"), M_FIELDS.index("v_final")
 _ST, _TF, _JF = S_FIELDS.index("status"), S_FIELDS.index("fail_time"), S_FIELDS.index("fail_joint")
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, error_model="numpy", fastmath={"contract"})
 def run_batch(
     mo, re, kind, Kp, Kv, lim, diag, Q0, V0, dt, n_steps, hold, every, vmax, m_out, s_out, traj
 ):

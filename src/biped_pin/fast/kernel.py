@@ -1,9 +1,11 @@
 """Numba building blocks: closed-form leg dynamics, quintic reference, controller, samples.
 
-Compiled with ``cache=True`` (once per machine, loaded from ``__pycache__`` afterwards) and the
-numpy error model (a zero division gives inf/NaN, caught as a divergence). The arithmetic
-mirrors the Pinocchio path of :func:`biped_pin.simulate` operation by operation, so both give
-the same trajectory to rounding. The time loop itself is :mod:`biped_pin.fast.loop`.
+Compiled with ``cache=True`` (once per machine, loaded from ``__pycache__`` afterwards), the
+numpy error model (a zero division gives inf/NaN, caught as a divergence) and fused
+multiply-adds (``fastmath={"contract"}``: rounding only, no reassociation, NaN/inf kept). The
+arithmetic mirrors the Pinocchio path of :func:`biped_pin.simulate` operation by operation,
+so both give the same trajectory to rounding (about 1e-11 over 10 s). The time loop itself is
+:mod:`biped_pin.fast.loop`.
 
 Inputs are bundled in three tuples (model joint order, n = 6):
 
@@ -74,7 +76,7 @@ def workspace() -> tuple[np.ndarray, np.ndarray]:
     return W, np.zeros((2, 6))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def reference(breaks, coeffs, periodic, t, W, hint):
     """Reference q, v, a at t [s] into W[W_QD..W_AD]; returns the segment (the next hint).
 
@@ -115,7 +117,7 @@ def reference(breaks, coeffs, periodic, t, W, hint):
     return i
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def feedback(co, X, s, W):
     """Kp e into W[W_PE] and Kv de into W[W_DV] for the state X[s] and the reference in W."""
     Kp, Kv, diag = co[1], co[2], co[4]
@@ -136,7 +138,7 @@ def feedback(co, X, s, W):
             W[W_DV, i] = dv
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def leg(P, idx, leg, co, tick, first, X, s, W, Mp):
     """One leg at the stage state X[s]: closed-form M, C v, g in registers, the law (when
     ``tick``; with full gains :func:`feedback` done) or the held torque W[W_TAU], clipping,
@@ -226,7 +228,7 @@ def leg(P, idx, leg, co, tick, first, X, s, W, Mp):
     X[s, 12 + i1] = q1 / m11 - l21 * a2 - l31 * a3
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def sample(mo, re, co, t, Mp, W, hint):
     """Sample quantities at t, after the first stage stored its part (state in W[W_Q],
     W[W_V]): reference in W[W_QD..W_AD], error in W[W_E]; returns (hint, kinetic [J],
@@ -269,7 +271,7 @@ def sample(mo, re, co, t, Mp, W, hint):
     return hint, kin, pot, kin + 0.5 * ekp, power - grav + ekd
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _point(mo, co, X, W, Mp, tick):
     """Both legs at the state X[0] (reference in W): the law if ``tick``, else W[W_TAU]."""
     if tick and not co[4]:

@@ -55,7 +55,7 @@ _F0, _L0 = 11, 15  # first / last values of e^2, tau^2, p, max(p, 0)
 _ST, _TF, _JF, _TL, _NS, _DV, _VDOT, _V0, _VL = range(9)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _record(t, kin, pot, V, Vdot, W, rec6, rec1, sat, row):
     for i in range(6):
         v, tau = W[W_V, i], W[W_TAU, i]
@@ -77,7 +77,7 @@ def _record(t, kin, pot, V, Vdot, W, rec6, rec1, sat, row):
     rec1[4, row] = pot
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _accumulate(m, s, W, t, V, Vdot, n):
     for i in range(6):
         e, tau, v = W[W_E, i], W[W_TAU, i], W[W_V, i]
@@ -108,7 +108,7 @@ def _accumulate(m, s, W, t, V, Vdot, n):
     s[_NS] = n + 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def run(
     mo,
     re,
