@@ -120,8 +120,8 @@ def _scipy_rk45(bm: Any, ref: Any, duration: float) -> np.ndarray:
 # -- the compiled floor: the bare RK4 loop of the closed form --------------------------------
 
 
-@njit(cache=True)
-def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n):  # type: ignore[no-untyped-def]
+@njit(cache=True, error_model="numpy", fastmath={"contract"})  # the kernel's own flags
+def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n):
     """RK4 + closed-form legs + quintic reference + PD + gravity; nothing recorded."""
     y, acc = np.empty((4, 12)), np.empty((4, 12))
     qd, vd = np.empty(6), np.empty(6)
