@@ -256,3 +256,17 @@ def test_gains_by_role_equal_vector_gains(biped, gait) -> None:
     a = simulate(biped, gait, PDGravity(roles, 20.0), duration=0.2, kernel="pinocchio")
     b = simulate(biped, gait, PDGravity(vec, 20.0), duration=0.2, kernel="pinocchio")
     np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_rk4_stability_limits_are_the_known_ones() -> None:
+    """RK4's region meets the real axis at -2.7853 and the imaginary axis at 2 sqrt(2)."""
+    from scipy.optimize import brentq
+
+    from biped_pin.stability import rk4_max_stable_step
+
+    real = brentq(lambda x: abs(1 - x + x**2 / 2 - x**3 / 6 + x**4 / 24) - 1, 2.0, 3.0)
+    assert rk4_max_stable_step([-1.0]) == pytest.approx(real, abs=1e-9)
+    assert rk4_max_stable_step([-500.0, -3.0 + 1j]) == pytest.approx(real / 500.0, rel=1e-9)
+    assert rk4_max_stable_step([2j]) == pytest.approx(np.sqrt(2.0), rel=1e-9)
+    assert rk4_max_stable_step([0.5 + 2j]) == pytest.approx(np.sqrt(2.0), rel=1e-9)
+    assert rk4_max_stable_step([]) == float("inf")

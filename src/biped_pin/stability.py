@@ -45,22 +45,22 @@ def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
     lam = lam[np.abs(lam) > 1e-9]
     if lam.size == 0:
         return float("inf")
-    s = np.linspace(0, 3.0, 3001)[1:]  # |z| up to 3 covers RK4's region (2.785 real, 2.83 imag)
-    best = float("inf")
-    for value in lam:
-        unit = value / abs(value)
-        out = np.nonzero(_rk4_gain(s * unit) > 1 + 1e-12)[0]
-        r = s[out[0] - 1] if out.size else s[-1]
-        if out.size and out[0] > 0:  # refine the boundary by bisection
-            lo, hi = s[out[0] - 1], s[out[0]]
-            for _ in range(40):
-                mid = 0.5 * (lo + hi)
-                lo, hi = (
-                    (mid, hi) if _rk4_gain(np.array([mid * unit]))[0] <= 1 + 1e-12 else (lo, mid)
-                )
-            r = lo
-        best = min(best, float(r / abs(value)))
-    return best
+    # RK4's region reaches |z| = 2.6..2.83 in every left-half-plane direction, so only
+    # eigenvalues within a factor 2 of the fastest can set the limit.
+    lam = np.unique(lam[np.abs(lam) >= 0.5 * np.abs(lam).max()])
+    mag = np.abs(lam)
+    unit = (lam / mag)[:, None]
+    s = np.linspace(0.0, 3.0, 601)[1:]  # |z| up to 3 covers the region along every ray
+    bad = _rk4_gain(s[None, :] * unit) > 1 + 1e-12
+    first = np.argmax(bad, axis=1)
+    crossed = bad.any(axis=1)
+    lo = np.where(crossed, np.where(first > 0, s[first - 1], 0.0), s[-1])
+    hi = np.where(crossed, s[first], s[-1])
+    for _ in range(50):  # bisect every ray's boundary at once
+        mid = 0.5 * (lo + hi)
+        inside = _rk4_gain(mid[:, None] * unit)[:, 0] <= 1 + 1e-12
+        lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
+    return float(np.min(lo / mag))
 
 
 def closed_loop_eigenvalues(
