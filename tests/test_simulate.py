@@ -270,3 +270,19 @@ def test_rk4_stability_limits_are_the_known_ones() -> None:
     assert rk4_max_stable_step([2j]) == pytest.approx(np.sqrt(2.0), rel=1e-9)
     assert rk4_max_stable_step([0.5 + 2j]) == pytest.approx(np.sqrt(2.0), rel=1e-9)
     assert rk4_max_stable_step([]) == float("inf")
+
+
+def test_zoh_with_the_step_as_period_holds_the_torque_over_the_step(biped, gait) -> None:
+    """ZOH at control_period = dt is a digital controller at the step rate, not the
+    continuous loop: the torque is computed once per step, both kernels agree."""
+    ctrl = PDGravity(1600.0, 80.0)
+    kw = dict(duration=0.5, dt=1e-3)
+    cont = simulate(biped, gait, ctrl, kernel="pinocchio", **kw)
+    zoh = simulate(biped, gait, ctrl, control="zoh", control_period=1e-3, kernel="pinocchio",
+                   **kw)
+    assert np.abs(zoh.q - cont.q).max() > 1e-7
+    assert zoh.info.control_period == pytest.approx(1e-3)
+    fast = simulate(biped, gait, ctrl, control="zoh", control_period=1e-3, **kw)
+    assert fast.info.kernel == "compiled"
+    np.testing.assert_allclose(fast.q, zoh.q, atol=1e-9)
+    np.testing.assert_allclose(fast.tau, zoh.tau, atol=1e-7)

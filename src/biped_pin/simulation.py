@@ -142,7 +142,7 @@ def simulate(
             f"samples, more than the {MAX_SAMPLES:.0e} that fit in memory; set record_every >= "
             f"{math.ceil(steps / MAX_SAMPLES)}"
         )
-    hold = 1
+    hold = 0  # continuous control; ZOH holds the torque over `hold` >= 1 steps
     if control == "zoh":
         period = _positive("control_period", control_period if control_period is not None else dt)
         hold = round(period / dt)
@@ -163,7 +163,7 @@ def simulate(
     v = _initial(v0, vd0, model.nq, "v0")
     if integrator == "rk4" and check_step:
         check_rk4_step(model, controller, bound, ref, dt, n_steps * dt, saturate=limit)
-    if control == "zoh" and check_step and hold > 1:
+    if hold and check_step:
         check_zoh_period(model, bound, ref, hold * dt, n_steps * dt)
     if kernel not in KERNELS:
         raise ConfigError(f"unknown kernel {kernel!r}; choose one of {list(KERNELS)}")
@@ -357,7 +357,7 @@ def _run_rk4(model, ref, bound, limit, q, v, dt, n_steps, hold, every, vmax, bar
     half = 0.5 * dt
     for k in range(n_steps):
         t = k * dt
-        if hold > 1:
+        if hold:
             if k % hold == 0:
                 tau_hold = _torque(bound, limit, t, q, v, ref)
             tau = tau_hold
@@ -400,7 +400,7 @@ def _run_adaptive(
     t_out = np.unique(np.concatenate([grid[::every], grid[-1:]]))
     segments = (
         [(t_out[0], t_out[-1])]
-        if hold == 1
+        if not hold
         else [(k * dt, min((k + hold) * dt, grid[-1])) for k in range(0, n_steps, hold)]
     )
     x = np.concatenate([q, v])
@@ -411,7 +411,7 @@ def _run_adaptive(
 
     runaway.terminal = True  # type: ignore[attr-defined]
     for t0, t1 in segments:
-        tau_hold = _torque(bound, limit, t0, x[:n], x[n:], ref) if hold > 1 else None
+        tau_hold = _torque(bound, limit, t0, x[:n], x[n:], ref) if hold else None
 
         def f(t, x, tau_hold=tau_hold):
             qq, vv = x[:n], x[n:]
@@ -500,7 +500,7 @@ def _assemble(
     sat = np.zeros(n, dtype=int)
     for i in range(N):
         ti = t[i]
-        if hold > 1:  # the torque held at the last control tick
+        if hold:  # the torque held at the last control tick
             tick = math.floor(round(ti / dt, 6) / hold) * hold * dt
             if i == N - 1 and round(ti / dt) % hold == 0:
                 tick = ti

@@ -192,7 +192,7 @@ def simulate_batch(
         "duration", duration if duration is not None else getattr(ref, "duration", None)
     )
     n_steps = max(1, round(duration / dt))
-    hold = 1
+    hold = 0  # continuous; ZOH holds the torque over `hold` >= 1 steps
     if control == "zoh":
         period = _positive("control_period", control_period or dt)
         hold = round(period / dt)

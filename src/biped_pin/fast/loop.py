@@ -151,8 +151,8 @@ def run(
         x[6 + i] = W[W_V, i]
     half = 0.5 * dt
     c = dt / 6.0
-    cont = hold == 1
-    kh = k0 % hold
+    cont = hold == 0  # 0: continuous control; n >= 1: torque held over n steps (ZOH)
+    kh = k0 % hold if hold > 0 else 0
     ke = k0 % every if every > 0 else 1
     for k in range(k0, k1 + 1):
         last = k == k1

@@ -221,7 +221,7 @@ def run(
     progress: Callable[[float], None] | None = None,
 ) -> RawRun:
     """Integrate n_steps RK4 steps of size dt [s] from (q0, v0); record every ``every``-th
-    sample and the last; ZOH torque held over ``hold`` steps (1: continuous control)."""
+    sample and the last; ZOH torque held over ``hold`` steps (0: continuous control)."""
     n_rec = -(-n_steps // every) + 1
     rec6, rec1 = _scratch(n_rec)
     sat = np.zeros(6, dtype=np.int64)
