@@ -278,8 +278,7 @@ def test_zoh_with_the_step_as_period_holds_the_torque_over_the_step(biped, gait)
     ctrl = PDGravity(1600.0, 80.0)
     kw = dict(duration=0.5, dt=1e-3)
     cont = simulate(biped, gait, ctrl, kernel="pinocchio", **kw)
-    zoh = simulate(biped, gait, ctrl, control="zoh", control_period=1e-3, kernel="pinocchio",
-                   **kw)
+    zoh = simulate(biped, gait, ctrl, control="zoh", control_period=1e-3, kernel="pinocchio", **kw)
     assert np.abs(zoh.q - cont.q).max() > 1e-7
     assert zoh.info.control_period == pytest.approx(1e-3)
     fast = simulate(biped, gait, ctrl, control="zoh", control_period=1e-3, **kw)
