@@ -63,7 +63,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if not args.no_report:
         paths += _write_report(result, out)
     print(result.summary().to_text())
-    print(f"wrote {len(paths)} files to {out}")
+    written = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
+    print(f"wrote {len(written)} files to {out}: {', '.join(written)}")
     return 0
 
 
