@@ -132,7 +132,7 @@ def test_non_planar_model_is_rejected_with_the_reason(gait: Any) -> None:
     with pytest.raises(ConfigError, match="joint axis"):
         simulate(talos, ref, PDGravity(400.0, 40.0), duration=0.01, kernel="compiled")
     auto = simulate(talos, ref, PDGravity(400.0, 40.0), duration=0.01, check_step=False)
-    assert auto.info.kernel == "pinocchio"
+    assert auto.info.kernel == "compiled-tree"  # the general compiled kernel, fast.tree
 
 
 def test_a_model_off_the_closed_form_is_not_used(biped: Any) -> None:

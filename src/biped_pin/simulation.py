@@ -185,6 +185,11 @@ def simulate(
             control,
             bar,
         )
+        if fast is None and kernel == "auto":
+            fast = _try_tree(
+                model, ref, bound, limit, q, v, dt, n_steps, hold, record_every, max_velocity,
+                integrator, control, bar,
+            )  # fmt: skip
         if fast is not None:
             return fast
         if kernel == "compiled":
@@ -322,6 +327,68 @@ def _try_compiled(
             joint=joint,
         )
     return result, ""
+
+
+def _try_tree(
+    model: BipedModel,
+    ref: Any,
+    bound: BoundController,
+    limit: np.ndarray | None,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    dt: float,
+    n_steps: int,
+    hold: int,
+    record_every: int,
+    max_velocity: float,
+    integrator: str,
+    control: str,
+    bar: _Progress,
+) -> SimulationResult | None:
+    """The compiled general kernel (:mod:`biped_pin.fast.tree`: ABA over the Pinocchio tree)
+    for rk4, continuous control, PD + gravity or PD and a piecewise-quintic reference; None
+    when it does not apply. Records q, v; the other arrays come from :func:`_assemble`."""
+    import dataclasses
+
+    try:
+        from biped_pin.fast import single, tree
+    except ImportError:  # numba missing or broken: the Pinocchio path
+        return None
+    code = tree.CONTROLLERS.get(bound.kind)
+    law = getattr(bound, "law", None)
+    known = getattr(law, "__module__", "") == "biped_pin.control" and getattr(
+        law, "__qualname__", ""
+    ) == single._LAWS.get(bound.kind)
+    if integrator != "rk4" or control != "continuous" or hold or code is None or not known:
+        return None
+    if bound.kp is None or bound.kv is None:
+        return None
+    pw = single.piecewise_of(ref, n_steps * dt)
+    if isinstance(pw, str) or pw[1].shape[2] != model.nq:
+        return None
+    tr, _ = tree.try_tree(model)
+    if tr is None:
+        return None
+    lim = np.full(model.nq, np.inf) if limit is None else np.array(limit, dtype=float)
+    raw = tree.run(
+        tr, code, bound.kp, bound.kv, lim, pw, q0, v0, dt, n_steps, record_every, max_velocity
+    )
+    bar.update(raw.t[-1])
+    failure = None if raw.failure is None else (raw.failure[0], model.joint_names[raw.failure[1]])
+    info = _run_info(model, bound, integrator, dt, control, None, raw.wall, failure)
+    info = dataclasses.replace(info, kernel="compiled-tree")
+    result = _assemble(model, ref, bound, limit, raw.t, raw.q, raw.v, hold, dt, info)
+    if failure is not None:
+        t_fail, joint = failure
+        raise DivergenceError(
+            f"simulation diverged at t = {t_fail:.4f} s in joint {joint!r} (state non-finite "
+            f"or |v| > {max_velocity:g} rad/s); lower dt or the gains, or add armature; the "
+            f"partial result up to t = {result.t[-1]:.4f} s is attached (error.partial)",
+            partial=result,
+            time=t_fail,
+            joint=joint,
+        )
+    return result
 
 
 def _initial(x: Any, default: np.ndarray, n: int, name: str) -> np.ndarray:
