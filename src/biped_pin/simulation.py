@@ -347,7 +347,7 @@ def _try_tree(
 ) -> SimulationResult | None:
     """The compiled general kernel (:mod:`biped_pin.fast.tree`: ABA over the Pinocchio tree)
     for rk4, continuous control, PD + gravity or PD and a piecewise-quintic reference; None
-    when it does not apply. Records q, v; the other arrays come from :func:`_assemble`."""
+    when it does not apply."""
     import dataclasses
 
     try:
@@ -377,7 +377,7 @@ def _try_tree(
     failure = None if raw.failure is None else (raw.failure[0], model.joint_names[raw.failure[1]])
     info = _run_info(model, bound, integrator, dt, control, None, raw.wall, failure)
     info = dataclasses.replace(info, kernel="compiled-tree")
-    result = _assemble(model, ref, bound, limit, raw.t, raw.q, raw.v, hold, dt, info)
+    result = _assemble_tree(tr, code, model, ref, bound, lim, limit, raw.t, raw.q, raw.v, info)
     if failure is not None:
         t_fail, joint = failure
         raise DivergenceError(
@@ -389,6 +389,58 @@ def _try_tree(
             joint=joint,
         )
     return result
+
+
+def _assemble_tree(
+    tr: Any,
+    code: int,
+    model: BipedModel,
+    ref: Any,
+    bound: BoundController,
+    lim: np.ndarray,
+    limit: np.ndarray | None,
+    t: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    info: RunInfo,
+) -> SimulationResult:
+    """:func:`_assemble` (continuous control) with the compiled tree's torque, acceleration,
+    energies [J] and gravity power [W] at the samples."""
+    import dataclasses
+
+    from biped_pin.fast import tree
+
+    n, N = model.nq, len(t)
+    qd, vd, ad = ref(t)
+    qd, vd, ad = (np.asarray(x, float).reshape(N, n) for x in (qd, vd, ad))
+    assert bound.kp is not None and bound.kv is not None
+    tau, acc, kin, pot, grav_power, sat = tree.terms(
+        tr, code, bound.kp, bound.kv, lim, qd, vd, q, v
+    )
+    err, derr = qd - q, vd - v
+    V = kin + 0.5 * np.einsum("ni,ij,nj->n", err, bound.kp, err)
+    Vdot = (
+        np.einsum("ni,ni->n", v, tau) - grav_power + np.einsum("ni,ij,nj->n", err, bound.kp, derr)
+    )
+    if limit is not None:
+        info = dataclasses.replace(info, saturation_counts=tuple(int(s) for s in sat))
+    return SimulationResult(
+        t=t,
+        q=q,
+        v=v,
+        a=acc,
+        tau=tau,
+        q_des=qd,
+        v_des=vd,
+        a_des=ad,
+        error=err,
+        power=tau * v,
+        V=V,
+        Vdot=Vdot,
+        kinetic=kin,
+        potential=pot,
+        info=info,
+    )
 
 
 def _initial(x: Any, default: np.ndarray, n: int, name: str) -> np.ndarray:

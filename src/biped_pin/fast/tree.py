@@ -33,6 +33,7 @@ __all__ = [
     "clear_cache",
     "gravity",
     "run",
+    "terms",
     "try_tree",
 ]
 
@@ -44,6 +45,7 @@ CONTROLLERS: dict[str, int] = {"pd-gravity": 0, "pd": 1}
 _FIXED_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0)}
 _FIXED_AXES["JointModelRZ"] = (0.0, 0.0, 1.0)
 _N_CHECK = 20
+_WS_PER_JOINT, _WS_FIXED = 68, 90  # scratch doubles of _aba / _gravity
 _CACHE: dict[int, tuple[Any, TreeModel | None, str]] = {}
 
 
@@ -52,7 +54,8 @@ class TreeModel:
     """The tree of n revolute joints: ``parent`` (n,) index or -1, placement rotation ``R``
     (n, 3, 3) and translation ``p`` (n, 3) [m] in the parent joint's frame, unit ``axis``
     (n, 3), spatial inertia ``inertia`` (n, 6, 6) [kg, kg m, kg m^2] at the joint frame,
-    ``armature`` (n,) [kg m^2], spatial ``gravity`` (6,) [m/s^2]."""
+    ``armature`` (n,) [kg m^2], spatial ``gravity`` (6,) [m/s^2]; body ``mass`` (n,) [kg] and
+    centre of mass ``lever`` (n, 3) [m] in the joint frame."""
 
     parent: np.ndarray
     R: np.ndarray
@@ -61,6 +64,8 @@ class TreeModel:
     inertia: np.ndarray
     armature: np.ndarray
     gravity: np.ndarray
+    mass: np.ndarray
+    lever: np.ndarray
 
     def args(self) -> tuple[np.ndarray, ...]:
         """Arguments of the compiled functions, in order."""
@@ -91,6 +96,7 @@ def _extract(m: Any) -> tuple[TreeModel | None, str]:
     parent = np.empty(n, dtype=np.int64)
     R, p = np.empty((n, 3, 3)), np.empty((n, 3))
     axis, inertia = np.empty((n, 3)), np.empty((n, 6, 6))
+    mass, lever = np.empty(n), np.empty((n, 3))
     for i in range(1, m.njoints):
         joint = m.joints[i]
         name = joint.shortname()
@@ -106,9 +112,10 @@ def _extract(m: Any) -> tuple[TreeModel | None, str]:
         placement = m.jointPlacements[i]
         R[i - 1], p[i - 1] = placement.rotation, placement.translation
         inertia[i - 1] = m.inertias[i].matrix()
+        mass[i - 1], lever[i - 1] = m.inertias[i].mass, m.inertias[i].lever
     gravity = np.asarray(m.gravity.vector, dtype=float).copy()
     armature = np.asarray(m.armature, dtype=float).copy()
-    return TreeModel(parent, R, p, axis, inertia, armature, gravity), ""
+    return TreeModel(parent, R, p, axis, inertia, armature, gravity, mass, lever), ""
 
 
 def _verify(m: Any, tree: TreeModel) -> str:
@@ -124,7 +131,13 @@ def _verify(m: Any, tree: TreeModel) -> str:
         theirs_g = pin.computeGeneralizedGravity(m, d, q)
         gap_a = np.max(np.abs(aba(tree, q, v, tau) - theirs_a))
         gap_g = np.max(np.abs(gravity(tree, q) - theirs_g))
-        worst = max(worst, float(gap_a), float(gap_g))
+        M = pin.crba(m, d, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        kin, pot = 0.5 * v @ M @ v, pin.computePotentialEnergy(m, d, q)
+        tr = terms(tree, 1, np.zeros((n, n)), np.zeros((n, n)), np.full(n, np.inf),
+                   q[None], v[None], q[None], v[None])  # fmt: skip
+        gap_e = max(abs(tr[2][0] - kin), abs(tr[3][0] - pot), abs(tr[4][0] - v @ theirs_g))
+        worst = max(worst, float(gap_a), float(gap_g), float(gap_e))
     if not worst < TOL:
         return f"the compiled tree dynamics differ from Pinocchio by {worst:.3g} (> {TOL:g})"
     return ""
@@ -167,7 +180,7 @@ def gravity(tree: TreeModel, q: np.ndarray) -> np.ndarray:
 
 
 def _workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return np.zeros((n, 6, 6)), np.zeros((n, 6)), np.zeros((n, 6, 6))
+    return np.zeros((n, 6, 6)), np.zeros((n, 6)), np.zeros(_WS_PER_JOINT * n + _WS_FIXED)
 
 
 @njit(cache=True, error_model="numpy")
@@ -177,7 +190,7 @@ def _placements(R, p, axis, q, X, S):  # pragma: no cover - compiled
         kx, ky, kz = axis[i, 0], axis[i, 1], axis[i, 2]
         s, c = np.sin(q[i]), np.cos(q[i])
         t = 1.0 - c
-        Rq = np.empty((3, 3))
+        Rq = X[i, 3:, :3]  # scratch, zeroed below
         Rq[0, 0] = c + t * kx * kx
         Rq[0, 1] = t * kx * ky - s * kz
         Rq[0, 2] = t * kx * kz + s * ky
@@ -187,16 +200,19 @@ def _placements(R, p, axis, q, X, S):  # pragma: no cover - compiled
         Rq[2, 0] = t * kx * kz - s * ky
         Rq[2, 1] = t * ky * kz + s * kx
         Rq[2, 2] = c + t * kz * kz
-        Rt = R[i] @ Rq  # parent <- child rotation
+        for a in range(3):  # X[:3, :3] = Rt^T, Rt = R Rq (parent <- child rotation)
+            for b in range(3):
+                x = 0.0
+                for k in range(3):
+                    x += R[i, b, k] * Rq[k, a]
+                X[i, a, b] = x
         px, py, pz = p[i, 0], p[i, 1], p[i, 2]
         for a in range(3):
             for b in range(3):
-                rt = Rt[b, a]  # (Rt^T)[a, b]
-                X[i, a, b] = rt
-                X[i, a + 3, b + 3] = rt
+                X[i, a + 3, b + 3] = X[i, a, b]
                 X[i, a + 3, b] = 0.0
-            # -(Rt^T [p]x)[a, :]: row a of Rt^T times [p]x
-            r0, r1, r2 = Rt[0, a], Rt[1, a], Rt[2, a]
+            # row a of -Rt^T [p]x
+            r0, r1, r2 = X[i, a, 0], X[i, a, 1], X[i, a, 2]
             X[i, a, 3] = -(r1 * pz - r2 * py)
             X[i, a, 4] = -(r2 * px - r0 * pz)
             X[i, a, 5] = -(r0 * py - r1 * px)
@@ -230,19 +246,26 @@ def _crf(x, f, out):  # pragma: no cover - compiled
 def _aba(parent, X, S, inertia, armature, grav, v, tau, out, ws):  # pragma: no cover
     """Featherstone's articulated-body algorithm: out = M(q)^-1 (tau - h(q, v)) [rad/s^2].
 
-    ``X``, ``S`` from :func:`_placements`; ``ws`` (n, 6, 6) scratch.
+    ``X``, ``S`` from :func:`_placements`; ``ws`` (68 n + 90,) scratch.
     """
     n = parent.shape[0]
-    vel = np.empty((n, 6))
-    cor = np.empty((n, 6))
-    pA = np.empty((n, 6))
-    U = np.empty((n, 6))
-    D = np.empty(n)
-    u = np.empty(n)
-    acc = np.empty((n, 6))
-    sv = np.empty(6)
-    h = np.empty(6)
-    IA = ws
+    IA = ws[: 36 * n].reshape((n, 6, 6))
+    o = 36 * n
+    Ia = ws[o : o + 36].reshape((6, 6))
+    tmp = ws[o + 36 : o + 72].reshape((6, 6))
+    o += 72
+    vel = ws[o : o + 6 * n].reshape((n, 6))
+    cor = ws[o + 6 * n : o + 12 * n].reshape((n, 6))
+    pA = ws[o + 12 * n : o + 18 * n].reshape((n, 6))
+    U = ws[o + 18 * n : o + 24 * n].reshape((n, 6))
+    acc = ws[o + 24 * n : o + 30 * n].reshape((n, 6))
+    o += 30 * n
+    D = ws[o : o + n]
+    u = ws[o + n : o + 2 * n]
+    o += 2 * n
+    sv = ws[o : o + 6]
+    h = ws[o + 6 : o + 12]
+    pa = ws[o + 12 : o + 18]
     for i in range(n):
         j = parent[i]
         for r in range(6):
@@ -260,9 +283,6 @@ def _aba(parent, X, S, inertia, armature, grav, v, tau, out, ws):  # pragma: no 
                 s += inertia[i, r, k] * vel[i, k]
             h[r] = s
         _crf(vel[i], h, pA[i])
-    Ia = np.empty((6, 6))
-    tmp = np.empty((6, 6))
-    pa = np.empty(6)
     for i in range(n - 1, -1, -1):
         d = armature[i]
         ui = tau[i]
@@ -322,8 +342,8 @@ def _aba(parent, X, S, inertia, armature, grav, v, tau, out, ws):  # pragma: no 
 def _gravity(parent, X, S, inertia, grav, out, ws):  # pragma: no cover - compiled
     """Generalized gravity [N m]: RNEA with zero velocity and acceleration."""
     n = parent.shape[0]
-    acc = np.empty((n, 6))
-    f = np.empty((n, 6))
+    acc = ws[: 6 * n].reshape((n, 6))
+    f = ws[6 * n : 12 * n].reshape((n, 6))
     for i in range(n):
         j = parent[i]
         for r in range(6):
@@ -431,7 +451,7 @@ def _run(
     W = np.zeros((kn.NW, max(n, 1)))
     X = np.zeros((n, 6, 6))
     S = np.zeros((n, 6))
-    ws = np.zeros((n, 6, 6))
+    ws = np.zeros(_WS_PER_JOINT * n + _WS_FIXED)
     tau = np.empty(n)
     a1, a2, a3, a4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     q2, v2, q3, v3, q4, v4 = (np.empty(n), np.empty(n), np.empty(n),
@@ -607,3 +627,103 @@ def run(
     wall = time.perf_counter() - wall
     failure = None if fail < 0 else ((fail + 1) * dt, int(joint))
     return TreeRun(t_rec[:row], q_rec[:row], v_rec[:row], failure, wall)
+
+
+def terms(
+    tree: TreeModel,
+    code: int,
+    kp: np.ndarray,
+    kv: np.ndarray,
+    lim: np.ndarray,
+    qd: np.ndarray,
+    vd: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """At N samples (N, n) of reference qd [rad], vd [rad/s] and state q, v: torque tau
+    [N m] (clipped at ``lim``), acceleration a [rad/s^2], kinetic energy 1/2 v'Mv (with
+    armature) and potential energy [J], gravity power v'g(q) [W], and per joint the number of
+    samples whose unclipped torque exceeded ``lim``."""
+    N, n = q.shape
+    tau, acc = np.empty((N, n)), np.empty((N, n))
+    kin, pot, gpow = np.empty(N), np.empty(N), np.empty(N)
+    sat = np.zeros(n, dtype=np.int64)
+    _terms(  # type: ignore[call-arg]
+        *tree.args(), tree.mass, tree.lever, int(code), np.ascontiguousarray(kp, float),
+        np.ascontiguousarray(kv, float), np.ascontiguousarray(lim, float),
+        np.ascontiguousarray(qd, float), np.ascontiguousarray(vd, float),
+        np.ascontiguousarray(q, float), np.ascontiguousarray(v, float),
+        tau, acc, kin, pot, gpow, sat,
+    )  # fmt: skip
+    return tau, acc, kin, pot, gpow, sat
+
+
+@njit(cache=True, error_model="numpy")
+def _terms(parent, R, p, axis, inertia, armature, grav, mass, lever, code, kp, kv, lim,
+           qd, vd, q, v, tau, acc, kin, pot, gpow, sat):  # fmt: skip  # pragma: no cover
+    N, n = q.shape
+    X = np.zeros((n, 6, 6))
+    S = np.zeros((n, 6))
+    ws = np.zeros(_WS_PER_JOINT * n + _WS_FIXED)
+    g = np.empty(n)
+    vel = np.empty((n, 6))
+    oR = np.empty((n, 3, 3))
+    op = np.empty((n, 3))
+    for s_ in range(N):
+        qs, vs = q[s_], v[s_]
+        _placements(R, p, axis, qs, X, S)
+        _gravity(parent, X, S, inertia, grav, g, ws)
+        gp = 0.0
+        for i in range(n):
+            gp += vs[i] * g[i]
+        gpow[s_] = gp
+        for i in range(n):
+            x = 0.0
+            for k in range(n):
+                x += kp[i, k] * (qd[s_, k] - qs[k])
+            x2 = 0.0
+            for k in range(n):
+                x2 += kv[i, k] * (vd[s_, k] - vs[k])
+            raw = x + x2 + (g[i] if code == 0 else 0.0)
+            if abs(raw) > lim[i]:
+                sat[i] += 1
+            tau[s_, i] = min(max(raw, -lim[i]), lim[i])
+        _aba(parent, X, S, inertia, armature, grav, vs, tau[s_], acc[s_], ws)
+        ke, pe = 0.0, 0.0
+        for i in range(n):
+            j = parent[i]
+            for r in range(6):
+                x = S[i, r] * vs[i]
+                if j >= 0:
+                    for k in range(6):
+                        x += X[i, r, k] * vel[j, k]
+                vel[i, r] = x
+            for r in range(6):
+                x = 0.0
+                for k in range(6):
+                    x += inertia[i, r, k] * vel[i, k]
+                ke += vel[i, r] * x
+            ke += armature[i] * vs[i] * vs[i]
+            for a in range(3):  # world pose: oR_i = oR_j Rt_i, op_i = op_j + oR_j p_i
+                for b in range(3):
+                    if j >= 0:
+                        x = 0.0
+                        for k in range(3):
+                            x += oR[j, a, k] * X[i, b, k]  # Rt_i[k, b] = X[i, b, k]
+                        oR[i, a, b] = x
+                    else:
+                        oR[i, a, b] = X[i, b, a]
+                if j >= 0:
+                    x = op[j, a]
+                    for k in range(3):
+                        x += oR[j, a, k] * p[i, k]
+                    op[i, a] = x
+                else:
+                    op[i, a] = p[i, a]
+            for a in range(3):
+                c = op[i, a]
+                for k in range(3):
+                    c += oR[i, a, k] * lever[i, k]
+                pe -= mass[i] * grav[a] * c
+        kin[s_] = 0.5 * ke
+        pot[s_] = pe
