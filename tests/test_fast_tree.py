@@ -123,3 +123,19 @@ def test_other_settings_stay_on_pinocchio() -> None:
         assert simulate(bm, ref, PDGravity(400.0, 40.0), **args, **kw).info.kernel == "pinocchio"
     custom = simulate(bm, ref, lambda t, q, v, qd, vd, ad: -10.0 * v, **args)
     assert custom.info.kernel == "pinocchio"
+
+
+def test_compiled_tree_can_be_forced_and_refuses_what_it_cannot_run() -> None:
+    from biped_pin.errors import ConfigError
+    from biped_pin.gait import gait_reference
+
+    bm = biped_pin.load_model()
+    ref = gait_reference(bm, cycles=1, transition_time=0.3)
+    ctrl = PDGravity(1600.0, 80.0)
+    tree = simulate(bm, ref, ctrl, duration=0.5, kernel="compiled-tree")
+    slow = simulate(bm, ref, ctrl, duration=0.5, kernel="pinocchio")
+    assert tree.info.kernel == "compiled-tree"
+    np.testing.assert_allclose(tree.q, slow.q, atol=1e-10)
+    np.testing.assert_allclose(tree.tau, slow.tau, atol=1e-8)
+    with pytest.raises(ConfigError, match="compiled tree kernel does not apply"):
+        simulate(bm, ref, ctrl, duration=0.5, kernel="compiled-tree", integrator="rk45")

@@ -365,6 +365,10 @@ def main() -> int:
     slow = row("pin_path", "biped_pin.simulate kernel='pinocchio'",
                lambda: simulate(bm, ref, ctrl, duration=T, kernel="pinocchio", check_step=False),
                "general path, all arrays")  # fmt: skip
+    tree = row("tree", "biped_pin.simulate kernel='compiled-tree' (any URDF)",
+               lambda: simulate(bm, ref, ctrl, duration=T, kernel="compiled-tree",
+                                check_step=False),
+               "general compiled ABA, all arrays")  # fmt: skip
     row("pin_loop", "Pinocchio aba + gravity, lean Python RK4 loop",
         lambda: _pin_rk4(bm, ref, n), "reference pre-evaluated")  # fmt: skip
     row("scipy", "Pinocchio + scipy solve_ivp RK45 (rtol 1e-6)",
@@ -412,7 +416,8 @@ def main() -> int:
     targets = [
         ("1a simulate >= 10x MuJoCo rollout (PD + gravcomp)", t["mj_roll"] / t["simulate"], 10.0),
         ("1b simulate within 1.5x of the compiled floor", t["floor"] * 1.5 / t["simulate"], 1.0),
-        ("2  Pinocchio path >= MuJoCo + Python controller", t["mj_py"] / t["pin_path"], 1.0),
+        ("2  any URDF (compiled tree) >= MuJoCo + Python controller", t["mj_py"] / t["tree"], 1.0),
+        ("2' Pinocchio path >= MuJoCo + Python controller", t["mj_py"] / t["pin_path"], 1.0),
         (f"3a batch: >= 2500 sim s / wall s ({B} runs)", B * T / t["batch"] / 2500.0, 1.0),
         ("3b batch >= 10x MuJoCo batched rollout", t["mj_batch"] / t["batch"], 10.0),
     ]
@@ -421,6 +426,8 @@ def main() -> int:
         print(f"| {name} | {ratio:.2f} | >= {need:g} | {'PASS' if ratio >= need else 'FAIL'} |")
     print("\nagreement (max abs difference):")
     print(f"  compiled vs Pinocchio path, all {len(ARRAY_KEYS)} arrays: {diff_arrays:.2e}")
+    d_tree = max(float(np.max(np.abs(getattr(tree, k) - getattr(slow, k)))) for k in ARRAY_KEYS)
+    print(f"  compiled tree vs Pinocchio path, all {len(ARRAY_KEYS)} arrays: {d_tree:.2e}")
     print(f"  compiled floor vs simulate, final q, v: {d_floor:.2e}")
     print(f"  biped_pin zoh 2 ms vs MuJoCo + Python controller every 2 steps, final q, v: "
           f"{d_zoh:.2e}")  # fmt: skip

@@ -125,7 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--source", help="gait data: opensim, schwartz2008, winter2009")
     sim.add_argument("--dt", type=float, help="step [s]")
     sim.add_argument("--integrator", choices=("rk4", "rk45", "dop853"))
-    sim.add_argument("--kernel", choices=("auto", "pinocchio", "compiled"))
+    sim.add_argument("--kernel", choices=("auto", "pinocchio", "compiled", "compiled-tree"))
     sim.add_argument("--out", default="results", help="output folder (default: results)")
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--no-report", action="store_true", help="skip report.html")

@@ -30,7 +30,7 @@ Every table and key is optional; unknown keys and bad values are errors naming t
     record_every = 1
     rtol = 1e-8
     atol = 1e-10
-    kernel = "auto"         # auto | pinocchio | compiled
+    kernel = "auto"         # auto | pinocchio | compiled | compiled-tree
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ from biped_pin.stability import check_rk4_step, check_zoh_period
 __all__ = ["INTEGRATORS", "KERNELS", "simulate"]
 
 INTEGRATORS: tuple[str, ...] = ("rk4", "rk45", "dop853")
-KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled")
+KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled", "compiled-tree")
 _CONTROL_MODES = ("continuous", "zoh")
 MAX_STEPS = 1e9
 """Most integration steps of one run (about a day of Pinocchio RK4)."""
@@ -111,7 +111,9 @@ def simulate(
         kernel: ``"pinocchio"`` (the general path, Pinocchio's ABA), ``"compiled"`` (the
             compiled closed-form kernel of :mod:`biped_pin.fast`, for planar-chain legs with a
             built-in controller and a piecewise-quintic reference; an error when it does not
-            apply) or ``"auto"`` (compiled when it applies, else Pinocchio).
+            apply), ``"compiled-tree"`` (:mod:`biped_pin.fast.tree`, a compiled ABA over any
+            fixed-base revolute tree, PD(+g), continuous control) or ``"auto"`` (the planar
+            kernel, else the tree kernel, else Pinocchio).
 
     Raises:
         StepSizeError: dt too large for RK4. DivergenceError: the state blew up (``partial``
@@ -168,6 +170,18 @@ def simulate(
     if kernel not in KERNELS:
         raise ConfigError(f"unknown kernel {kernel!r}; choose one of {list(KERNELS)}")
     bar = _Progress(progress, n_steps * dt)
+    if kernel == "compiled-tree":
+        fast = _try_tree(
+            model, ref, bound, limit, q, v, dt, n_steps, hold, record_every, max_velocity,
+            integrator, control, bar,
+        )  # fmt: skip
+        if fast is None:
+            raise ConfigError(
+                "the compiled tree kernel does not apply: it needs rk4, continuous control, "
+                "pd-gravity or pd and a piecewise-quintic reference on a fixed-base model of "
+                "revolute joints; use kernel='auto' or 'pinocchio'"
+            )
+        return fast
     if kernel != "pinocchio":
         fast, reason = _try_compiled(
             model,
