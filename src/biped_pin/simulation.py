@@ -420,7 +420,6 @@ def _assemble_tree(
 ) -> SimulationResult:
     """:func:`_assemble` (continuous control) with the compiled tree's torque, acceleration,
     energies [J] and gravity power [W] at the samples."""
-    import dataclasses
 
     from biped_pin.fast import tree
 
@@ -431,30 +430,8 @@ def _assemble_tree(
     tau, acc, kin, pot, grav_power, sat = tree.terms(
         tr, code, bound.kp, bound.kv, lim, qd, vd, q, v
     )
-    err, derr = qd - q, vd - v
-    V = kin + 0.5 * np.einsum("ni,ij,nj->n", err, bound.kp, err)
-    Vdot = (
-        np.einsum("ni,ni->n", v, tau) - grav_power + np.einsum("ni,ij,nj->n", err, bound.kp, derr)
-    )
-    if limit is not None:
-        info = dataclasses.replace(info, saturation_counts=tuple(int(s) for s in sat))
-    return SimulationResult(
-        t=t,
-        q=q,
-        v=v,
-        a=acc,
-        tau=tau,
-        q_des=qd,
-        v_des=vd,
-        a_des=ad,
-        error=err,
-        power=tau * v,
-        V=V,
-        Vdot=Vdot,
-        kinetic=kin,
-        potential=pot,
-        info=info,
-    )
+    return _package(t, q, v, acc, tau, qd, vd, ad, kin, pot, grav_power, bound,
+                    sat if limit is not None else None, info)  # fmt: skip
 
 
 def _initial(x: Any, default: np.ndarray, n: int, name: str) -> np.ndarray:
@@ -622,7 +599,6 @@ def _assemble(
     info: RunInfo,
 ) -> SimulationResult:
     """Recompute torque, acceleration, energies and the Lyapunov function at the samples."""
-    import dataclasses
 
     m, d, n = model.model, model.data, model.nq
     N = len(t)
@@ -650,36 +626,42 @@ def _assemble(
         kin[i] = 0.5 * v[i] @ M @ v[i]
         pot[i] = pin.computePotentialEnergy(m, d, q[i])
         grav_power[i] = v[i] @ pin.computeGeneralizedGravity(m, d, q[i])
+    return _package(t, q, v, acc, tau, qd, vd, ad, kin, pot, grav_power, bound,
+                    sat if limit is not None else None, info)  # fmt: skip
+
+
+def _package(
+    t: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    acc: np.ndarray,
+    tau: np.ndarray,
+    qd: np.ndarray,
+    vd: np.ndarray,
+    ad: np.ndarray,
+    kin: np.ndarray,
+    pot: np.ndarray,
+    grav_power: np.ndarray,
+    bound: BoundController,
+    sat: np.ndarray | None,
+    info: RunInfo,
+) -> SimulationResult:
+    """The result from the sample arrays: error, power, and the Lyapunov function of eq. 29
+    with its exact derivative dV/dt = v'(tau - g) + e'Kp de/dt (NaN without Kp)."""
+    import dataclasses
+
     err, derr = qd - q, vd - v
     if bound.kp is not None:
         V = kin + 0.5 * np.einsum("ni,ij,nj->n", err, bound.kp, err)
-        Vdot = (
-            np.einsum("ni,ni->n", v, tau)
-            - grav_power
-            + np.einsum("ni,ij,nj->n", err, bound.kp, derr)
-        )
+        Vdot = (np.einsum("ni,ni->n", v, tau) - grav_power
+                + np.einsum("ni,ij,nj->n", err, bound.kp, derr))  # fmt: skip
     else:
-        V = np.full(N, np.nan)
-        Vdot = np.full(N, np.nan)
-    if limit is not None:
-        info = dataclasses.replace(info, saturation_counts=tuple(int(s) for s in sat))
-    return SimulationResult(
-        t=t,
-        q=q,
-        v=v,
-        a=acc,
-        tau=tau,
-        q_des=qd,
-        v_des=vd,
-        a_des=ad,
-        error=err,
-        power=tau * v,
-        V=V,
-        Vdot=Vdot,
-        kinetic=kin,
-        potential=pot,
-        info=info,
-    )
+        V = Vdot = np.full(len(t), np.nan)
+    if sat is not None:
+        info = dataclasses.replace(info, saturation_counts=tuple(int(x) for x in sat))
+    return SimulationResult(t=t, q=q, v=v, a=acc, tau=tau, q_des=qd, v_des=vd, a_des=ad,
+                            error=err, power=tau * v, V=V, Vdot=Vdot, kinetic=kin,
+                            potential=pot, info=info)  # fmt: skip
 
 
 def _state_at(
