@@ -9,10 +9,12 @@ digital controller).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -170,11 +172,10 @@ def simulate(
     if kernel not in KERNELS:
         raise ConfigError(f"unknown kernel {kernel!r}; choose one of {list(KERNELS)}")
     bar = _Progress(progress, n_steps * dt)
+    job = _Job(model, ref, bound, limit, q, v, dt, n_steps, hold, record_every, max_velocity,
+               integrator, control, bar)  # fmt: skip
     if kernel == "compiled-tree":
-        fast = _try_tree(
-            model, ref, bound, limit, q, v, dt, n_steps, hold, record_every, max_velocity,
-            integrator, control, bar,
-        )  # fmt: skip
+        fast = _try_tree(job)
         if fast is None:
             raise ConfigError(
                 "the compiled tree kernel does not apply: it needs rk4, continuous control, "
@@ -183,27 +184,9 @@ def simulate(
             )
         return fast
     if kernel != "pinocchio":
-        fast, reason = _try_compiled(
-            model,
-            ref,
-            bound,
-            limit,
-            q,
-            v,
-            dt,
-            n_steps,
-            hold,
-            record_every,
-            max_velocity,
-            integrator,
-            control,
-            bar,
-        )
+        fast, reason = _try_compiled(job)
         if fast is None and kernel == "auto":
-            fast = _try_tree(
-                model, ref, bound, limit, q, v, dt, n_steps, hold, record_every, max_velocity,
-                integrator, control, bar,
-            )  # fmt: skip
+            fast = _try_tree(job)
         if fast is not None:
             return fast
         if kernel == "compiled":
@@ -242,41 +225,42 @@ def simulate(
     result = _assemble(
         model, ref, bound, limit, np.array(t_rec), np.array(q_rec), np.array(v_rec), hold, dt, info
     )
-    if failure is not None:
-        t_fail, joint = failure
-        raise DivergenceError(
-            f"simulation diverged at t = {t_fail:.4f} s in joint {joint!r} (state non-finite "
-            f"or |v| > {max_velocity:g} rad/s); lower dt or the gains, or add armature; the "
-            f"partial result up to t = {result.t[-1]:.4f} s is attached (error.partial)",
-            partial=result,
-            time=t_fail,
-            joint=joint,
-        )
+    _raise_if_diverged(result, failure, max_velocity)
     return result
 
 
-def _try_compiled(
-    model: BipedModel,
-    ref: Any,
-    bound: BoundController,
-    limit: np.ndarray | None,
-    q0: np.ndarray,
-    v0: np.ndarray,
-    dt: float,
-    n_steps: int,
-    hold: int,
-    record_every: int,
-    max_velocity: float,
-    integrator: str,
-    control: str,
-    bar: _Progress,
-) -> tuple[SimulationResult | None, str]:
+@dataclass(frozen=True, eq=False)
+class _Job:
+    """One checked run, as the compiled kernels take it (dt [s], q0 [rad], v0 [rad/s])."""
+
+    model: BipedModel
+    ref: Any
+    bound: BoundController
+    limit: np.ndarray | None
+    q0: np.ndarray
+    v0: np.ndarray
+    dt: float
+    n_steps: int
+    hold: int
+    record_every: int
+    max_velocity: float
+    integrator: str
+    control: str
+    bar: _Progress
+
+    def fields(self) -> tuple[Any, ...]:
+        """The fields in order, not copied (``dataclasses.astuple`` would deep-copy)."""
+        return tuple(getattr(self, f.name) for f in dataclasses.fields(self))
+
+
+def _try_compiled(job: _Job) -> tuple[SimulationResult | None, str]:
     """Run the compiled kernel when it applies; else ``(None, reason)``.
 
     The kernel must give the same trajectory as the Pinocchio path (to 1e-9) and raise
     DivergenceError (with the partial result) the same way.
     """
-    import dataclasses
+    (model, ref, bound, limit, q0, v0, dt, n_steps, hold, record_every, max_velocity,
+     integrator, control, bar) = job.fields()  # fmt: skip
 
     try:
         from biped_pin.fast import single
@@ -330,39 +314,16 @@ def _try_compiled(
         potential=r1[4],
         info=info,
     )
-    if failure is not None:
-        t_fail, joint = failure
-        raise DivergenceError(
-            f"simulation diverged at t = {t_fail:.4f} s in joint {joint!r} (state non-finite "
-            f"or |v| > {max_velocity:g} rad/s); lower dt or the gains, or add armature; the "
-            f"partial result up to t = {result.t[-1]:.4f} s is attached (error.partial)",
-            partial=result,
-            time=t_fail,
-            joint=joint,
-        )
+    _raise_if_diverged(result, failure, max_velocity)
     return result, ""
 
 
-def _try_tree(
-    model: BipedModel,
-    ref: Any,
-    bound: BoundController,
-    limit: np.ndarray | None,
-    q0: np.ndarray,
-    v0: np.ndarray,
-    dt: float,
-    n_steps: int,
-    hold: int,
-    record_every: int,
-    max_velocity: float,
-    integrator: str,
-    control: str,
-    bar: _Progress,
-) -> SimulationResult | None:
+def _try_tree(job: _Job) -> SimulationResult | None:
     """The compiled general kernel (:mod:`biped_pin.fast.tree`: ABA over the Pinocchio tree)
     for rk4, continuous control, PD + gravity or PD and a piecewise-quintic reference; None
     when it does not apply."""
-    import dataclasses
+    (model, ref, bound, limit, q0, v0, dt, n_steps, hold, record_every, max_velocity,
+     integrator, control, bar) = job.fields()  # fmt: skip
 
     try:
         from biped_pin.fast import single, tree
@@ -392,16 +353,7 @@ def _try_tree(
     info = _run_info(model, bound, integrator, dt, control, None, raw.wall, failure)
     info = dataclasses.replace(info, kernel="compiled-tree")
     result = _assemble_tree(tr, code, model, ref, bound, lim, limit, raw.t, raw.q, raw.v, info)
-    if failure is not None:
-        t_fail, joint = failure
-        raise DivergenceError(
-            f"simulation diverged at t = {t_fail:.4f} s in joint {joint!r} (state non-finite "
-            f"or |v| > {max_velocity:g} rad/s); lower dt or the gains, or add armature; the "
-            f"partial result up to t = {result.t[-1]:.4f} s is attached (error.partial)",
-            partial=result,
-            time=t_fail,
-            joint=joint,
-        )
+    _raise_if_diverged(result, failure, max_velocity)
     return result
 
 
@@ -432,6 +384,23 @@ def _assemble_tree(
     )
     return _package(t, q, v, acc, tau, qd, vd, ad, kin, pot, grav_power, bound,
                     sat if limit is not None else None, info)  # fmt: skip
+
+
+def _raise_if_diverged(
+    result: SimulationResult, failure: tuple[float, str] | None, max_velocity: float
+) -> None:
+    """Raise DivergenceError (time, joint, the partial result attached) if the run failed."""
+    if failure is None:
+        return
+    t_fail, joint = failure
+    raise DivergenceError(
+        f"simulation diverged at t = {t_fail:.4f} s in joint {joint!r} (state non-finite "
+        f"or |v| > {max_velocity:g} rad/s); lower dt or the gains, or add armature; the "
+        f"partial result up to t = {result.t[-1]:.4f} s is attached (error.partial)",
+        partial=result,
+        time=t_fail,
+        joint=joint,
+    )
 
 
 def _initial(x: Any, default: np.ndarray, n: int, name: str) -> np.ndarray:
@@ -648,7 +617,6 @@ def _package(
 ) -> SimulationResult:
     """The result from the sample arrays: error, power, and the Lyapunov function of eq. 29
     with its exact derivative dV/dt = v'(tau - g) + e'Kp de/dt (NaN without Kp)."""
-    import dataclasses
 
     err, derr = qd - q, vd - v
     if bound.kp is not None:
