@@ -24,10 +24,10 @@ leg's M at the sample as ``m11 m12 m13 m22 m23 m33``.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
+
+from biped_pin.fast.trig import stage_sincos
 
 __all__ = [
     "COMPUTED_TORQUE",
@@ -36,15 +36,18 @@ __all__ = [
     "PD_GRAVITY",
     "W_A1",
     "W_AD",
+    "W_COS",
     "W_E",
     "W_Q",
     "W_QD",
     "W_SAT",
+    "W_SIN",
     "W_TAU",
     "W_TREF",
     "W_V",
     "W_VD",
     "feedback",
+    "jacobians",
     "law_at",
     "leg",
     "potential",
@@ -60,8 +63,8 @@ PD_GRAVITY, PD, COMPUTED_TORQUE = 0, 1, 2
 
 # Rows of the (NW, 6) workspace; W[W_TREF, 0] is the time of the reference in W_QD..W_AD.
 W_Q, W_V, W_QD, W_VD, W_AD, W_E, W_DE, W_PE, W_DV, W_TAU, W_SAT, W_G, W_CS, W_A1 = range(14)
-W_TREF, W_Y = 14, 15
-NW = 16
+W_TREF, W_Y, W_SIN, W_COS = 14, 15, 16, 17
+NW = 18
 
 
 def unpack_mass(m: np.ndarray) -> np.ndarray:
@@ -76,7 +79,7 @@ def workspace() -> tuple[np.ndarray, np.ndarray]:
     return W, np.zeros((2, 6))
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def reference(breaks, coeffs, periodic, t, W, hint):
     """Reference q, v, a at t [s] into W[W_QD..W_AD]; returns the segment (the next hint).
 
@@ -140,16 +143,17 @@ def feedback(co, X, s, W):
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def leg(P, idx, leg, co, tick, first, X, s, W, Mp):
-    """One leg at the stage state X[s]: closed-form M, C v, g in registers, the law (when
+    """One leg at the stage state X[s] (its sines and cosines in W[W_SIN], W[W_COS], from
+    :func:`~biped_pin.fast.trig.stage_sincos`): closed-form M, C v, g in registers, the law (when
     ``tick``; with full gains :func:`feedback` done) or the held torque W[W_TAU], clipping,
     and the LDL^T solve into X[s, 12 + i]. With ``first`` the sample quantities are stored."""
     kind, Kp, Kv, lim, diag = co
     i1, i2, i3 = idx[leg, 0], idx[leg, 1], idx[leg, 2]
     x1, x2, x3 = X[s, i1], X[s, i2], X[s, i3]
     d1, d2, d3 = X[s, 6 + i1], X[s, 6 + i2], X[s, 6 + i3]
-    s1, c1 = math.sin(x1), math.cos(x1)
-    s2, c2 = math.sin(x2), math.cos(x2)
-    s3, c3 = math.sin(x3), math.cos(x3)
+    s1, c1 = W[W_SIN, i1], W[W_COS, i1]  # stage_sincos(X, s, ...) stored them
+    s2, c2 = W[W_SIN, i2], W[W_COS, i2]
+    s3, c3 = W[W_SIN, i3], W[W_COS, i3]
     c23 = c2 * c3 - s2 * s3
     s23 = s2 * c3 + c2 * s3
     s12 = s1 * c2 + c1 * s2
@@ -276,8 +280,36 @@ def _point(mo, co, X, W, Mp, tick):
     """Both legs at the state X[0] (reference in W): the law if ``tick``, else W[W_TAU]."""
     if tick and not co[4]:
         feedback(co, X, 0, W)
+    stage_sincos(X, 0, W, W_SIN, W_COS)
     leg(mo[0], mo[1], 0, co, tick, True, X, 0, W, Mp)
     leg(mo[0], mo[1], 1, co, tick, True, X, 0, W, Mp)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def jacobians(mo, co, R, h, J):
+    """Central-difference Jacobians of the closed loop x' = (v, a(x)) into J (T, 12, 12), at
+    x = (q_des, v_des) of each reference row R[t] = (q_des, v_des, a_des) (T, 3, 6), with
+    the step ``h`` and the torque law and limits of ``co`` (as
+    :func:`biped_pin.stability.closed_loop_eigenvalues` does with Python calls)."""
+    X = np.zeros((4, 18))
+    W = np.zeros((NW, 6))
+    Mp = np.zeros((2, 6))
+    fp = np.empty(12)
+    for t in range(R.shape[0]):
+        for i in range(6):
+            W[W_QD, i], W[W_VD, i], W[W_AD, i] = R[t, 0, i], R[t, 1, i], R[t, 2, i]
+        for k in range(12):
+            for sign in (1.0, -1.0):
+                for i in range(6):
+                    X[0, i], X[0, 6 + i] = R[t, 0, i], R[t, 1, i]
+                X[0, k] += sign * h
+                _point(mo, co, X, W, Mp, True)
+                if sign > 0.0:
+                    for i in range(12):
+                        fp[i] = X[0, 6 + i]
+                else:
+                    for i in range(12):
+                        J[t, i, k] = (fp[i] - X[0, 6 + i]) / (2.0 * h)
 
 
 def _at(

@@ -19,10 +19,12 @@ from numba import njit
 from biped_pin.fast.kernel import (
     W_A1,
     W_AD,
+    W_COS,
     W_E,
     W_Q,
     W_QD,
     W_SAT,
+    W_SIN,
     W_TAU,
     W_TREF,
     W_V,
@@ -32,6 +34,7 @@ from biped_pin.fast.kernel import (
     reference,
     sample,
 )
+from biped_pin.fast.trig import stage_sincos
 
 __all__ = ["ACCUMULATE", "M_FIELDS", "RECORD", "S_FIELDS", "empty_outputs", "run"]
 
@@ -175,6 +178,7 @@ def run(
                     hint = reference(re[0], re[1], re[2], t, W, hint)
                 if not diag:
                     feedback(co, X, st, W)
+            stage_sincos(X, st, W, W_SIN, W_COS)
             leg(P, idx, 0, co, tick, st == 0, X, st, W, Mp)
             leg(P, idx, 1, co, tick, st == 0, X, st, W, Mp)
             if st == 0:
