@@ -29,10 +29,6 @@ __all__ = [
 ]
 
 
-def _rk4_gain(z: np.ndarray) -> np.ndarray:
-    return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
-
-
 def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
     """Largest dt [s] with every eigenvalue [1/s] inside RK4's stability region.
 
@@ -49,18 +45,10 @@ def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
     # eigenvalues within a factor 2 of the fastest can set the limit.
     lam = np.unique(lam[np.abs(lam) >= 0.5 * np.abs(lam).max()])
     mag = np.abs(lam)
-    unit = (lam / mag)[:, None]
-    s = np.linspace(0.0, 3.0, 601)[1:]  # |z| up to 3 covers the region along every ray
-    bad = _rk4_gain(s[None, :] * unit) > 1 + 1e-12
-    first = np.argmax(bad, axis=1)
-    crossed = bad.any(axis=1)
-    lo = np.where(crossed, np.where(first > 0, s[first - 1], 0.0), s[-1])
-    hi = np.where(crossed, s[first], s[-1])
-    for _ in range(50):  # bisect every ray's boundary at once
-        mid = 0.5 * (lo + hi)
-        inside = _rk4_gain(mid[:, None] * unit)[:, 0] <= 1 + 1e-12
-        lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
-    return float(np.min(lo / mag))
+    from biped_pin.fast.region import ray_limits  # compiled; numba loads on first use
+
+    unit = lam / mag
+    return float(np.min(ray_limits(unit.real.copy(), unit.imag.copy()) / mag))
 
 
 def closed_loop_eigenvalues(
@@ -71,9 +59,19 @@ def closed_loop_eigenvalues(
     *,
     saturate: np.ndarray | None = None,
     h: float = 1e-6,
+    jacobians: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> np.ndarray:
-    """Eigenvalues [1/s] of the linearised closed loop at reference states, shape (T, 2 nq)."""
+    """Eigenvalues [1/s] of the linearised closed loop at reference states, shape (T, 2 nq).
+
+    The Jacobians are central differences of step ``h`` of x' = (v, aba(q, v, law)) at
+    x = (q_des, v_des); ``jacobians(states)`` computes them instead from the reference
+    states (T, 3, nq) = (q_des, v_des, a_des) (a compiled kernel's version of the same).
+    """
     n, model, data = bm.nq, bm.model, bm.data
+    states = np.array([np.stack(reference(float(t))) for t in np.asarray(times, float)])
+    states = states.reshape(len(states), 3, n)
+    if jacobians is not None:
+        return np.linalg.eigvals(jacobians(states))
 
     def f(t: float, x: np.ndarray, qd: np.ndarray, vd: np.ndarray, ad: np.ndarray) -> np.ndarray:
         q, v = x[:n], x[n:]
@@ -82,17 +80,14 @@ def closed_loop_eigenvalues(
             tau = np.clip(tau, -saturate, saturate)
         return np.concatenate([v, pin.aba(model, data, q, v, tau)])
 
-    out = []
-    for t in np.asarray(times, dtype=float):
-        qd, vd, ad = reference(float(t))
+    J = np.empty((len(states), 2 * n, 2 * n))
+    for i, (t, (qd, vd, ad)) in enumerate(zip(np.asarray(times, float), states, strict=True)):
         x0 = np.concatenate([qd, vd])
-        J = np.empty((2 * n, 2 * n))
         for k in range(2 * n):
             dx = np.zeros(2 * n)
             dx[k] = h
-            J[:, k] = (f(t, x0 + dx, qd, vd, ad) - f(t, x0 - dx, qd, vd, ad)) / (2 * h)
-        out.append(np.linalg.eigvals(J))
-    return np.array(out)
+            J[i, :, k] = (f(t, x0 + dx, qd, vd, ad) - f(t, x0 - dx, qd, vd, ad)) / (2 * h)
+    return np.linalg.eigvals(J)
 
 
 @dataclass(frozen=True)
@@ -116,14 +111,16 @@ def check_rk4_step(
     saturate: np.ndarray | None = None,
     samples: int = 12,
     raise_error: bool = True,
+    jacobians: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> StepCheck:
     """Check dt against RK4's stability region along the reference; raise StepSizeError.
 
     The error gives the largest stable dt and the uniform armature [kg m^2] that would make
     the requested dt stable (found by bisection when the controller can be re-bound).
+    ``jacobians``: see :func:`closed_loop_eigenvalues` (the check, not the armature search).
     """
     times = np.linspace(0.0, max(t_end, 0.0), samples)
-    eig = closed_loop_eigenvalues(bm, law, reference, times, saturate=saturate)
+    eig = closed_loop_eigenvalues(bm, law, reference, times, saturate=saturate, jacobians=jacobians)
     dt_max = rk4_max_stable_step(eig)
     flat = eig.ravel()
     fastest = complex(flat[np.argmax(np.abs(flat))]) if flat.size else 0j
