@@ -191,6 +191,23 @@ class SimulationResult:
             arr.setflags(write=False)
             object.__setattr__(self, key, arr)
 
+    @classmethod
+    def _adopt(cls, info: RunInfo, arrays: dict[str, np.ndarray]) -> SimulationResult:
+        """Wrap float64 arrays that nothing else references (a compiled kernel's fresh
+        output) without copying them; they are made read-only, shapes are checked."""
+        self = object.__new__(cls)
+        n = len(arrays["t"])
+        for key in ARRAY_KEYS:
+            arr = arrays[key]
+            if arr.dtype != np.float64 or arr.shape[:1] != (n,):
+                raise ResultsFileError(
+                    f"result array {key!r} is {arr.dtype} {arr.shape}; need float64 with {n} rows"
+                )
+            arr.setflags(write=False)
+            object.__setattr__(self, key, arr)
+        object.__setattr__(self, "info", info)
+        return self
+
     @property
     def joint_names(self) -> tuple[str, ...]:
         return self.info.joint_names

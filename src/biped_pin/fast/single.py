@@ -9,7 +9,6 @@ and gives the reason when it does not; :func:`run` integrates and returns every 
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -32,7 +31,6 @@ __all__ = [
     "model_tuple",
     "piecewise_of",
     "prepare",
-    "release_scratch",
     "run",
 ]
 
@@ -51,11 +49,6 @@ _LAWS = {  # the laws of biped_pin.control: known to match their kind, no numeri
     "computed-torque": "ComputedTorque.bind.<locals>.law",
 }
 _N_PROGRESS = 100
-_SCRATCH_MAX = 1 << 22  # doubles (32 MB): larger recordings get a fresh buffer each run
-_SCRATCH = threading.local()
-"""Per-thread recording buffer reused by :func:`run` (SimulationResult copies what it keeps):
-already-touched memory, so a run pays no page faults for it. Created on first use, at most
-_SCRATCH_MAX doubles, freed by :func:`release_scratch`."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,7 +88,7 @@ class RawRun:
     """Kernel output: ``rec6`` (9, N, 6) q, v, a, tau, q_des, v_des, a_des, error, power and
     ``rec1`` (5, N) t, V, Vdot, kinetic, potential; ``sat`` (6,) saturated samples; ``failure``
     (time [s], joint index) of a divergence or None; ``wall`` [s] of the integration. The
-    arrays are views of this thread's reused buffer: copy them before the next run."""
+    arrays are views of one fresh buffer that only this object references."""
 
     rec6: np.ndarray
     rec1: np.ndarray
@@ -193,22 +186,6 @@ def _law_mismatch(prep: CompiledRun, bound: Any) -> str | None:
     return None
 
 
-def release_scratch() -> None:
-    """Free this thread's recording buffer."""
-    _SCRATCH.__dict__.pop("buf", None)
-
-
-def _scratch(n_rec: int) -> tuple[np.ndarray, np.ndarray]:
-    """C-contiguous (9, n_rec, 6) and (5, n_rec) views of this thread's buffer."""
-    need = 59 * n_rec
-    buf = getattr(_SCRATCH, "buf", None)
-    if buf is None or buf.size < need:
-        buf = np.empty(need)
-        if need <= _SCRATCH_MAX:
-            _SCRATCH.buf = buf
-    return buf[: 54 * n_rec].reshape(9, n_rec, 6), buf[54 * n_rec : need].reshape(5, n_rec)
-
-
 def run(
     prep: CompiledRun,
     q0: np.ndarray,
@@ -223,7 +200,9 @@ def run(
     """Integrate n_steps RK4 steps of size dt [s] from (q0, v0); record every ``every``-th
     sample and the last; ZOH torque held over ``hold`` steps (0: continuous control)."""
     n_rec = -(-n_steps // every) + 1
-    rec6, rec1 = _scratch(n_rec)
+    buf = np.empty(59 * n_rec)  # one allocation: >= 4 MiB gets huge pages (fewer faults)
+    rec6 = buf[: 54 * n_rec].reshape(9, n_rec, 6)
+    rec1 = buf[54 * n_rec :].reshape(5, n_rec)
     sat = np.zeros(6, dtype=np.int64)
     W, Mp = kn.workspace()
     W[kn.W_Q], W[kn.W_V] = q0, v0

@@ -445,8 +445,8 @@ def _run(
     q_rec,
     v_rec,
 ):  # pragma: no cover - compiled
-    """RK4 loop of :func:`biped_pin.simulation._run_rk4` (continuous control); returns
-    (recorded rows, failed step or -1, failed joint)."""
+    """RK4 loop of the Pinocchio path (:mod:`biped_pin._pinocchio_path`, continuous control);
+    returns (recorded rows, failed step or -1, failed joint)."""
     n = q0.shape[0]
     W = np.zeros((kn.NW, max(n, 1)))
     X = np.zeros((n, 6, 6))

@@ -1,0 +1,155 @@
+"""One checked run: its bundle (:class:`Job`), progress bar, run info and result assembly.
+
+Shared by the integration paths of :func:`biped_pin.simulate`: the Pinocchio path
+(:mod:`biped_pin._pinocchio_path`) and the compiled kernels (:mod:`biped_pin._compiled_path`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from biped_pin.control import BoundController
+from biped_pin.errors import DivergenceError
+from biped_pin.model import BipedModel
+from biped_pin.result import RunInfo, SimulationResult
+
+__all__ = ["Job", "Progress", "package", "raise_if_diverged", "run_info"]
+
+
+class Progress:
+    """Progress on stderr: a live bar on a terminal, a line every 10 % otherwise."""
+
+    def __init__(self, enabled: bool, total: float) -> None:
+        self.enabled, self.total, self.last = enabled, total, -1
+        self.tty = enabled and sys.stderr.isatty()
+        self.start = time.perf_counter()
+
+    def update(self, t: float) -> None:
+        if not self.enabled:
+            return
+        pct = min(100, int(100 * t / self.total)) if self.total > 0 else 100
+        if pct == self.last or (not self.tty and pct % 10 != 0):
+            return
+        self.last = pct
+        elapsed = time.perf_counter() - self.start
+        eta = f"{elapsed * (100 - pct) / pct:5.1f} s" if pct > 0 else "  ?  "
+        bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
+        line = f"simulating [{bar}] {pct:3d}%  t = {t:7.3f} s  ETA {eta}"
+        if self.tty:
+            sys.stderr.write("\r" + line + ("\n" if pct >= 100 else ""))
+        else:
+            sys.stderr.write(line + "\n")
+        sys.stderr.flush()
+
+
+@dataclass(frozen=True, eq=False)
+class Job:
+    """One checked run, as the compiled kernels take it (dt [s], q0 [rad], v0 [rad/s])."""
+
+    model: BipedModel
+    ref: Any
+    bound: BoundController
+    limit: np.ndarray | None
+    q0: np.ndarray
+    v0: np.ndarray
+    dt: float
+    n_steps: int
+    hold: int
+    record_every: int
+    max_velocity: float
+    integrator: str
+    control: str
+    bar: Progress
+
+    def fields(self) -> tuple[Any, ...]:
+        """The fields in order, not copied (``dataclasses.astuple`` would deep-copy)."""
+        return tuple(getattr(self, f.name) for f in dataclasses.fields(self))
+
+
+def run_info(
+    model: BipedModel,
+    bound: BoundController,
+    integrator: str,
+    dt: float,
+    control: str,
+    period: float | None,
+    wall: float,
+    failure: Any,
+) -> RunInfo:
+    roles: dict[str, dict[str, float | int | str]] = {
+        r.role: {"index": r.index, "joint": r.joint, "sign": r.sign, "offset": r.offset}
+        for r in model.roles.values()
+    }
+    return RunInfo(
+        model_name=model.name,
+        model_fingerprint=model.fingerprint,
+        model_source=model.source,
+        joint_names=model.joint_names,
+        roles=roles,
+        controller=bound.kind,
+        kp=None if bound.kp is None else bound.kp.tolist(),
+        kv=None if bound.kv is None else bound.kv.tolist(),
+        integrator=integrator,
+        dt=dt,
+        control=control,
+        control_period=period,
+        status="complete" if failure is None else "diverged",
+        message="" if failure is None else f"diverged at t = {failure[0]:.4f} s in {failure[1]}",
+        wall_time=wall,
+    )
+
+
+def package(
+    t: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    acc: np.ndarray,
+    tau: np.ndarray,
+    qd: np.ndarray,
+    vd: np.ndarray,
+    ad: np.ndarray,
+    kin: np.ndarray,
+    pot: np.ndarray,
+    grav_power: np.ndarray,
+    bound: BoundController,
+    sat: np.ndarray | None,
+    info: RunInfo,
+) -> SimulationResult:
+    """The result from the sample arrays: error, power, and the Lyapunov function of eq. 29
+    with its exact derivative dV/dt = v'(tau - g) + e'Kp de/dt (NaN without Kp)."""
+
+    err, derr = qd - q, vd - v
+    if bound.kp is not None:
+        V = kin + 0.5 * np.einsum("ni,ij,nj->n", err, bound.kp, err)
+        Vdot = (np.einsum("ni,ni->n", v, tau) - grav_power
+                + np.einsum("ni,ij,nj->n", err, bound.kp, derr))  # fmt: skip
+    else:
+        V = Vdot = np.full(len(t), np.nan)
+    if sat is not None:
+        info = dataclasses.replace(info, saturation_counts=tuple(int(x) for x in sat))
+    return SimulationResult(t=t, q=q, v=v, a=acc, tau=tau, q_des=qd, v_des=vd, a_des=ad,
+                            error=err, power=tau * v, V=V, Vdot=Vdot, kinetic=kin,
+                            potential=pot, info=info)  # fmt: skip
+
+
+def raise_if_diverged(
+    result: SimulationResult, failure: tuple[float, str] | None, max_velocity: float
+) -> None:
+    """Raise DivergenceError (time, joint, the partial result attached) if the run failed."""
+    if failure is None:
+        return
+    t_fail, joint = failure
+    raise DivergenceError(
+        f"simulation diverged at t = {t_fail:.4f} s in joint {joint!r} (state non-finite "
+        f"or |v| > {max_velocity:g} rad/s); lower dt or the gains, or add armature; the "
+        f"partial result up to t = {result.t[-1]:.4f} s is attached (error.partial)",
+        partial=result,
+        time=t_fail,
+        joint=joint,
+    )
