@@ -235,3 +235,57 @@ def test_progress_runs_in_chunks_with_the_same_result(biped: Any, gait: Any) -> 
     chunked = simulate(biped, gait, ctrl, progress=True, **kw)
     for key in ARRAY_KEYS:
         np.testing.assert_array_equal(getattr(plain, key), getattr(chunked, key))
+
+
+@pytest.mark.parametrize(
+    "ctrl, saturate",
+    [(PDGravity(1600.0, 80.0), False), (ComputedTorque(400.0, 30.0), False),
+     (PDGravity(1600.0, 80.0), True)],
+)  # fmt: skip
+def test_compiled_jacobians_equal_the_pinocchio_ones(
+    biped: Any, gait: Any, ctrl: Any, saturate: bool
+) -> None:
+    """The step check's closed-loop linearisation through the kernel = Pinocchio's ABA and
+    the Python law (same central differences), and the same largest stable dt. (Kv^2 != 4 Kp:
+    a critically damped loop has defective double eigenvalues that rounding splits by
+    sqrt(eps), so their dt limits would agree only to about 1e-5.)"""
+    import functools
+
+    from biped_pin import _compiled_path
+    from biped_pin._job import Job, Progress
+    from biped_pin.control import bind_controller
+    from biped_pin.stability import (
+        closed_loop_eigenvalues,
+        closed_loop_jacobians,
+        rk4_max_stable_step,
+    )
+
+    bound = bind_controller(ctrl, biped)
+    lim = biped.effort_limit * 0.05 if saturate else None  # some joints saturate
+    q0, v0, _ = gait(0.0)
+    job = Job(biped, gait, bound, lim, q0, v0, 1e-3, 100, 0, 1, 1e3, "rk4", "continuous",
+              Progress(False, 0.1))  # fmt: skip
+    prep, reason = _compiled_path.prepare_planar(job)
+    assert prep is not None, reason
+    times = np.linspace(0.0, 1.5, 7)
+    slow = closed_loop_jacobians(biped, bound, gait, times, saturate=lim)
+    states = np.array([np.stack(gait(float(t))) for t in times])
+    fast = _compiled_path.jacobians(prep, states)
+    assert np.max(np.abs(fast - slow)) <= 1e-6 * np.max(np.abs(slow))
+    eig = functools.partial(closed_loop_eigenvalues, biped, bound, gait, times, saturate=lim)
+    dt_slow = rk4_max_stable_step(eig())
+    dt_fast = rk4_max_stable_step(eig(jacobians=functools.partial(_compiled_path.jacobians, prep)))
+    assert dt_fast == pytest.approx(dt_slow, rel=1e-6)
+
+
+def test_compiled_results_are_read_only_and_own_their_buffer(biped: Any, gait: Any) -> None:
+    a = simulate(biped, gait, PDGravity(1600.0, 80.0), duration=0.3)
+    b = simulate(biped, gait, PDGravity(1600.0, 80.0), duration=0.3)
+    assert a.info.kernel == "compiled"
+    for key in ARRAY_KEYS:
+        arr = getattr(a, key)
+        assert not arr.flags.writeable and arr.dtype == np.float64
+        assert not np.shares_memory(arr, getattr(b, key))  # each run its own buffer
+        np.testing.assert_array_equal(arr, getattr(b, key))
+    with pytest.raises(ValueError):
+        a.q[0, 0] = 1.0

@@ -25,6 +25,7 @@ __all__ = [
     "check_rk4_step",
     "check_zoh_period",
     "closed_loop_eigenvalues",
+    "closed_loop_jacobians",
     "rk4_max_stable_step",
 ]
 
@@ -51,6 +52,38 @@ def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
     return float(np.min(ray_limits(unit.real.copy(), unit.imag.copy()) / mag))
 
 
+def closed_loop_jacobians(
+    bm: BipedModel,
+    law: Callable[..., np.ndarray],
+    reference: Any,
+    times: np.ndarray,
+    *,
+    saturate: np.ndarray | None = None,
+    h: float = 1e-6,
+) -> np.ndarray:
+    """Jacobians (T, 2 nq, 2 nq) [1/s, 1/s^2] of the closed loop x' = (v, aba(q, v, law)) at
+    x = (q_des, v_des) of each time [s], by central differences of step ``h``."""
+    n, model, data = bm.nq, bm.model, bm.data
+
+    def f(t: float, x: np.ndarray, qd: np.ndarray, vd: np.ndarray, ad: np.ndarray) -> np.ndarray:
+        q, v = x[:n], x[n:]
+        tau = law(t, q, v, qd, vd, ad)
+        if saturate is not None:
+            tau = np.clip(tau, -saturate, saturate)
+        return np.concatenate([v, pin.aba(model, data, q, v, tau)])
+
+    times = np.asarray(times, dtype=float)
+    J = np.empty((len(times), 2 * n, 2 * n))
+    for i, t in enumerate(times):
+        qd, vd, ad = reference(float(t))
+        x0 = np.concatenate([qd, vd])
+        for k in range(2 * n):
+            dx = np.zeros(2 * n)
+            dx[k] = h
+            J[i, :, k] = (f(t, x0 + dx, qd, vd, ad) - f(t, x0 - dx, qd, vd, ad)) / (2 * h)
+    return J
+
+
 def closed_loop_eigenvalues(
     bm: BipedModel,
     law: Callable[..., np.ndarray],
@@ -63,30 +96,16 @@ def closed_loop_eigenvalues(
 ) -> np.ndarray:
     """Eigenvalues [1/s] of the linearised closed loop at reference states, shape (T, 2 nq).
 
-    The Jacobians are central differences of step ``h`` of x' = (v, aba(q, v, law)) at
-    x = (q_des, v_des); ``jacobians(states)`` computes them instead from the reference
-    states (T, 3, nq) = (q_des, v_des, a_des) (a compiled kernel's version of the same).
+    The Jacobians are :func:`closed_loop_jacobians`; ``jacobians(states)`` computes them
+    instead from the reference states (T, 3, nq) = (q_des, v_des, a_des) (a compiled
+    kernel's version of the same central differences, its own torque limits included).
     """
-    n, model, data = bm.nq, bm.model, bm.data
-    states = np.array([np.stack(reference(float(t))) for t in np.asarray(times, float)])
-    states = states.reshape(len(states), 3, n)
-    if jacobians is not None:
-        return np.linalg.eigvals(jacobians(states))
-
-    def f(t: float, x: np.ndarray, qd: np.ndarray, vd: np.ndarray, ad: np.ndarray) -> np.ndarray:
-        q, v = x[:n], x[n:]
-        tau = law(t, q, v, qd, vd, ad)
-        if saturate is not None:
-            tau = np.clip(tau, -saturate, saturate)
-        return np.concatenate([v, pin.aba(model, data, q, v, tau)])
-
-    J = np.empty((len(states), 2 * n, 2 * n))
-    for i, (t, (qd, vd, ad)) in enumerate(zip(np.asarray(times, float), states, strict=True)):
-        x0 = np.concatenate([qd, vd])
-        for k in range(2 * n):
-            dx = np.zeros(2 * n)
-            dx[k] = h
-            J[i, :, k] = (f(t, x0 + dx, qd, vd, ad) - f(t, x0 - dx, qd, vd, ad)) / (2 * h)
+    if jacobians is None:
+        J = closed_loop_jacobians(bm, law, reference, times, saturate=saturate, h=h)
+    else:
+        times = np.asarray(times, dtype=float)
+        states = np.array([np.stack(reference(float(t))) for t in times])
+        J = jacobians(states.reshape(len(times), 3, bm.nq))
     return np.linalg.eigvals(J)
 
 
