@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import functools
 import os
 import platform
 import statistics
@@ -21,6 +22,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tracemalloc
 from collections.abc import Callable
 from typing import Any
 
@@ -35,6 +37,7 @@ from scipy.integrate import solve_ivp
 import biped_pin
 from biped_pin.control import PDGravity
 from biped_pin.fast import planar_biped, simulate_batch
+from biped_pin.fast.trig import sincos
 from biped_pin.gait import gait_reference
 from biped_pin.result import ARRAY_KEYS
 from biped_pin.simulation import simulate
@@ -121,10 +124,13 @@ def _scipy_rk45(bm: Any, ref: Any, duration: float) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})  # the kernel's own flags
-def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n):
-    """RK4 + closed-form legs + quintic reference + PD + gravity; nothing recorded."""
+def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n, vec):
+    """RK4 + closed-form legs + quintic reference + PD + gravity; nothing recorded. The six
+    sines and cosines of a stage from libm (``vec`` False) or from the kernel's vectorised
+    :func:`biped_pin.fast.trig.sincos` (``vec`` True)."""
     y, acc = np.empty((4, 12)), np.empty((4, 12))
     qd, vd = np.empty(6), np.empty(6)
+    S, C = np.empty(6), np.empty(6)
     seg = 0
     for k in range(n):
         t0 = k * dt
@@ -135,6 +141,12 @@ def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n):
                 hs = dt if s == 3 else 0.5 * dt
                 for i in range(12):
                     y[s, i] = x[i] + hs * acc[s - 1, i]
+            if vec:
+                for i in range(6):
+                    S[i], C[i] = sincos(y[s, i])
+            else:
+                for i in range(6):
+                    S[i], C[i] = np.sin(y[s, i]), np.cos(y[s, i])
             t = t0 + (dt if s == 3 else 0.0 if s == 0 else 0.5 * dt)
             tt = min(max(t, breaks[0]), breaks[-1])
             while seg < breaks.shape[0] - 2 and tt >= breaks[seg + 1]:
@@ -150,8 +162,7 @@ def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n):
                 p = P[leg]
                 q1, q2, q3 = y[s, i1], y[s, i2], y[s, i3]
                 d1, d2, d3 = y[s, 6 + i1], y[s, 6 + i2], y[s, 6 + i3]
-                s1, c1, s2, c2 = np.sin(q1), np.cos(q1), np.sin(q2), np.cos(q2)
-                s3, c3 = np.sin(q3), np.cos(q3)
+                s1, c1, s2, c2, s3, c3 = S[i1], C[i1], S[i2], C[i2], S[i3], C[i3]
                 c23, s23 = c2 * c3 - s2 * s3, s2 * c3 + c2 * s3
                 s12, c12 = s1 * c2 + c1 * s2, c1 * c2 - s1 * s2
                 s123 = s12 * c3 + c12 * s3
@@ -275,6 +286,74 @@ def _mj_models(bm: Any, kp: np.ndarray, kv: np.ndarray) -> tuple[list[Any], list
     return models, perm
 
 
+# -- target 4: cost linear in duration and batch size, memory bounded -------------------------
+
+
+def _median_time(fn: Callable[[], Any], repeats: int) -> float:
+    fn()
+    return _rounds({"x": fn}, repeats)["x"]
+
+
+def _peak_mb(fn: Callable[[], Any]) -> float:
+    """Peak of the memory numpy allocates [MB] (tracemalloc traces numpy's buffers; a
+    memory-mapped file's pages are the page cache's, not the heap's)."""
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1] / 1e6
+    finally:
+        tracemalloc.stop()
+
+
+def _affine(x: list[float], y: list[float]) -> tuple[float, float, float]:
+    """Least-squares y = a + b x: (a, b, largest |residual| / y)."""
+    b, a = np.polyfit(np.asarray(x, float), np.asarray(y, float), 1)
+    res = max(abs(yi - (a + b * xi)) / yi for xi, yi in zip(x, y, strict=True))
+    return float(a), float(b), float(res)
+
+
+def _target4(bm: Any, ctrl: Any, repeats: int) -> list[tuple[str, float, float, bool]]:
+    """(name, value, bound, pass) rows of target 4, each printed with its measurements: wall
+    time against simulated duration and batch size (a fixed cost plus a cost per step or per
+    run), and the peak memory with decimated or streamed recording."""
+    ref = gait_reference(bm, cycles=19)  # 2 s ramp + 19 x 1.1 s: covers 20 s
+    durs = (2.5, 5.0, 10.0, 20.0)
+    walls = [_median_time(lambda d=d: simulate(bm, ref, ctrl, duration=d), repeats) for d in durs]
+    a_t, b_t, r_t = _affine([d / DT for d in durs], walls)
+    sizes = (250, 500, 1000)
+    walls_b = []
+    for b in sizes:
+        kp, kv = KP * np.linspace(0.6, 1.4, b), KV * np.linspace(0.7, 1.3, b)
+        run = functools.partial(simulate_batch, bm, ref, kp, kv, duration=5.0)
+        walls_b.append(_median_time(run, repeats))
+    a_b, b_b, r_b = _affine(list(sizes), walls_b)
+    at_t = ", ".join(f"{d:g} s: {w * 1e3:.2f} ms" for d, w in zip(durs, walls, strict=True))
+    at_b = ", ".join(f"B = {b}: {w:.3f} s" for b, w in zip(sizes, walls_b, strict=True))
+    print("\ntarget 4, cost against size:")
+    print(f"  simulate (defaults) wall at {at_t}; fit {a_t * 1e3:.2f} ms + {b_t * 1e6:.3f} us/step")
+    print(f"  simulate_batch (5 s runs) wall at {at_b}; fit {a_b * 1e3:.0f} ms + "
+          f"{b_b * 1e3:.3f} ms/run")  # fmt: skip
+    m1 = _peak_mb(lambda: simulate(bm, ref, ctrl, duration=20.0))
+    m100 = _peak_mb(lambda: simulate(bm, ref, ctrl, duration=20.0, record_every=100))
+    kp, kv = KP * np.linspace(0.6, 1.4, 1000), KV * np.linspace(0.7, 1.3, 1000)
+    mb_mem = _peak_mb(lambda: simulate_batch(bm, ref, kp, kv, duration=10.0, record_every=10))
+    with tempfile.TemporaryDirectory() as tmp:
+        f = os.path.join(tmp, "traj.npy")
+        mb_file = _peak_mb(lambda: simulate_batch(bm, ref, kp, kv, duration=10.0,
+                                                  record_every=10, trajectory_file=f))  # fmt: skip
+        size_file = os.path.getsize(f) / 1e6
+    print(f"  peak numpy memory: simulate 20 s {m1:.1f} MB (record_every 1), {m100:.2f} MB "
+          f"(record_every 100); simulate_batch 1000 x 10 s, q v tau every 10 steps: "
+          f"{mb_mem:.1f} MB in memory, {mb_file:.2f} MB streamed to a {size_file:.0f} MB "
+          ".npy")  # fmt: skip
+    return [
+        ("4a simulate: largest deviation from fixed + per-step cost", r_t, 0.1, r_t <= 0.1),
+        ("4b batch: largest deviation from fixed + per-run cost", r_b, 0.1, r_b <= 0.1),
+        ("4c simulate memory, record_every 100 / 1", m100 / m1, 0.05, m100 / m1 <= 0.05),
+        ("4d batch memory streamed / in memory", mb_file / mb_mem, 0.05, mb_file / mb_mem <= 0.05),
+    ]
+
+
 # -- compile times, machine -------------------------------------------------------------------
 
 _COLD = """
@@ -333,6 +412,7 @@ def main() -> int:
     ap.add_argument("--batch", type=int, default=1000)
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--no-compile-times", action="store_true")
+    ap.add_argument("--no-scaling", action="store_true", help="skip target 4 (cost vs size)")
     args = ap.parse_args()
     R, T, B = max(5, args.repeats), args.duration, args.batch
     n = round(T / DT)
@@ -352,11 +432,14 @@ def main() -> int:
     br, co = np.array(ref.trajectory.breaks), np.array(ref.trajectory.coeffs)
     q0, v0, _ = ref(0.0)
     t_jit = time.perf_counter()
-    _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, 1)
+    _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, 1, False)
     t_jit = time.perf_counter() - t_jit
     x_floor = row("floor", "compiled floor: bare RK4 loop, closed form (numba)",
-                  lambda: _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, n),
-                  "nothing recorded")  # fmt: skip
+                  lambda: _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, n, False),
+                  "libm sin/cos, nothing recorded")  # fmt: skip
+    x_vec = row("floor_vec", "compiled floor with the kernel's vectorised sin/cos",
+                lambda: _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, n, True),
+                "fast.trig, nothing recorded")  # fmt: skip
     res = row("simulate", "biped_pin.simulate (auto -> compiled), check_step=False",
               lambda: simulate(bm, ref, ctrl, duration=T, check_step=False),
               "all 14 arrays recorded")  # fmt: skip
@@ -399,6 +482,7 @@ def main() -> int:
     st = x_roll[0]
     d_roll = float(np.max(np.abs(np.concatenate([st[1:7][perm], st[7:13][perm]]) - x_held)))
     d_floor = float(np.max(np.abs(x_floor - np.concatenate([res.q[-1], res.v[-1]]))))
+    d_vec = float(np.max(np.abs(x_vec - x_floor)))
     d_py = float(np.max(np.abs(x_mj - np.concatenate([res.q[-1], res.v[-1]]))))
     b0 = roll_b[0]
     x_b0 = np.concatenate([b0[1:7][perm], b0[7:13][perm]])
@@ -413,9 +497,11 @@ def main() -> int:
         runs = B if "runs" in label else 1
         print(f"| {label:<58} | {w:9.4f} | {runs * T / w:11.0f} | {w / (runs * n) * 1e6:8.3f} "
               f"| {note} |")  # fmt: skip
+    sim = t["simulate_chk"]  # biped_pin.simulate with its defaults (step check included)
     targets = [
-        ("1a simulate >= 10x MuJoCo rollout (PD + gravcomp)", t["mj_roll"] / t["simulate"], 10.0),
-        ("1b simulate within 1.5x of the compiled floor", t["floor"] * 1.5 / t["simulate"], 1.0),
+        ("1a simulate (defaults) >= 10x MuJoCo rollout (PD + gravcomp)", t["mj_roll"] / sim, 10.0),
+        ("1b simulate (defaults) within 1.5x of the compiled floor", t["floor"] * 1.5 / sim, 1.0),
+        ("1b' the same, floor with the vectorised sin/cos", t["floor_vec"] * 1.5 / sim, 1.0),
         ("2  any URDF (compiled tree) >= MuJoCo + Python controller", t["mj_py"] / t["tree"], 1.0),
         ("2' Pinocchio path >= MuJoCo + Python controller", t["mj_py"] / t["pin_path"], 1.0),
         (f"3a batch: >= 2500 sim s / wall s ({B} runs)", B * T / t["batch"] / 2500.0, 1.0),
@@ -424,11 +510,15 @@ def main() -> int:
     print("\n| target | ratio | needed | result |\n|---|---|---|---|")
     for name, ratio, need in targets:
         print(f"| {name} | {ratio:.2f} | >= {need:g} | {'PASS' if ratio >= need else 'FAIL'} |")
+    if not args.no_scaling:
+        for name, value, bound, ok in _target4(bm, ctrl, R):
+            print(f"| {name} | {value:.3f} | <= {bound:g} | {'PASS' if ok else 'FAIL'} |")
     print("\nagreement (max abs difference):")
     print(f"  compiled vs Pinocchio path, all {len(ARRAY_KEYS)} arrays: {diff_arrays:.2e}")
     d_tree = max(float(np.max(np.abs(getattr(tree, k) - getattr(slow, k)))) for k in ARRAY_KEYS)
     print(f"  compiled tree vs Pinocchio path, all {len(ARRAY_KEYS)} arrays: {d_tree:.2e}")
-    print(f"  compiled floor vs simulate, final q, v: {d_floor:.2e}")
+    print(f"  compiled floor vs simulate, final q, v: {d_floor:.2e}; vectorised vs libm floor: "
+          f"{d_vec:.2e}")  # fmt: skip
     print(f"  biped_pin zoh 2 ms vs MuJoCo + Python controller every 2 steps, final q, v: "
           f"{d_zoh:.2e}")  # fmt: skip
     print(f"  MuJoCo rollout vs Pinocchio RK4 with the reference held per step, final q, v: "
