@@ -104,8 +104,9 @@ def closed_loop_eigenvalues(
         J = closed_loop_jacobians(bm, law, reference, times, saturate=saturate, h=h)
     else:
         times = np.asarray(times, dtype=float)
-        states = np.array([np.stack(reference(float(t))) for t in times])
-        J = jacobians(states.reshape(len(times), 3, bm.nq))
+        qd, vd, ad = (np.asarray(x, dtype=float).reshape(len(times), bm.nq)
+                      for x in reference(times))  # fmt: skip
+        J = jacobians(np.stack([qd, vd, ad], axis=1))
     return np.linalg.eigvals(J)
 
 
