@@ -395,3 +395,20 @@ def test_cli_sweep_dry_run_run_and_errors(tmp_path: Path, capsys: Any) -> None:
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "controller.kq" in err
     assert check_runs(load_spec(EXAMPLES / "sweep_gains.toml")) is None
+
+
+def test_worker_caches_references_per_gait_table(tmp_path: Path) -> None:
+    """Rows from the worker's cached gait references = a fresh run_config of each run's own
+    config (the cache is keyed by the gait table: two periods, two references)."""
+    from biped_pin.run import run_config
+
+    spec = SweepSpec.from_dict(
+        _spec({"gait.period": [0.6, 0.7], "controller.kp": [900.0, 1600.0]}, mode="grid")
+    )
+    df = run_sweep(spec, tmp_path / "s", backend="serial").sort_values("run_index")
+    assert len(df) == 4 and set(df["status"]) == {"ok"}
+    for run, (_, row) in zip(spec.runs, df.iterrows(), strict=True):
+        fresh = run_config(run.config).summary()
+        assert row["duration"] == pytest.approx(fresh.duration, rel=1e-12)
+        assert row["max_rms_error_deg"] == max(j.rms_error_deg for j in fresh.joints)
+    assert df["duration"].nunique() == 2

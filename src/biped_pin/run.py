@@ -13,7 +13,14 @@ from biped_pin.control import make_controller
 from biped_pin.model import BipedModel, load_model
 from biped_pin.result import SimulationResult
 
-__all__ = ["PreparedRun", "build_model", "prepare", "run_config", "write_outputs"]
+__all__ = [
+    "PreparedRun",
+    "build_model",
+    "build_reference",
+    "prepare",
+    "run_config",
+    "write_outputs",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,15 +44,14 @@ def build_model(config: RunConfig) -> BipedModel:
     return load_model(m.urdf, joint_map=m.joint_map, armature=m.armature)
 
 
-def prepare(config: RunConfig, model: BipedModel | None = None) -> PreparedRun:
-    """Load the model (unless given), build the gait reference and the controller."""
+def build_reference(config: RunConfig, model: BipedModel) -> Any:
+    """The gait reference a configuration's ``[gait]`` table describes, for ``model``."""
     from biped_pin.gait import gait_reference
 
-    bm = model if model is not None else build_model(config)
     g = config.gait
     waypoints = list(g.waypoints) if isinstance(g.waypoints, tuple) else g.waypoints
-    ref = gait_reference(
-        bm,
+    return gait_reference(
+        model,
         source=g.source,
         period=g.period,
         waypoints=waypoints,
@@ -53,6 +59,14 @@ def prepare(config: RunConfig, model: BipedModel | None = None) -> PreparedRun:
         phase_shift=g.phase_shift,
         transition_time=g.transition_time,
     )
+
+
+def prepare(
+    config: RunConfig, model: BipedModel | None = None, reference: Any = None
+) -> PreparedRun:
+    """Load the model and build the gait reference (unless given), and the controller."""
+    bm = model if model is not None else build_model(config)
+    ref = reference if reference is not None else build_reference(config, bm)
     c = config.controller
     kp = list(c.kp) if isinstance(c.kp, tuple) else c.kp
     kv = list(c.kv) if isinstance(c.kv, tuple) else c.kv
@@ -74,12 +88,17 @@ def prepare(config: RunConfig, model: BipedModel | None = None) -> PreparedRun:
 
 
 def run_config(
-    config: RunConfig, *, model: BipedModel | None = None, progress: bool = False
+    config: RunConfig,
+    *,
+    model: BipedModel | None = None,
+    reference: Any = None,
+    progress: bool = False,
 ) -> SimulationResult:
-    """Simulate a configuration and return the result."""
+    """Simulate a configuration and return the result (``model`` and ``reference``: already
+    built from this configuration, e.g. cached by a sweep worker)."""
     from biped_pin.simulation import simulate
 
-    run = prepare(config, model)
+    run = prepare(config, model, reference)
     return simulate(run.model, run.reference, run.controller, progress=progress, **run.options)
 
 

@@ -63,7 +63,7 @@ METRIC_KEYS: tuple[str, ...] = (
 
 _CAUGHT = (BipedError, FloatingPointError, np.linalg.LinAlgError)
 _CACHE: OrderedDict[tuple[Any, ...], Any] = OrderedDict()
-_CACHE_SIZE = 8
+_CACHE_SIZE = 16  # models, scaled models and gait references
 _TRAJECTORY_KEYS = ("t", "q", "v", "tau", "q_des", "error")
 
 
@@ -110,6 +110,21 @@ def _model(config: Any, scale: Mapping[str, Mapping[str, float]]) -> Any:
     return _cached(key, lambda: scale_model(base, scale))
 
 
+def _reference(config: Any, model: Any) -> Any:
+    """The run's gait reference, built once per process, thread, model and gait table (it
+    depends on the model's joint names and roles only, not on a scale)."""
+    from biped_pin.run import build_reference
+
+    tables = config.to_dict()
+    key = (
+        threading.get_ident(),
+        "gait",
+        json.dumps(tables["model"], sort_keys=True),
+        json.dumps(tables["gait"], sort_keys=True),
+    )
+    return _cached(key, lambda: build_reference(config, model))
+
+
 def _base_row(task: RunTask) -> dict[str, Any]:
     return {"run_index": task.index, "key": task.key, "case": task.case}
 
@@ -135,7 +150,7 @@ def execute(task: RunTask) -> RunOutcome:
     try:
         config = RunConfig.from_dict(task.config, source=f"run {task.key}")
         model = _model(config, task.scale)
-        result = run_config(config, model=model)
+        result = run_config(config, model=model, reference=_reference(config, model))
         row = {**_base_row(task), **_metrics(result)}
     except _CAUGHT as exc:
         return failed_outcome(task, type(exc).__name__, str(exc), time.perf_counter() - start)
