@@ -19,8 +19,8 @@ from biped_pin.gait import (
     gait_reference,
     gait_sources,
     load_gait_table,
-    write_gait_outputs,
 )
+from biped_pin.gait_outputs import write_gait_outputs
 
 ROLES = ("right_hip", "right_knee", "right_ankle", "left_hip", "left_knee", "left_ankle")
 

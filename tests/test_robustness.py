@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 import biped_pin
-from biped_pin import _files, errors, gait, trajectory, urdf_check
+from biped_pin import _files, errors, gait, gait_outputs, trajectory, urdf_check
 from biped_pin.cli import main
 from biped_pin.config import RunConfig, load_config
 from biped_pin.control import PDGravity
@@ -507,7 +507,7 @@ CASES: tuple[Case, ...] = (
            lambda c: ["simulate", "--out", str(c.write("file", "x") / "sub"), "--quiet"])),
     _case("config-gait-output-is-file", CF, "gait --out FILE", E.ConfigError,
           ("output path '<tmp>/file' is a file, not a folder",),
-          (lambda c: gait.write_gait_outputs(c.write("file", "x"), model=_biped()),
+          (lambda c: gait_outputs.write_gait_outputs(c.write("file", "x"), model=_biped()),
            lambda c: ["gait", "--out", str(c.write("file", "x"))])),
     # -- CLI usage (argparse) ----------------------------------------------------------------
     _case("cli-bad-number", US, "--dt abc", SystemExit,

@@ -78,7 +78,7 @@ def _write_report(result: Any, out: Path) -> list[Path]:
 
 def _cmd_gait(args: argparse.Namespace) -> int:
     from biped_pin.config import load_config
-    from biped_pin.gait import write_gait_outputs
+    from biped_pin.gait_outputs import write_gait_outputs
     from biped_pin.run import build_model
 
     config = load_config(None).with_overrides(

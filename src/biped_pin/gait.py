@@ -18,111 +18,34 @@ which overshoots a lot (heel-strike accelerations reach 2000 deg/s^2).
 
 from __future__ import annotations
 
-import csv
-import io
 import itertools
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from importlib.resources import files
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from biped_pin._files import atomic_write_bytes, atomic_write_text, ensure_output_dir
 from biped_pin.errors import JointMapError, TrajectoryError
+from biped_pin.gait_data import STEP_PCT, GaitTable, gait_sources, load_gait_table, read_only
 from biped_pin.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
 
 __all__ = [
     "FitQuality",
-    "GaitOutputs",
     "GaitReference",
     "GaitTable",
     "fit_quality",
     "gait_reference",
     "gait_sources",
     "load_gait_table",
-    "write_gait_outputs",
 ]
+
 
 FloatArray = NDArray[np.float64]
 Waypoints = float | str | Sequence[float]
 _JOINTS = ("hip", "knee", "ankle")
 _ROLES = tuple(f"{side}_{j}" for side in ("right", "left") for j in _JOINTS)
-_STEP_PCT = 2.0  # spacing of the table rows [%]
-
-
-def _specs() -> dict[str, dict[str, Any]]:
-    """Source name -> file, columns, sd_columns, ankle_offset_deg, citation, licence."""
-    text = files("biped_pin").joinpath("data", "gait", "sources.json").read_text("utf-8")
-    return dict(json.loads(text))
-
-
-def gait_sources() -> tuple[str, ...]:
-    """Names of the shipped gait tables; the first, ``"opensim"``, is the default."""
-    return tuple(_specs())
-
-
-def _ro(a: ArrayLike) -> FloatArray:
-    out = np.array(a, dtype=float)
-    out.flags.writeable = False
-    return out
-
-
-@dataclass(frozen=True, eq=False)
-class GaitTable:
-    """A normative table: ``cycle_pct`` (51,) [%], angles (51,) [deg], ``*_sd`` [deg] or None.
-
-    ``ankle_offset_deg`` was added to the file's ankle column (Winter: -8 deg to a clinical
-    zero, as its notes suggest).
-    """
-
-    source: str
-    cycle_pct: FloatArray
-    hip: FloatArray
-    knee: FloatArray
-    ankle: FloatArray
-    hip_sd: FloatArray | None
-    knee_sd: FloatArray | None
-    ankle_sd: FloatArray | None
-    ankle_offset_deg: float
-    citation: str
-    licence: str
-
-    @property
-    def angles(self) -> FloatArray:
-        """(51, 3) hip, knee, ankle [deg]."""
-        return np.stack([self.hip, self.knee, self.ankle], axis=1)
-
-    @property
-    def closure_gap(self) -> FloatArray:
-        """Row 100 % minus row 0 % per joint [deg]."""
-        return self.angles[-1] - self.angles[0]
-
-
-def load_gait_table(source: str = "opensim") -> GaitTable:
-    """Read a shipped table (package data) by name; see :func:`gait_sources`."""
-    specs = _specs()
-    if not isinstance(source, str) or source not in specs:
-        raise TrajectoryError(f"unknown gait source {source!r}; valid names: {list(specs)}")
-    spec = specs[source]
-    text = files("biped_pin").joinpath("data", "gait", spec["file"]).read_text("utf-8")
-    rows = list(csv.DictReader(io.StringIO(text)))
-    pct = np.array([float(r["gait_cycle_pct"]) for r in rows])
-    if not np.array_equal(pct, np.arange(51) * _STEP_PCT):
-        raise TrajectoryError(f"{spec['file']}: cycle_pct is not 0..100 in 2 % steps")
-    off = float(spec["ankle_offset_deg"])
-    hip, knee, ankle = (_ro([float(r[c]) for r in rows]) for c in spec["columns"])
-    sd: list[FloatArray | None] = [None] * 3
-    if spec["sd_columns"]:
-        sd = [_ro([float(r[c]) for r in rows]) for c in spec["sd_columns"]]
-    cite, lic = str(spec["citation"]), str(spec["licence"])
-    return GaitTable(
-        source, _ro(pct), hip, knee, _ro(ankle + off), sd[0], sd[1], sd[2], off, cite, lic
-    )
 
 
 def _closed(table: GaitTable) -> FloatArray:
@@ -155,7 +78,7 @@ def _waypoint_rows(table: GaitTable, waypoints: Waypoints) -> NDArray[np.intp]:
                 f"waypoint step {waypoints!r} %: must divide 100 and be a "
                 "multiple of the 2 % table spacing (2, 4, 10, 20)"
             )
-        rows = np.arange(0, n + 1, int(step / _STEP_PCT))
+        rows = np.arange(0, n + 1, int(step / STEP_PCT))
     else:
         try:
             pct = np.array(waypoints, dtype=float).ravel()
@@ -167,7 +90,7 @@ def _waypoint_rows(table: GaitTable, waypoints: Waypoints) -> NDArray[np.intp]:
         if not (
             pct.size
             and np.all(np.isfinite(pct))
-            and not np.any(pct % _STEP_PCT)
+            and not np.any(pct % STEP_PCT)
             and pct.min() >= 0
             and pct.max() < 100
             and np.all(np.diff(pct) > 0)
@@ -176,7 +99,7 @@ def _waypoint_rows(table: GaitTable, waypoints: Waypoints) -> NDArray[np.intp]:
                 f"waypoints {pct.tolist()} %: give increasing table "
                 "percentages (multiples of 2) in [0, 100)"
             )
-        rows = np.unique(np.concatenate([[0], (pct / _STEP_PCT).astype(int), [n]]))
+        rows = np.unique(np.concatenate([[0], (pct / STEP_PCT).astype(int), [n]]))
     if rows.size - 1 < 3:
         raise TrajectoryError(
             f"waypoints {waypoints!r} give {rows.size - 1} per cycle; need at least 3"
@@ -408,9 +331,10 @@ def gait_reference(
     traj = concatenate([start, model_cycle.repeated(cycles), stop], atol=1e-8)
     index = np.array([r[1] for r in roles], dtype=np.intp)
     index.flags.writeable = False
+    ro = read_only
     return GaitReference(
-        traj, cyc, table, _ro(table.cycle_pct[rows]), names, tuple(r[0] for r in roles), index,
-        _ro([r[2] for r in roles]), _ro([r[3] for r in roles]), _ro(rest), period,
+        traj, cyc, table, ro(table.cycle_pct[rows]), names, tuple(r[0] for r in roles), index,
+        ro([r[2] for r in roles]), ro([r[3] for r in roles]), ro(rest), period,
         float(phase_shift), cycles, ttr,
     )  # fmt: skip
 
@@ -466,99 +390,3 @@ def fit_quality(
         tup(np.abs(errd).max(0)),
         tup(table.closure_gap),
     )
-
-
-@dataclass(frozen=True)
-class GaitOutputs:
-    """Files written by :func:`write_gait_outputs`, and the reference they show."""
-
-    csv: Path
-    png: Path
-    svg: Path
-    reference: GaitReference
-
-
-def write_gait_outputs(
-    out_dir: str | Path,
-    *,
-    model: Any,
-    dt: float = 0.005,
-    stem: str = "gait_reference",
-    **options: Any,
-) -> GaitOutputs:
-    """Write ``<stem>.csv`` (``time_s``, ``q_<joint>_rad``, ``<role>_deg``, every ``dt`` [s])
-    and the plot ``<stem>.png``/``.svg``; ``options`` go to :func:`gait_reference`
-    (``source``, ``period``, ``waypoints``, ``cycles``, ...). Each file is written atomically."""
-    ref = gait_reference(model, **options)
-    dt = _positive("dt", dt)
-    rows = ref.duration / dt
-    if rows > 1e7:
-        raise TrajectoryError(
-            f"dt={dt!r} s gives {rows:.3g} rows over {ref.duration:g} s; give dt >= "
-            f"{ref.duration / 1e7:.3g} s"
-        )
-    out = ensure_output_dir(out_dir)
-    t = np.linspace(ref.t0, ref.t_end, round(rows) + 1)
-    data = np.column_stack([t, ref(t, 0)[0], ref.anatomical(t)[0]])
-    head = ["time_s", *(f"q_{n}_rad" for n in ref.joint_names), *(f"{r}_deg" for r in ref.roles)]
-
-    text = io.StringIO()
-    text.write(",".join(head) + "\n")
-    np.savetxt(text, data, delimiter=",", fmt="%.10g")
-    paths = GaitOutputs(out / f"{stem}.csv", out / f"{stem}.png", out / f"{stem}.svg", ref)
-    atomic_write_text(paths.csv, text.getvalue())
-    fig = _figure(ref)
-    for path, options in (
-        (paths.png, {"format": "png", "dpi": 110}),
-        (paths.svg, {"format": "svg"}),
-    ):
-        buf = io.BytesIO()
-        fig.savefig(buf, **options)
-        atomic_write_bytes(path, buf.getvalue())
-    return paths
-
-
-def _figure(ref: GaitReference) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(12, 9), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(3, 2, squeeze=False)
-    tab, band = ref.table, load_gait_table("schwartz2008")
-    pct = np.linspace(0.0, 100.0, 501)
-    right = np.rad2deg(ref.cycle(pct / 100.0 * ref.period, 0)[0])
-    left = np.rad2deg(ref.cycle((pct / 100.0 - ref.phase_shift) * ref.period, 0)[0])
-    wp = np.rad2deg(ref.cycle(ref.waypoint_pct / 100.0 * ref.period, 0)[0])
-    t = np.linspace(ref.t0, ref.t_end, 2000)
-    anat = ref.anatomical(t)[0]
-    for j, name in enumerate(_JOINTS):
-        ax, axt = axes[j]
-        mean, sd = band.angles[:, j], getattr(band, f"{name}_sd")
-        ax.fill_between(
-            band.cycle_pct,
-            mean - sd,
-            mean + sd,
-            color="0.85",
-            label="Schwartz 2008 mean ± SD (children)",
-        )
-        ax.plot(tab.cycle_pct, tab.angles[:, j], "k.", label=f"data: {tab.source}")
-        ax.plot(pct, right[:, j], "C0-", label="spline, right leg")
-        ax.plot(pct, left[:, j], "C3--", label=f"left leg ({ref.phase_shift:.0%} later)")
-        ax.plot(ref.waypoint_pct, wp[:, j], "C0o", mfc="none", label="waypoints")
-        ax.set(ylabel=f"{name} [deg]", xlim=(0, 100))
-        for side, style in (("right", "C0-"), ("left", "C3--")):
-            if f"{side}_{name}" in ref.roles:
-                axt.plot(t, anat[:, ref.roles.index(f"{side}_{name}")], style, label=side)
-        for x in (ref.cycle_start, ref.cycle_end):
-            axt.axvline(x, color="0.6", lw=0.8)
-        axt.set(ylabel=f"{name} [deg]")
-    axes[0][0].legend(fontsize=7)
-    axes[0][1].legend(fontsize=7)
-    axes[2][0].set_xlabel("gait cycle [%] (0 = right heel strike)")
-    axes[2][1].set_xlabel("time [s]")
-    axes[0][0].set_title(f"one cycle: {tab.source} table vs fitted quintic spline")
-    axes[0][1].set_title(f"reference: rest, {ref.cycles} cycles of {ref.period} s, rest")
-    cite = f"data: {tab.citation} ({tab.licence}); band: {band.citation} ({band.licence})"
-    fig.supxlabel(cite, fontsize=6)
-    return fig
