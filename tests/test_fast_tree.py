@@ -139,3 +139,20 @@ def test_compiled_tree_can_be_forced_and_refuses_what_it_cannot_run() -> None:
     np.testing.assert_allclose(tree.tau, slow.tau, atol=1e-8)
     with pytest.raises(ConfigError, match="compiled tree kernel does not apply"):
         simulate(bm, ref, ctrl, duration=0.5, kernel="compiled-tree", integrator="rk45")
+
+
+def test_progress_runs_in_chunks_with_the_same_result(
+    robot_gait: tuple[Any, Any], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """progress=True integrates in about 100 chunks (the bar advances every 10 % on a
+    non-terminal) with bit-identical arrays."""
+    bm, ref = robot_gait
+    args: dict[str, Any] = {"duration": 0.25, "check_step": False, "record_every": 3}
+    plain = simulate(bm, ref, PDGravity(900.0, 30.0), **args)
+    chunked = simulate(bm, ref, PDGravity(900.0, 30.0), progress=True, **args)
+    assert chunked.info.kernel == "compiled-tree"
+    for key in (*ARRAYS, *SCALARS):
+        np.testing.assert_array_equal(getattr(plain, key), getattr(chunked, key))
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.startswith("simulating")]
+    assert len(lines) >= 10 and "100%" in lines[-1]  # not only the final line

@@ -105,9 +105,9 @@ def try_tree(job: Job) -> SimulationResult | None:
         return None
     lim = np.full(model.nq, np.inf) if limit is None else np.array(limit, dtype=float)
     raw = tree.run(
-        tr, code, bound.kp, bound.kv, lim, pw, q0, v0, dt, n_steps, record_every, max_velocity
-    )
-    bar.update(raw.t[-1])
+        tr, code, bound.kp, bound.kv, lim, pw, q0, v0, dt, n_steps, record_every, max_velocity,
+        progress=bar.update if bar.enabled else None,
+    )  # fmt: skip
     failure = None if raw.failure is None else (raw.failure[0], model.joint_names[raw.failure[1]])
     info = run_info(model, bound, integrator, dt, control, None, raw.wall, failure)
     info = dataclasses.replace(info, kernel="compiled-tree")

@@ -84,19 +84,24 @@ def run(
     breaks,
     coeffs,
     periodic,
-    q0,
-    v0,
+    q,
+    v,
     dt,
+    k0,
+    k1,
     n_steps,
     every,
     vmax,
     t_rec,
     q_rec,
     v_rec,
+    row,
 ):  # pragma: no cover - compiled
-    """RK4 loop of the Pinocchio path (:mod:`biped_pin._pinocchio_path`, continuous control);
-    returns (recorded rows, failed step or -1, failed joint)."""
-    n = q0.shape[0]
+    """Steps k0 <= k < k1 of the RK4 loop of the Pinocchio path (:mod:`biped_pin.
+    _pinocchio_path`, continuous control) from the state (q, v) of time k0 dt, updated in
+    place; records from ``row`` (the initial sample when k0 == 0). Returns (next row, failed
+    step or -1, failed joint)."""
+    n = q.shape[0]
     W = np.zeros((kn.NW, max(n, 1)))
     X = np.zeros((n, 6, 6))
     S = np.zeros((n, 6))
@@ -105,14 +110,14 @@ def run(
     a1, a2, a3, a4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     q2, v2, q3, v3, q4, v4 = (np.empty(n), np.empty(n), np.empty(n),
                               np.empty(n), np.empty(n), np.empty(n))  # fmt: skip
-    q, v = q0.copy(), v0.copy()
     half = 0.5 * dt
     sixth = dt / 6.0
     hint = 0
-    t_rec[0] = 0.0
-    q_rec[0], v_rec[0] = q, v
-    row = 1
-    for k in range(n_steps):
+    if k0 == 0:
+        t_rec[0] = 0.0
+        q_rec[0], v_rec[0] = q, v
+        row = 1
+    for k in range(k0, k1):
         t = k * dt
         hint = _accel(
             parent,

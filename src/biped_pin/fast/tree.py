@@ -15,6 +15,7 @@ each expressed in the joint's frame.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,6 +49,7 @@ CONTROLLERS: dict[str, int] = {"pd-gravity": 0, "pd": 1}
 _FIXED_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0)}
 _FIXED_AXES["JointModelRZ"] = (0.0, 0.0, 1.0)
 _N_CHECK = 20
+_N_PROGRESS = 100  # progress calls per run
 _CACHE: dict[int, tuple[Any, TreeModel | None, str]] = {}
 
 
@@ -198,22 +200,33 @@ def run(
     n_steps: int,
     every: int,
     vmax: float,
+    progress: Callable[[float], None] | None = None,
 ) -> TreeRun:
     """Integrate n_steps RK4 steps of size dt [s] from (q0 [rad], v0 [rad/s]) under
     ``tau = clip(Kp e + Kv de/dt [+ g(q)], -lim, lim)`` [N m] (``code`` from
     :data:`CONTROLLERS`); ``re = (breaks [s], coeffs, periodic)`` is the piecewise-quintic
-    reference; records every ``every``-th step and the last."""
+    reference; records every ``every``-th step and the last. ``progress(t)`` [s] is called
+    about 100 times."""
     n = tree.parent.size
     n_rec = -(-n_steps // every) + 1
     t_rec, q_rec, v_rec = np.empty(n_rec), np.empty((n_rec, n)), np.empty((n_rec, n))
     breaks, coeffs, periodic = re
+    q, v = np.array(q0, float), np.array(v0, float)
+    gains = (int(code), np.ascontiguousarray(kp, float), np.ascontiguousarray(kv, float),
+             np.ascontiguousarray(lim, float), breaks, coeffs, bool(periodic))  # fmt: skip
+    chunk = n_steps if progress is None else max(1, -(-n_steps // _N_PROGRESS))
+    row, fail, joint = 0, -1, -1
     wall = time.perf_counter()
-    row, fail, joint = _tree_loop.run(  # type: ignore[call-arg]
-        *tree.args(), int(code), np.ascontiguousarray(kp, float), np.ascontiguousarray(kv, float),
-        np.ascontiguousarray(lim, float), breaks, coeffs, bool(periodic),
-        np.array(q0, float), np.array(v0, float), float(dt), int(n_steps), int(every),
-        float(vmax), t_rec, q_rec, v_rec,
-    )  # fmt: skip
+    for k0 in range(0, n_steps, chunk):
+        k1 = min(n_steps, k0 + chunk)
+        row, fail, joint = _tree_loop.run(  # type: ignore[call-arg]
+            *tree.args(), *gains, q, v, float(dt), k0, k1, int(n_steps), int(every),
+            float(vmax), t_rec, q_rec, v_rec, row,
+        )  # fmt: skip
+        if fail >= 0:
+            break
+        if progress is not None:
+            progress(k1 * dt)
     wall = time.perf_counter() - wall
     failure = None if fail < 0 else ((fail + 1) * dt, int(joint))
     return TreeRun(t_rec[:row], q_rec[:row], v_rec[:row], failure, wall)
