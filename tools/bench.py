@@ -123,11 +123,16 @@ def _scipy_rk45(bm: Any, ref: Any, duration: float) -> np.ndarray:
 # -- the compiled floor: the bare RK4 loop of the closed form --------------------------------
 
 
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _libm_sincos(x):
+    return np.sin(x), np.cos(x)
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})  # the kernel's own flags
-def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n, vec):
+def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n, sc):
     """RK4 + closed-form legs + quintic reference + PD + gravity; nothing recorded. The six
-    sines and cosines of a stage from libm (``vec`` False) or from the kernel's vectorised
-    :func:`biped_pin.fast.trig.sincos` (``vec`` True)."""
+    sines and cosines of a stage from ``sc``: :func:`_libm_sincos` or the kernel's vectorised
+    :func:`biped_pin.fast.trig.sincos` (each compiles its own specialisation)."""
     y, acc = np.empty((4, 12)), np.empty((4, 12))
     qd, vd = np.empty(6), np.empty(6)
     S, C = np.empty(6), np.empty(6)
@@ -141,12 +146,8 @@ def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n, vec):
                 hs = dt if s == 3 else 0.5 * dt
                 for i in range(12):
                     y[s, i] = x[i] + hs * acc[s - 1, i]
-            if vec:
-                for i in range(6):
-                    S[i], C[i] = sincos(y[s, i])
-            else:
-                for i in range(6):
-                    S[i], C[i] = np.sin(y[s, i]), np.cos(y[s, i])
+            for i in range(6):
+                S[i], C[i] = sc(y[s, i])
             t = t0 + (dt if s == 3 else 0.0 if s == 0 else 0.5 * dt)
             tt = min(max(t, breaks[0]), breaks[-1])
             while seg < breaks.shape[0] - 2 and tt >= breaks[seg + 1]:
@@ -432,13 +433,15 @@ def main() -> int:
     br, co = np.array(ref.trajectory.breaks), np.array(ref.trajectory.coeffs)
     q0, v0, _ = ref(0.0)
     t_jit = time.perf_counter()
-    _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, 1, False)
+    _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, 1, _libm_sincos)
+    _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, 1, sincos)
     t_jit = time.perf_counter() - t_jit
     x_floor = row("floor", "compiled floor: bare RK4 loop, closed form (numba)",
-                  lambda: _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, n, False),
+                  lambda: _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, n,
+                                 _libm_sincos),
                   "libm sin/cos, nothing recorded")  # fmt: skip
     x_vec = row("floor_vec", "compiled floor with the kernel's vectorised sin/cos",
-                lambda: _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, n, True),
+                lambda: _floor(P, idx, br, co, KP, KV, np.concatenate([q0, v0]), DT, n, sincos),
                 "fast.trig, nothing recorded")  # fmt: skip
     res = row("simulate", "biped_pin.simulate (auto -> compiled), check_step=False",
               lambda: simulate(bm, ref, ctrl, duration=T, check_step=False),
@@ -471,7 +474,11 @@ def main() -> int:
     roll_b = row("mj_batch", f"MuJoCo rollout, {B} runs (one model per gain set)",
                  lambda: _mj_rollout(models, ref, n, perm, kp_b, kv_b),
                  f"{os.cpu_count()} threads")  # fmt: skip
-    t = _rounds(fns, R)
+    # The two multi-second batch variants run in their own rounds: they load both cores
+    # for seconds, which would otherwise hit the single-run variants unevenly.
+    batches = ("batch", "mj_batch")
+    t = _rounds({k: f for k, f in fns.items() if k not in batches}, R)
+    t.update(_rounds({k: fns[k] for k in batches}, R))
     # -- agreement --
     diff_arrays = max(float(np.max(np.abs(getattr(res, k) - getattr(slow, k)))) for k in ARRAY_KEYS)
     zoh = simulate(bm, ref, ctrl, duration=T, control="zoh", control_period=2 * DT,
@@ -489,7 +496,8 @@ def main() -> int:
     d_batch = float(np.max(np.abs(x_b0 - np.concatenate([batch.q_final[0], batch.v_final[0]]))))
     # -- table --
     print(f"\nbiped_pin benchmark: {T:g} s of gait tracking, 6 DOF, PD + gravity, RK4 dt = 1 ms")
-    print(f"machine: {_machine()}\nmedian of {R} rounds after a warm-up (a round runs each once)\n")
+    print(f"machine: {_machine()}\nmedian of {R} rounds after a warm-up (a round runs each once; "
+          "the two batch rows in rounds of their own)\n")  # fmt: skip
     print(f"| {'variant':<58} | {'wall [s]':>9} | {'x real time':>11} | {'us/step':>8} | note |")
     print(f"|{'-' * 60}|{'-' * 11}|{'-' * 13}|{'-' * 10}|------|")
     for key, label, note in rows:
