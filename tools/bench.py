@@ -4,9 +4,10 @@
 
 Needs the ``[bench]`` extra (mujoco, numba). Workload: the shipped biped tracking the default
 gait (opensim table, 1.1 s cycles) for ``--duration`` s with PD + gravity (Kp = 1600 N m/rad,
-Kv = 80 N m s/rad), RK4 at dt = 1 ms, armature 0.05 kg m^2. Each timing is the median of
-``--repeats`` runs after a warm-up; the ratios of the issue's targets are computed from these
-medians, in this run. Agreement: compiled vs Pinocchio path (all arrays), and biped_pin vs
+Kv = 80 N m s/rad), RK4 at dt = 1 ms, armature 0.05 kg m^2. Each timing is a median after a
+warm-up: of 3 x ``--repeats`` rounds for the single runs, of ``--repeats`` rounds for the two
+1000-run batches; the ratios of the issue's targets are computed from these medians, in this
+run. Target 4 fits wall time against duration and batch size and measures peak memory. Agreement: compiled vs Pinocchio path (all arrays), and biped_pin vs
 MuJoCo final states in the same controller discretisation.
 """
 
@@ -475,9 +476,10 @@ def main() -> int:
                  lambda: _mj_rollout(models, ref, n, perm, kp_b, kv_b),
                  f"{os.cpu_count()} threads")  # fmt: skip
     # The two multi-second batch variants run in their own rounds: they load both cores
-    # for seconds, which would otherwise hit the single-run variants unevenly.
+    # for seconds, which would otherwise hit the single-run variants unevenly. The single
+    # runs take 3R rounds: on this shared VM one round in three or four is slowed by the host.
     batches = ("batch", "mj_batch")
-    t = _rounds({k: f for k, f in fns.items() if k not in batches}, R)
+    t = _rounds({k: f for k, f in fns.items() if k not in batches}, 3 * R)
     t.update(_rounds({k: fns[k] for k in batches}, R))
     # -- agreement --
     diff_arrays = max(float(np.max(np.abs(getattr(res, k) - getattr(slow, k)))) for k in ARRAY_KEYS)
@@ -496,8 +498,8 @@ def main() -> int:
     d_batch = float(np.max(np.abs(x_b0 - np.concatenate([batch.q_final[0], batch.v_final[0]]))))
     # -- table --
     print(f"\nbiped_pin benchmark: {T:g} s of gait tracking, 6 DOF, PD + gravity, RK4 dt = 1 ms")
-    print(f"machine: {_machine()}\nmedian of {R} rounds after a warm-up (a round runs each once; "
-          "the two batch rows in rounds of their own)\n")  # fmt: skip
+    print(f"machine: {_machine()}\nmedian of {3 * R} rounds after a warm-up (a round runs each "
+          f"once), the two batch rows: median of {R} rounds of their own\n")  # fmt: skip
     print(f"| {'variant':<58} | {'wall [s]':>9} | {'x real time':>11} | {'us/step':>8} | note |")
     print(f"|{'-' * 60}|{'-' * 11}|{'-' * 13}|{'-' * 10}|------|")
     for key, label, note in rows:
