@@ -289,3 +289,48 @@ def test_compiled_results_are_read_only_and_own_their_buffer(biped: Any, gait: A
         np.testing.assert_array_equal(arr, getattr(b, key))
     with pytest.raises(ValueError):
         a.q[0, 0] = 1.0
+
+
+@pytest.mark.parametrize(
+    "kind, control, saturate, kv_fast",
+    [("pd-gravity", "continuous", False, 900.0), ("computed-torque", "continuous", False, 2e4),
+     ("pd", "zoh", True, 900.0)],
+)  # fmt: skip
+def test_runs_stepped_together_equal_runs_one_at_a_time(
+    biped: Any,
+    gait: Any,
+    monkeypatch: pytest.MonkeyPatch,
+    kind: str,
+    control: str,
+    saturate: bool,
+    kv_fast: float,
+) -> None:
+    """The lane kernel (diagonal gains) = the one-run-at-a-time kernel to rounding (the same
+    operations; the compiler may fuse multiply-adds differently): 11 runs (a padded group of
+    8), one with an RK4-unstable Kv (it diverges mid-run unless the torque limits hold it),
+    trajectories every 3 steps."""
+    from biped_pin.fast import batch as fb
+
+    kp = np.linspace(200.0, 900.0, 11)
+    kv = np.linspace(10.0, 40.0, 11)
+    kv[4] = kv_fast
+    kw: dict[str, Any] = dict(controller=kind, duration=0.6, dt=2e-3, record_every=3,
+                              control=control, control_period=4e-3, saturate=saturate)  # fmt: skip
+    lanes = simulate_batch(biped, gait, kp, kv, **kw)
+
+    def one_at_a_time(mo, pw, code, kp_, kv_, lim, Q0, V0, *rest):  # type: ignore[no-untyped-def]
+        fb.run_batch(mo, pw, code, kp_, kv_, lim, np.ones(len(kp_), bool), Q0, V0, *rest)
+
+    monkeypatch.setattr(fb, "run_lanes", one_at_a_time)
+    single_runs = simulate_batch(biped, gait, kp, kv, **kw)
+    assert lanes.status.sum() == lanes.status[4] == (0 if saturate else 1)
+    for name in ("status", "fail_time", "fail_joint", "duration", "saturated", "V_monotone"):
+        np.testing.assert_array_equal(getattr(lanes, name), getattr(single_runs, name), name)
+    for name in ("rms_error", "peak_error", "rms_torque", "peak_torque", "peak_velocity",
+                 "peak_power", "net_work", "positive_work", "V_max_increase", "Vdot_max",
+                 "q_final", "v_final", "trajectories"):  # fmt: skip
+        a, b = getattr(lanes, name), getattr(single_runs, name)
+        scale = float(np.nanmax(np.abs(b[np.isfinite(b)]), initial=1.0))
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12 * scale, err_msg=name)
+    if saturate:
+        assert lanes.saturated.sum() > 0

@@ -21,6 +21,7 @@ from biped_pin.control import as_gain_matrix
 from biped_pin.errors import ConfigError
 from biped_pin.fast import single
 from biped_pin.fast._batch_kernel import M_FIELDS, S_FIELDS, run_batch
+from biped_pin.fast._lanes import run_lanes
 from biped_pin.model import BipedModel
 from biped_pin.reference import as_reference
 from biped_pin.result import JointSummary, Summary
@@ -244,8 +245,13 @@ def simulate_batch(
         for b0 in range(0, B, max(1, chunk)):
             sl = slice(b0, min(B, b0 + max(1, chunk)))
             out = dummy if traj is None else np.asarray(traj[sl])
-            run_batch(mo, pw, code, kp[sl], kv[sl], lim, diag[sl], Q0[sl], V0[sl], dt, n_steps,
-                      hold, record_every, max_velocity, m_out[sl], s_out[sl], out)  # fmt: skip
+            if diag[sl].all():  # runs stepped together, SIMD across runs
+                run_lanes(mo, pw, code, kp[sl], kv[sl], lim, Q0[sl], V0[sl], dt, n_steps, hold,
+                          record_every, max_velocity, m_out[sl], s_out[sl], out)  # fmt: skip
+            else:
+                run_batch(mo, pw, code, kp[sl], kv[sl], lim, diag[sl], Q0[sl], V0[sl], dt,
+                          n_steps, hold, record_every, max_velocity, m_out[sl], s_out[sl],
+                          out)  # fmt: skip
             if isinstance(traj, np.memmap):
                 traj.flush()
     finally:

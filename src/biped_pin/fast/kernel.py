@@ -48,8 +48,11 @@ __all__ = [
     "W_VD",
     "feedback",
     "jacobians",
+    "law",
     "law_at",
+    "ldl_solve",
     "leg",
+    "leg_terms",
     "potential",
     "reference",
     "sample",
@@ -142,30 +145,22 @@ def feedback(co, X, s, W):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def leg(P, idx, leg, co, tick, first, X, s, W, Mp):
-    """One leg at the stage state X[s] (its sines and cosines in W[W_SIN], W[W_COS], from
-    :func:`~biped_pin.fast.trig.stage_sincos`): closed-form M, C v, g in registers, the law (when
-    ``tick``; with full gains :func:`feedback` done) or the held torque W[W_TAU], clipping,
-    and the LDL^T solve into X[s, 12 + i]. With ``first`` the sample quantities are stored."""
-    kind, Kp, Kv, lim, diag = co
-    i1, i2, i3 = idx[leg, 0], idx[leg, 1], idx[leg, 2]
-    x1, x2, x3 = X[s, i1], X[s, i2], X[s, i3]
-    d1, d2, d3 = X[s, 6 + i1], X[s, 6 + i2], X[s, 6 + i3]
-    s1, c1 = W[W_SIN, i1], W[W_COS, i1]  # stage_sincos(X, s, ...) stored them
-    s2, c2 = W[W_SIN, i2], W[W_COS, i2]
-    s3, c3 = W[W_SIN, i3], W[W_COS, i3]
+def leg_terms(P, lg, s1, c1, s2, c2, s3, c3, d1, d2, d3):
+    """Closed-form terms of leg ``lg`` from its joint sines, cosines and velocities [rad/s]:
+    (m11 m12 m13 m22 m23 m33 [kg m^2] with armature, (C v)_1..3, g_1..3 [N m], and the link
+    cosines c1, c12, c123 of the potential energy)."""
     c23 = c2 * c3 - s2 * s3
     s23 = s2 * c3 + c2 * s3
     s12 = s1 * c2 + c1 * s2
     c12 = c1 * c2 - s1 * s2
     s123 = s12 * c3 + c12 * s3
-    A, B, D = P[leg, 3], P[leg, 4], P[leg, 5]
-    m11 = P[leg, 0] + 2.0 * A * c2 + 2.0 * B * c3 + 2.0 * D * c23 + P[leg, 9]
-    m12 = P[leg, 1] + A * c2 + 2.0 * B * c3 + D * c23
-    m13 = P[leg, 2] + B * c3 + D * c23
-    m22 = P[leg, 1] + 2.0 * B * c3 + P[leg, 10]
-    m23 = P[leg, 2] + B * c3
-    m33 = P[leg, 2] + P[leg, 11]
+    A, B, D = P[lg, 3], P[lg, 4], P[lg, 5]
+    m11 = P[lg, 0] + 2.0 * A * c2 + 2.0 * B * c3 + 2.0 * D * c23 + P[lg, 9]
+    m12 = P[lg, 1] + A * c2 + 2.0 * B * c3 + D * c23
+    m13 = P[lg, 2] + B * c3 + D * c23
+    m22 = P[lg, 1] + 2.0 * B * c3 + P[lg, 10]
+    m23 = P[lg, 2] + B * c3
+    m33 = P[lg, 2] + P[lg, 11]
     d12 = d1 + d2
     d123 = d12 + d3
     h2 = A * s2 + D * s23
@@ -174,9 +169,58 @@ def leg(P, idx, leg, co, tick, first, X, s, W, Mp):
     hh1 = (-h2 * d2 - h3 * d3) * d1 + (-h2 * d12 - h3 * d3) * d2 - h3 * d123 * d3
     hh2 = (h2 * d1 - b3 * d3) * d1 - b3 * d3 * d2 - b3 * d123 * d3
     hh3 = (h3 * d1 + b3 * d2) * d1 + b3 * d12 * d2
-    g3 = P[leg, 8] * s123
-    g2 = P[leg, 7] * s12 + g3
-    g1 = P[leg, 6] * s1 + g2
+    g3 = P[lg, 8] * s123
+    g2 = P[lg, 7] * s12 + g3
+    g1 = P[lg, 6] * s1 + g2
+    c123 = c12 * c3 - s12 * s3
+    return m11, m12, m13, m22, m23, m33, hh1, hh2, hh3, g1, g2, g3, c12, c123
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def ldl_solve(m11, m12, m13, m22, m23, m33, q1, q2, q3):
+    """M a = q for one leg's symmetric positive definite 3x3 M (LDL^T): (a1, a2, a3)."""
+    l21 = m12 / m11
+    l31 = m13 / m11
+    e22 = m22 - l21 * m12
+    l32 = (m23 - l31 * m12) / e22
+    e33 = m33 - l31 * m13 - l32 * l32 * e22
+    z2 = q2 - l21 * q1
+    z3 = q3 - l31 * q1 - l32 * z2
+    a3 = z3 / e33
+    a2 = z2 / e22 - l32 * a3
+    return q1 / m11 - l21 * a2 - l31 * a3, a2, a3
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def law(kind, p1, p2, p3, v1, v2, v3, y1, y2, y3, M, hh1, hh2, hh3, g1, g2, g3):
+    """Unclipped torque [N m] of one leg: p = Kp e, v = Kv de/dt, y = a_des + v + p (used
+    by computed torque: M y + C v + g), M = (m11 m12 m13 m22 m23 m33)."""
+    m11, m12, m13, m22, m23, m33 = M
+    if kind == COMPUTED_TORQUE:  # rnea(q, v, a_des + Kv de + Kp e)
+        r1 = m11 * y1 + m12 * y2 + m13 * y3 + hh1 + g1
+        r2 = m12 * y1 + m22 * y2 + m23 * y3 + hh2 + g2
+        r3 = m13 * y1 + m23 * y2 + m33 * y3 + hh3 + g3
+        return r1, r2, r3
+    if kind == PD_GRAVITY:
+        return p1 + v1 + g1, p2 + v2 + g2, p3 + v3 + g3
+    return p1 + v1, p2 + v2, p3 + v3
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def leg(P, idx, leg, co, tick, first, X, s, W, Mp):
+    """One leg at the stage state X[s] (its sines and cosines in W[W_SIN], W[W_COS], from
+    :func:`~biped_pin.fast.trig.stage_sincos`): closed-form M, C v, g in registers, the law
+    (when ``tick``; with full gains :func:`feedback` done) or the held torque W[W_TAU],
+    clipping, and the LDL^T solve into X[s, 12 + i]. With ``first`` the sample quantities are
+    stored."""
+    kind, Kp, Kv, lim, diag = co
+    i1, i2, i3 = idx[leg, 0], idx[leg, 1], idx[leg, 2]
+    x1, x2, x3 = X[s, i1], X[s, i2], X[s, i3]
+    d1, d2, d3 = X[s, 6 + i1], X[s, 6 + i2], X[s, 6 + i3]
+    m11, m12, m13, m22, m23, m33, hh1, hh2, hh3, g1, g2, g3, c12, c123 = leg_terms(
+        P, leg, W[W_SIN, i1], W[W_COS, i1], W[W_SIN, i2], W[W_COS, i2], W[W_SIN, i3],
+        W[W_COS, i3], d1, d2, d3,
+    )  # fmt: skip
     if tick:
         if diag:  # Kp e and Kv de in registers (the same products as the matrix path)
             p1 = Kp[i1, i1] * (W[W_QD, i1] - x1)
@@ -188,17 +232,11 @@ def leg(P, idx, leg, co, tick, first, X, s, W, Mp):
         else:
             p1, p2, p3 = W[W_PE, i1], W[W_PE, i2], W[W_PE, i3]
             v1, v2, v3 = W[W_DV, i1], W[W_DV, i2], W[W_DV, i3]
-        if kind == COMPUTED_TORQUE:  # rnea(q, v, a_des + Kv de + Kp e)
-            y1 = W[W_AD, i1] + v1 + p1
-            y2 = W[W_AD, i2] + v2 + p2
-            y3 = W[W_AD, i3] + v3 + p3
-            r1 = m11 * y1 + m12 * y2 + m13 * y3 + hh1 + g1
-            r2 = m12 * y1 + m22 * y2 + m23 * y3 + hh2 + g2
-            r3 = m13 * y1 + m23 * y2 + m33 * y3 + hh3 + g3
-        elif kind == PD_GRAVITY:
-            r1, r2, r3 = p1 + v1 + g1, p2 + v2 + g2, p3 + v3 + g3
-        else:
-            r1, r2, r3 = p1 + v1, p2 + v2, p3 + v3
+        y1 = W[W_AD, i1] + v1 + p1
+        y2 = W[W_AD, i2] + v2 + p2
+        y3 = W[W_AD, i3] + v3 + p3
+        M = (m11, m12, m13, m22, m23, m33)
+        r1, r2, r3 = law(kind, p1, p2, p3, v1, v2, v3, y1, y2, y3, M, hh1, hh2, hh3, g1, g2, g3)
         t1 = min(max(r1, -lim[i1]), lim[i1])
         t2 = min(max(r2, -lim[i2]), lim[i2])
         t3 = min(max(r3, -lim[i3]), lim[i3])
@@ -213,23 +251,12 @@ def leg(P, idx, leg, co, tick, first, X, s, W, Mp):
         Mp[leg, 0], Mp[leg, 1], Mp[leg, 2] = m11, m12, m13
         Mp[leg, 3], Mp[leg, 4], Mp[leg, 5] = m22, m23, m33
         W[W_G, i1], W[W_G, i2], W[W_G, i3] = g1, g2, g3
-        W[W_CS, 3 * leg], W[W_CS, 3 * leg + 1] = c1, c12
-        W[W_CS, 3 * leg + 2] = c12 * c3 - s12 * s3
-    q1 = t1 - hh1 - g1
-    q2 = t2 - hh2 - g2
-    q3 = t3 - hh3 - g3
-    l21 = m12 / m11
-    l31 = m13 / m11
-    e22 = m22 - l21 * m12
-    l32 = (m23 - l31 * m12) / e22
-    e33 = m33 - l31 * m13 - l32 * l32 * e22
-    z2 = q2 - l21 * q1
-    z3 = q3 - l31 * q1 - l32 * z2
-    a3 = z3 / e33
-    a2 = z2 / e22 - l32 * a3
-    X[s, 12 + i3] = a3
-    X[s, 12 + i2] = a2
-    X[s, 12 + i1] = q1 / m11 - l21 * a2 - l31 * a3
+        W[W_CS, 3 * leg], W[W_CS, 3 * leg + 1] = W[W_COS, i1], c12
+        W[W_CS, 3 * leg + 2] = c123
+    a1, a2, a3 = ldl_solve(
+        m11, m12, m13, m22, m23, m33, t1 - hh1 - g1, t2 - hh2 - g2, t3 - hh3 - g3
+    )
+    X[s, 12 + i1], X[s, 12 + i2], X[s, 12 + i3] = a1, a2, a3
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})

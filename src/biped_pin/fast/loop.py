@@ -36,7 +36,7 @@ from biped_pin.fast.kernel import (
 )
 from biped_pin.fast.trig import stage_sincos
 
-__all__ = ["ACCUMULATE", "M_FIELDS", "RECORD", "S_FIELDS", "empty_outputs", "run"]
+__all__ = ["ACCUMULATE", "M_FIELDS", "RECORD", "S_FIELDS", "accumulate", "empty_outputs", "run"]
 
 RECORD, ACCUMULATE = 0, 1
 
@@ -81,7 +81,8 @@ def _record(t, kin, pot, V, Vdot, W, rec6, rec1, sat, row):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _accumulate(m, s, W, t, V, Vdot, n):
+def accumulate(m, s, W, t, V, Vdot, n):
+    """One sample (state, torque, error and saturation flags in W) into the metrics m, s."""
     for i in range(6):
         e, tau, v = W[W_E, i], W[W_TAU, i], W[W_V, i]
         p = tau * v
@@ -193,7 +194,7 @@ def run(
                         _record(t0, kin, pot, V, Vdot, W, rec6, rec1, sat, row)
                         row += 1
                     else:
-                        _accumulate(m, s, W, t0, V, Vdot, k)
+                        accumulate(m, s, W, t0, V, Vdot, k)
                         if every > 0 and keep:
                             for i in range(6):
                                 traj[b, row, 0, i] = x[i]
