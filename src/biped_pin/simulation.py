@@ -5,6 +5,12 @@ Dormand-Prince pair) and ``"dop853"`` are scipy's adaptive methods. ``control="c
 evaluates reference and controller at every integrator stage (the continuous closed loop of
 eq. 28); ``control="zoh"`` samples them every ``control_period`` and holds the torque (a
 digital controller).
+
+:func:`simulate` validates the arguments, runs the RK4 step check
+(:mod:`biped_pin.stability`) and hands one :class:`~biped_pin._job.Job` to an integration
+path: the compiled kernels (:mod:`biped_pin._compiled_path`) when they apply, else Pinocchio
+from Python (:mod:`biped_pin._pinocchio_path`). All paths return the same
+:class:`~biped_pin.result.SimulationResult` and raise the same errors.
 """
 
 from __future__ import annotations
