@@ -7,8 +7,9 @@ gait (opensim table, 1.1 s cycles) for ``--duration`` s with PD + gravity (Kp = 
 Kv = 80 N m s/rad), RK4 at dt = 1 ms, armature 0.05 kg m^2. Each timing is a median after a
 warm-up: of 3 x ``--repeats`` rounds for the single runs, of ``--repeats`` rounds for the two
 1000-run batches; the ratios of the issue's targets are computed from these medians, in this
-run. Target 4 fits wall time against duration and batch size and measures peak memory. Agreement: compiled vs Pinocchio path (all arrays), and biped_pin vs
-MuJoCo final states in the same controller discretisation.
+run. Target 4 fits wall time against duration and batch size and measures peak memory.
+Agreement: compiled vs Pinocchio path (all arrays), and biped_pin vs MuJoCo final states in
+the same controller discretisation.
 """
 
 from __future__ import annotations
