@@ -129,8 +129,8 @@ def _assemble_tree(
     v: np.ndarray,
     info: RunInfo,
 ) -> SimulationResult:
-    """:func:`_assemble` (continuous control) with the compiled tree's torque, acceleration,
-    energies [J] and gravity power [W] at the samples."""
+    """:func:`biped_pin._pinocchio_path.assemble` (continuous control) with the compiled
+    tree's torque, acceleration, energies [J] and gravity power [W] at the samples."""
 
     from biped_pin.fast import tree
 
