@@ -334,3 +334,26 @@ def test_runs_stepped_together_equal_runs_one_at_a_time(
         np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12 * scale, err_msg=name)
     if saturate:
         assert lanes.saturated.sum() > 0
+
+
+@pytest.mark.parametrize("ctrl", [PDGravity(1600.0, 80.0), PD(900.0, 40.0)])
+def test_lean_legs_equal_the_general_legs(biped: Any, gait: Any, ctrl: Any) -> None:
+    """Continuous PD(+g), diagonal gains, no limits take kernel.leg_lean; a limit of 1e300
+    (never reached) forces the general kernel.leg: the same arrays to rounding (the same
+    operations; the compiler contracts multiply-adds differently, 8e-13 here)."""
+    import dataclasses as dc
+
+    from biped_pin.control import bind_controller
+    from biped_pin.fast import single
+
+    bound = bind_controller(ctrl, biped)
+    prep, reason = single.prepare(biped, gait, bound, None, 0.8, "rk4")
+    assert prep is not None, reason
+    q0, v0, _ = gait(0.0)
+    lean = single.run(prep, q0, v0, 1e-3, 800, 0, 1, 1e3)
+    lean6, lean1 = lean.rec6.copy(), lean.rec1.copy()
+    co = (*prep.co[:3], np.full(6, 1e300), prep.co[4])
+    general = single.run(dc.replace(prep, co=co), q0, v0, 1e-3, 800, 0, 1, 1e3)
+    for a, b in ((lean6, general.rec6), (lean1, general.rec1)):
+        assert a.shape == b.shape
+        assert float(np.max(np.abs(a - b))) <= 1e-11 * max(1.0, float(np.max(np.abs(b))))

@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from biped_pin.fast.kernel import (
+    COMPUTED_TORQUE,
     W_A1,
     W_AD,
     W_COS,
@@ -31,6 +32,7 @@ from biped_pin.fast.kernel import (
     W_VD,
     feedback,
     leg,
+    leg_lean,
     reference,
     sample,
 )
@@ -156,6 +158,13 @@ def run(
     half = 0.5 * dt
     c = dt / 6.0
     cont = hold == 0  # 0: continuous control; n >= 1: torque held over n steps (ZOH)
+    lim = co[3]
+    lean = cont and diag and co[0] != COMPUTED_TORQUE
+    for i in range(6):
+        lean = lean and not (abs(lim[i]) < math.inf)
+    kpd, kvd = np.empty(6), np.empty(6)
+    for i in range(6):
+        kpd[i], kvd[i] = co[1][i, i], co[2][i, i]
     kh = k0 % hold if hold > 0 else 0
     ke = k0 % every if every > 0 else 1
     for k in range(k0, k1 + 1):
@@ -180,8 +189,12 @@ def run(
                 if not diag:
                     feedback(co, X, st, W)
             stage_sincos(X, st, W, W_SIN, W_COS)
-            leg(P, idx, 0, co, tick, st == 0, X, st, W, Mp)
-            leg(P, idx, 1, co, tick, st == 0, X, st, W, Mp)
+            if lean:
+                leg_lean(P, idx, 0, co[0], kpd, kvd, st == 0, X, st, W, Mp)
+                leg_lean(P, idx, 1, co[0], kpd, kvd, st == 0, X, st, W, Mp)
+            else:
+                leg(P, idx, 0, co, tick, st == 0, X, st, W, Mp)
+                leg(P, idx, 1, co, tick, st == 0, X, st, W, Mp)
             if st == 0:
                 keep = ke == 0 or last
                 if mode == ACCUMULATE or keep:
