@@ -265,7 +265,8 @@ def leg_lean(P, idx, leg, kind, kp, kv, first, X, s, W, Mp):
     """:func:`leg` for continuous PD or PD + gravity with diagonal gains ``kp``, ``kv`` (6,)
     and no torque limits: the same operations without the branches, loads and clipping that
     do nothing there (the common case; equal to rounding, asserted in tests/test_fast.py).
-    About 9 % faster per step."""
+    About 9 % faster per step. Its last lines repeat :func:`leg`'s on purpose: passing the
+    terms to a shared helper cost 3 % per step."""
     i1, i2, i3 = idx[leg, 0], idx[leg, 1], idx[leg, 2]
     d1, d2, d3 = X[s, 6 + i1], X[s, 6 + i2], X[s, 6 + i3]
     m11, m12, m13, m22, m23, m33, hh1, hh2, hh3, g1, g2, g3, c12, c123 = leg_terms(
