@@ -107,9 +107,7 @@ def run(
     S = np.zeros((n, 6))
     ws = np.zeros(WS_PER_JOINT * n + WS_FIXED)
     tau = np.empty(n)
-    a1, a2, a3, a4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    q2, v2, q3, v3, q4, v4 = (np.empty(n), np.empty(n), np.empty(n),
-                              np.empty(n), np.empty(n), np.empty(n))  # fmt: skip
+    Q, V, A = np.empty((4, n)), np.empty((4, n)), np.empty((4, n))  # stage states, accelerations
     half = 0.5 * dt
     sixth = dt / 6.0
     hint = 0
@@ -119,123 +117,21 @@ def run(
         row = 1
     for k in range(k0, k1):
         t = k * dt
-        hint = _accel(
-            parent,
-            R,
-            p,
-            axis,
-            inertia,
-            armature,
-            grav,
-            code,
-            kp,
-            kv,
-            lim,
-            breaks,
-            coeffs,
-            periodic,
-            t,
-            q,
-            v,
-            W,
-            hint,
-            X,
-            S,
-            ws,
-            tau,
-            a1,
-        )
-        for i in range(n):
-            q2[i] = q[i] + half * v[i]
-            v2[i] = v[i] + half * a1[i]
-        hint = _accel(
-            parent,
-            R,
-            p,
-            axis,
-            inertia,
-            armature,
-            grav,
-            code,
-            kp,
-            kv,
-            lim,
-            breaks,
-            coeffs,
-            periodic,
-            t + half,
-            q2,
-            v2,
-            W,
-            hint,
-            X,
-            S,
-            ws,
-            tau,
-            a2,
-        )
-        for i in range(n):
-            q3[i] = q[i] + half * v2[i]
-            v3[i] = v[i] + half * a2[i]
-        hint = _accel(
-            parent,
-            R,
-            p,
-            axis,
-            inertia,
-            armature,
-            grav,
-            code,
-            kp,
-            kv,
-            lim,
-            breaks,
-            coeffs,
-            periodic,
-            t + half,
-            q3,
-            v3,
-            W,
-            hint,
-            X,
-            S,
-            ws,
-            tau,
-            a3,
-        )
-        for i in range(n):
-            q4[i] = q[i] + dt * v3[i]
-            v4[i] = v[i] + dt * a3[i]
-        hint = _accel(
-            parent,
-            R,
-            p,
-            axis,
-            inertia,
-            armature,
-            grav,
-            code,
-            kp,
-            kv,
-            lim,
-            breaks,
-            coeffs,
-            periodic,
-            t + dt,
-            q4,
-            v4,
-            W,
-            hint,
-            X,
-            S,
-            ws,
-            tau,
-            a4,
-        )
+        for st in range(4):  # stage st from x + h_st * (stage st-1's derivative)
+            hs = 0.0 if st == 0 else (dt if st == 3 else half)
+            for i in range(n):
+                if st == 0:
+                    Q[0, i], V[0, i] = q[i], v[i]
+                else:
+                    Q[st, i] = q[i] + hs * V[st - 1, i]
+                    V[st, i] = v[i] + hs * A[st - 1, i]
+            hint = _accel(parent, R, p, axis, inertia, armature, grav, code, kp, kv, lim, breaks,
+                          coeffs, periodic, t + hs, Q[st], V[st], W, hint, X, S, ws, tau,
+                          A[st])  # fmt: skip
         bad = -1
         for i in range(n):
-            q[i] = q[i] + sixth * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
-            v[i] = v[i] + sixth * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+            q[i] = q[i] + sixth * (V[0, i] + 2.0 * V[1, i] + 2.0 * V[2, i] + V[3, i])
+            v[i] = v[i] + sixth * (A[0, i] + 2.0 * A[1, i] + 2.0 * A[2, i] + A[3, i])
         for i in range(n):
             if not (np.isfinite(q[i]) and np.isfinite(v[i]) and abs(v[i]) <= vmax):
                 bad = i
