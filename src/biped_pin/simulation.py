@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from biped_pin import _compiled_path, _pinocchio_path
+from biped_pin._checks import positive
 from biped_pin._job import Job, Progress
 from biped_pin.control import bind_controller
 from biped_pin.errors import ConfigError
@@ -39,14 +40,6 @@ MAX_STEPS = 1e9
 """Most integration steps of one run (about a day of Pinocchio RK4)."""
 MAX_SAMPLES = 1e7
 """Most recorded samples of one run (about 10 GB of result arrays)."""
-
-
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
-        raise ConfigError(f"{name} = {value!r} must be a number")
-    if not math.isfinite(value) or value <= 0:
-        raise ConfigError(f"{name} = {value!r} must be finite and > 0")
-    return float(value)
 
 
 def simulate(
@@ -102,13 +95,13 @@ def simulate(
         raise ConfigError(f"unknown integrator {integrator!r}; choose one of {list(INTEGRATORS)}")
     if control not in _CONTROL_MODES:
         raise ConfigError(f"unknown control mode {control!r}; choose one of {list(_CONTROL_MODES)}")
-    dt = _positive("dt", dt)
+    dt = positive("dt", dt)
     ref = as_reference(reference, model.nq)
     if duration is None:
         duration = getattr(ref, "duration", None)
         if duration is None:
             raise ConfigError("duration is required when the reference has no duration")
-    duration = _positive("duration", duration)
+    duration = positive("duration", duration)
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
         raise ConfigError(f"record_every = {record_every!r} must be an integer >= 1")
     steps = duration / dt
@@ -125,14 +118,14 @@ def simulate(
         )
     hold = 0  # continuous control; ZOH holds the torque over `hold` >= 1 steps
     if control == "zoh":
-        period = _positive("control_period", control_period if control_period is not None else dt)
+        period = positive("control_period", control_period if control_period is not None else dt)
         hold = round(period / dt)
         if hold < 1 or abs(hold * dt - period) > 1e-9 * period:
             raise ConfigError(
                 f"control_period = {period:g} s must be a whole multiple of dt = {dt:g} s"
             )
-    _positive("rtol", rtol)
-    _positive("atol", atol)
+    positive("rtol", rtol)
+    positive("atol", atol)
     bound = bind_controller(controller, model)
     limit = None
     if saturate:

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from biped_pin._checks import positive
 from biped_pin.control import as_gain_matrix
 from biped_pin.errors import ConfigError
 from biped_pin.fast import single
@@ -187,15 +188,15 @@ def simulate_batch(
         raise ConfigError(f"controller {controller!r}: use one of {list(single.CONTROLLER_CODES)}")
     if control not in ("continuous", "zoh"):
         raise ConfigError(f"control = {control!r}: use 'continuous' or 'zoh'")
-    dt = _positive("dt", dt)
+    dt = positive("dt", dt)
     ref = as_reference(reference, model.nq)
-    duration = _positive(
+    duration = positive(
         "duration", duration if duration is not None else getattr(ref, "duration", None)
     )
     n_steps = max(1, round(duration / dt))
     hold = 0  # continuous; ZOH holds the torque over `hold` >= 1 steps
     if control == "zoh":
-        period = _positive("control_period", control_period or dt)
+        period = positive("control_period", control_period or dt)
         hold = round(period / dt)
         if hold < 1 or abs(hold * dt - period) > 1e-9 * period:
             raise ConfigError(f"control_period = {period:g} s must be a multiple of dt = {dt:g}")
@@ -259,14 +260,6 @@ def simulate_batch(
     wall = time.perf_counter() - wall
     return _result(model, controller, dt, kp, kv, m_out, s_out, traj, path, n_rec, record_every,
                    n_steps, wall, n_threads)  # fmt: skip
-
-
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
-        raise ConfigError(f"{name} = {value!r} must be a number")
-    if not math.isfinite(value) or value <= 0:
-        raise ConfigError(f"{name} = {value!r} must be finite and > 0")
-    return float(value)
 
 
 def _result(
