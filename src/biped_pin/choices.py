@@ -15,6 +15,8 @@ from biped_pin.errors import ConfigError
 __all__ = [
     "CONTROLLERS",
     "CONTROL_MODES",
+    "EXPORT_FORMATS",
+    "GAIT_FILE_MODES",
     "INTEGRATORS",
     "KERNELS",
     "check_choice",
@@ -31,6 +33,12 @@ CONTROL_MODES: tuple[str, ...] = ("continuous", "zoh")
 """The law at every integrator stage, or sampled and held (zero-order hold)."""
 KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled", "compiled-tree")
 """Integration paths of :func:`biped_pin.simulate`."""
+GAIT_FILE_MODES: tuple[str, ...] = ("cycle", "trial")
+"""A user's gait file (:mod:`biped_pin.gait_file`): one mean cycle replayed periodically, or
+the trial followed in time as measured."""
+EXPORT_FORMATS: tuple[str, ...] = ("npz", "sto", "mot", "mat", "csv")
+"""Files of a run (:mod:`biped_pin.io.export`): the results archive (always written), an
+OpenSim storage of angles and moments, an OpenSim motion, MATLAB, a time-series CSV."""
 
 
 def gait_sources() -> tuple[str, ...]:

@@ -34,6 +34,25 @@ def _floats(text: str) -> float | list[float]:
     return values[0] if len(values) == 1 else values
 
 
+def _number_list(text: str) -> list[float]:
+    """Comma-separated numbers."""
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma list of numbers") from exc
+
+
+def _format_list(text: str) -> list[str]:
+    """Comma-separated export formats, each one of ``choices.EXPORT_FORMATS``."""
+    names = [x.strip().lower() for x in text.split(",") if x.strip()]
+    bad = [n for n in names if n not in choices.EXPORT_FORMATS]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: choose from {','.join(choices.EXPORT_FORMATS)} (comma list)"
+        )
+    return names
+
+
 MAX_CHECK_SAMPLES = 100_000
 """Upper bound of ``check --samples``: each random state costs about 4 ms (measured: 50 take
 1.7 s with start-up, 500 take 3.7 s); 1e5 states is about 7 minutes, more only grows memory."""
@@ -78,7 +97,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             "rotor_inertia": args.rotor_inertia,
             "efficiency": args.efficiency,
         },
-        gait={"cycles": args.cycles, "period": args.period, "source": args.source},
+        gait={
+            "cycles": args.cycles,
+            "period": args.period,
+            "source": args.source,
+            "file": None
+            if args.gait_file is None
+            else str(check_path(args.gait_file, "gait file").absolute()),
+            "file_mode": args.gait_mode,
+            "heel_strikes": args.heel_strikes,
+        },
+        output={"formats": args.format},
         controller={
             "kind": args.controller,
             "kp": args.kp,
@@ -108,6 +137,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     )
     record_outputs(out, paths)
     print(result.summary().to_text())
+    if "gait_file" in result.info.extra:
+        from biped_pin.gait_trial import describe_gait_file
+
+        print(describe_gait_file(result.info.extra["gait_file"]))
     written = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
     print(f"wrote {len(written)} files to {out}: {', '.join(written)}")
     return 0
@@ -170,9 +203,30 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--cycles", type=int, help="gait cycles")
     sim.add_argument("--period", type=float, help="gait period [s]")
     sim.add_argument("--source", help=f"gait data: {', '.join(choices.gait_sources())}")
+    sim.add_argument(
+        "--gait-file",
+        help="a user's gait: joint angles as CSV or OpenSim .mot/.sto (docs/gait.md), "
+        "instead of --source",
+    )
+    sim.add_argument(
+        "--gait-mode",
+        choices=choices.GAIT_FILE_MODES,
+        help="cycle: the file's (mean) cycle, repeated; trial: the file followed in time",
+    )
+    sim.add_argument(
+        "--heel-strikes",
+        type=_number_list,
+        help="right heel strikes [s] cutting the gait file into cycles, comma list",
+    )
     sim.add_argument("--dt", type=float, help="step [s]")
     sim.add_argument("--integrator", choices=choices.INTEGRATORS)
     sim.add_argument("--kernel", choices=choices.KERNELS)
+    sim.add_argument(
+        "--format",
+        type=_format_list,
+        help=f"files besides results.npz, comma list of {','.join(choices.EXPORT_FORMATS)} "
+        "(default: npz only)",
+    )
     sim.add_argument("--out", default="results", help="output folder (default: results)")
     sim.add_argument(
         "--overwrite",

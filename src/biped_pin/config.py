@@ -25,7 +25,13 @@ Every table and key is optional; unknown keys and bad values are errors naming t
     cycles = 3
     waypoints = 4.0         # step [% of cycle], "events", or a list of percentages
     phase_shift = 0.5       # left leg behind the right, fraction of a cycle
-    transition_time = 1.1   # [s] rest <-> gait; default one period
+    transition_time = 1.1   # [s] rest <-> gait; default one period (a trial file: 0.3)
+    file = "patient.mot"    # a user's gait instead of source: CSV or OpenSim .mot/.sto
+    file_mode = "cycle"     # cycle (one mean cycle, periodic) | trial (followed in time)
+    heel_strikes = [0.62, 1.85]  # [s] right heel strikes cutting a trial into cycles
+
+    [output]
+    formats = ["sto", "mat", "csv"]  # files besides results.npz: npz | sto | mot | mat | csv
 
     [controller]
     kind = "pd-gravity"     # pd-gravity | pd | computed-torque
@@ -58,10 +64,18 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin._checks import positive
+from biped_pin._checks import finite, positive
 from biped_pin._toml import read_toml
 from biped_pin.actuator import Actuator
-from biped_pin.choices import CONTROL_MODES, CONTROLLERS, INTEGRATORS, KERNELS, check_choice
+from biped_pin.choices import (
+    CONTROL_MODES,
+    CONTROLLERS,
+    EXPORT_FORMATS,
+    GAIT_FILE_MODES,
+    INTEGRATORS,
+    KERNELS,
+    check_choice,
+)
 from biped_pin.errors import ConfigError
 from biped_pin.subject import Subject
 
@@ -73,6 +87,7 @@ __all__ = [
     "ControllerConfig",
     "GaitConfig",
     "ModelConfig",
+    "OutputConfig",
     "RunConfig",
     "SimulationConfig",
     "SubjectConfig",
@@ -145,11 +160,21 @@ class GaitConfig:
     waypoints: float | str | tuple[float, ...] = 4.0
     phase_shift: float = 0.5
     transition_time: float | None = None
-    """[s] of each rest <-> gait transition; ``None``: one period (as gait_reference)."""
+    """[s] of each rest <-> gait transition; ``None``: one period (as gait_reference), for a
+    trial file :data:`biped_pin.gait_trial.TRIAL_TRANSITION_TIME`."""
+    file: str | None = None
+    """A user's gait file (``docs/gait.md``, section 7) used instead of ``source``."""
+    file_mode: str = "cycle"
+    """``cycle``: the file's (mean) cycle, repeated ``cycles`` times; ``trial``: the file
+    followed in time (:mod:`biped_pin.gait_file`)."""
+    heel_strikes: tuple[float, ...] | None = None
+    """Right heel strikes [s] cutting a time file into cycles (else its header's, or the
+    file is one cycle)."""
 
     @property
     def duration(self) -> float:
-        """The run's length [s]: rest -> transition -> ``cycles`` periods -> transition."""
+        """The run's length [s]: rest -> transition -> ``cycles`` periods -> transition
+        (a gait file: known once it is read, :attr:`GaitReference.duration`)."""
         ramp = self.period if self.transition_time is None else self.transition_time
         return 2.0 * ramp + self.cycles * self.period
 
@@ -212,6 +237,20 @@ class SimulationConfig:
 
 
 @dataclass(frozen=True)
+class OutputConfig:
+    """Files ``biped-pin simulate`` writes besides the summary, figures and report:
+    ``formats`` from :data:`biped_pin.choices.EXPORT_FORMATS` (``None``: ``npz`` only, as
+    before; ``npz`` is always written, the report and ``animate`` read it)."""
+
+    formats: tuple[str, ...] | None = None
+
+    def resolved(self) -> tuple[str, ...]:
+        """The formats to write, ``npz`` first, each once."""
+        given = tuple(self.formats or ())
+        return ("npz", *(f for f in dict.fromkeys(given) if f != "npz"))
+
+
+@dataclass(frozen=True)
 class RunConfig:
     """A whole run: model, gait, controller, simulation."""
 
@@ -221,6 +260,7 @@ class RunConfig:
     gait: GaitConfig = field(default_factory=GaitConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str = "config") -> RunConfig:
@@ -268,8 +308,10 @@ class RunConfig:
         return {k: data[k] for k in ("model", "subject", "actuator")}
 
     def digest(self) -> str:
-        """A stable hash of the configuration (keys sorted): the identity of a run."""
-        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """A stable hash of the configuration (keys sorted): the identity of a run (the
+        ``[output]`` files are not part of it)."""
+        data = {k: v for k, v in self.to_dict().items() if k != "output"}
+        text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def validate(self) -> None:
@@ -292,6 +334,12 @@ class RunConfig:
             raise ConfigError(f"[gait] cycles = {gait.cycles} must be >= 1")
         if not 0.0 <= gait.phase_shift < 1.0:
             raise ConfigError(f"[gait] phase_shift = {gait.phase_shift} must be in [0, 1)")
+        check_choice("[gait] file_mode", gait.file_mode, GAIT_FILE_MODES)
+        if gait.heel_strikes is not None:
+            for x in gait.heel_strikes:
+                finite("[gait] heel_strikes", x)
+        for fmt in self.output.formats or ():
+            check_choice("[output] formats", fmt, EXPORT_FORMATS)
         for key in ("kp", "kv"):
             if getattr(ctl, key) is not None:
                 _check_gain(f"[controller] {key}", getattr(ctl, key))
@@ -324,6 +372,7 @@ _SECTIONS: dict[str, type] = {
     "gait": GaitConfig,
     "controller": ControllerConfig,
     "simulation": SimulationConfig,
+    "output": OutputConfig,
 }
 
 _TYPES: dict[str, tuple[type, ...]] = {
@@ -358,6 +407,10 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "rtol": (float, int),
     "atol": (float, int),
     "kernel": (str,),
+    "file": (str,),
+    "file_mode": (str,),
+    "heel_strikes": (list, tuple),
+    "formats": (list, tuple),
 }
 
 
@@ -438,20 +491,23 @@ def resolve_path(text: str, base_dir: str | Path) -> str:
 
 
 def resolve_model_paths(table: Mapping[str, Any], base_dir: str | Path) -> dict[str, Any]:
-    """A copy of a run table whose ``[model]`` paths are absolute, relative ones taken
-    relative to ``base_dir`` (the folder of the file that names them)."""
+    """A copy of a run table whose ``[model]`` paths and ``[gait] file`` are absolute,
+    relative ones taken relative to ``base_dir`` (the folder of the file that names them)."""
     out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in table.items()}
     model = out.get("model")
     if isinstance(model, dict):
         for key in MODEL_PATH_KEYS:
             if isinstance(model.get(key), str):
                 model[key] = resolve_path(model[key], base_dir)
+    gait = out.get("gait")
+    if isinstance(gait, dict) and isinstance(gait.get("file"), str):
+        gait["file"] = resolve_path(gait["file"], base_dir)
     return out
 
 
 def load_config(path: str | Path | None) -> RunConfig:
-    """Read a run TOML file (``None``: all defaults); relative ``[model]`` paths are relative
-    to the file's folder and stored absolute."""
+    """Read a run TOML file (``None``: all defaults); relative ``[model]`` paths and
+    ``[gait] file`` are relative to the file's folder and stored absolute."""
     if path is None:
         return RunConfig()
     data = read_toml(

@@ -35,11 +35,13 @@ __all__ = [
     "FitQuality",
     "GaitReference",
     "GaitTable",
+    "RoleTrajectory",
     "check_cycles",
     "fit_quality",
     "gait_reference",
     "gait_sources",
     "load_gait_table",
+    "role_table",
 ]
 
 
@@ -145,28 +147,20 @@ def _duration(name: str, value: Any) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class GaitReference:
-    """Rest, transition, ``cycles`` cycles, transition, rest: ``ref(t) -> (q, v, a)``.
+class RoleTrajectory:
+    """A desired motion of the gait roles: ``ref(t) -> (q, v, a)`` and anatomical angles.
 
-    ``cycle``: the right leg's anatomical spline [rad] on [0, period] [s]. ``roles`` (with
-    ``role_index``, ``role_sign``, ``role_offset`` [rad]) are the driven joints; other joints
-    stay at ``rest_q``. Right heel strikes at ``cycle_start + k * period`` [s].
+    ``roles`` (with ``role_index``, ``role_sign``, ``role_offset`` [rad]) are the driven
+    joints; other joints stay at ``rest_q`` [rad].
     """
 
     trajectory: PiecewiseQuintic
-    cycle: QuinticSpline
-    table: GaitTable
-    waypoint_pct: FloatArray
     joint_names: tuple[str, ...]
     roles: tuple[str, ...]
     role_index: NDArray[np.intp]
     role_sign: FloatArray
     role_offset: FloatArray
     rest_q: FloatArray
-    period: float
-    phase_shift: float
-    cycles: int
-    transition_time: float
 
     @property
     def t0(self) -> float:
@@ -183,16 +177,6 @@ class GaitReference:
         """Whole reference, transitions included [s]."""
         return self.trajectory.duration
 
-    @property
-    def cycle_start(self) -> float:
-        """First right heel strike [s]."""
-        return self.t0 + self.transition_time
-
-    @property
-    def cycle_end(self) -> float:
-        """End of the last cycle [s]."""
-        return self.cycle_start + self.cycles * self.period
-
     def __call__(self, t: ArrayLike, derivatives: int = 2) -> tuple[FloatArray, ...]:
         """q [rad], v [rad/s], a [rad/s^2], ... at t [s]; shapes ``np.shape(t) + (nq,)``."""
         return self.trajectory(t, derivatives)
@@ -208,8 +192,40 @@ class GaitReference:
         )
 
 
-def _role_table(model: Any) -> tuple[tuple[str, ...], list[tuple[str, int, float, float]]]:
-    """Joint names and (role, index, sign, offset) of the gait roles present, in role order."""
+@dataclass(frozen=True, eq=False)
+class GaitReference(RoleTrajectory):
+    """Rest, transition, ``cycles`` cycles, transition, rest: ``ref(t) -> (q, v, a)``.
+
+    ``cycle``: the right leg's anatomical spline [rad] on [0, period] [s] (``left_cycle``:
+    the left's when the data give it, on the same clock; None: the right one delayed by
+    ``phase_shift`` cycles). Right heel strikes at ``cycle_start + k * period`` [s].
+    """
+
+    cycle: QuinticSpline
+    table: GaitTable
+    waypoint_pct: FloatArray
+    period: float
+    phase_shift: float
+    cycles: int
+    transition_time: float
+    left_cycle: QuinticSpline | None = None
+    source_file: Any = None
+    """The :class:`biped_pin.gait_file.GaitFile` the cycle came from (None: a shipped table)."""
+
+    @property
+    def cycle_start(self) -> float:
+        """First right heel strike [s]."""
+        return self.t0 + self.transition_time
+
+    @property
+    def cycle_end(self) -> float:
+        """End of the last cycle [s]."""
+        return self.cycle_start + self.cycles * self.period
+
+
+def role_table(model: Any) -> tuple[tuple[str, ...], list[tuple[str, int, float, float]]]:
+    """Joint names and (role, index, sign, offset) of the gait roles of ``model`` (or a role
+    mapping) present, in role order; :class:`JointMapError` for a bad index, sign or offset."""
     roles = getattr(model, "roles", model)
     if not isinstance(roles, Mapping) or not roles:
         raise JointMapError(f"expected a model with .roles or a role mapping, got {model!r}")
@@ -271,7 +287,8 @@ def check_cycles(cycles: Any) -> int:
 def gait_reference(
     model: Any,
     *,
-    source: str = "opensim",
+    source: str | GaitTable = "opensim",
+    left_table: GaitTable | None = None,
     period: float = 1.1,
     waypoints: Waypoints = 4.0,
     cycles: int = 3,
@@ -283,6 +300,9 @@ def gait_reference(
 ) -> GaitReference:
     """Gait reference for ``model`` (with ``.joint_names`` and ``.roles``) or a role mapping.
 
+    ``source``: a shipped table's name or a :class:`GaitTable` (a user's cycle,
+    :mod:`biped_pin.gait_file`); ``left_table``: the left leg's own cycle on the same clock
+    (then ``phase_shift`` is not used), fitted at the same waypoints.
     ``period`` [s] of a cycle. ``waypoints``: a step [% of the cycle] (dividing 100, a multiple
     of 2), ``"events"`` (heel strike and every curve's extrema, plus fill-ins so that gaps are
     <= 12 %) or a list of percentages (0 % is added). ``rest_pose``: q (nq,) [rad] at both
@@ -300,10 +320,11 @@ def gait_reference(
             f"t0={t0!r}, transition={transition!r}: need a finite start "
             "time [s] and 'ramp' or 'quintic'"
         )
-    table = load_gait_table(source)
+    table = source if isinstance(source, GaitTable) else load_gait_table(source)
     rows = _waypoint_rows(table, waypoints)
     cyc = _cycle_spline(table, rows, period)
-    names, roles = _role_table(model)
+    left_cyc = None if left_table is None else _cycle_spline(left_table, rows, period)
+    names, roles = role_table(model)
     nq = len(names)
     rest = np.zeros(nq)
     for _, idx, _, off in roles:
@@ -313,7 +334,7 @@ def gait_reference(
         if rest.shape != (nq,) or not np.all(np.isfinite(rest)):
             raise TrajectoryError(f"rest_pose {rest.tolist()}: give {nq} finite angles [rad]")
     # Model cycle with the knots of both legs: the same quintic pieces, hence exact.
-    shift = phase_shift * period
+    shift = 0.0 if left_cyc is not None else phase_shift * period
     knots = np.sort(np.concatenate([cyc.times[:-1], np.mod(cyc.times[:-1] + shift, period)]))
     # of knots closer than 1e-6 periods keep the first (the cycle starts at 0 and lasts a
     # period): a quintic piece of 1e-8 periods (phase_shift = 1e-8) has coefficients so large
@@ -323,7 +344,11 @@ def gait_reference(
     state = np.zeros((3, knots.size, nq))
     state[0] = rest
     for name, idx, sign, off in roles:
-        leg = cyc(knots - (shift if name.startswith("left") else 0.0))
+        left = name.startswith("left")
+        if left and left_cyc is not None:
+            leg = left_cyc(knots)
+        else:
+            leg = cyc(knots - (shift if left else 0.0))
         j = _JOINTS.index(name.split("_")[1])
         for d in range(3):
             state[d, :, idx] = (off if d == 0 else 0.0) + sign * leg[d][:, j]
@@ -344,9 +369,11 @@ def gait_reference(
     index.flags.writeable = False
     ro = read_only
     return GaitReference(
-        traj, cyc, table, ro(table.cycle_pct[rows]), names, tuple(r[0] for r in roles), index,
-        ro([r[2] for r in roles]), ro([r[3] for r in roles]), ro(rest), period,
-        float(phase_shift), cycles, ttr,
+        trajectory=traj, joint_names=names, roles=tuple(r[0] for r in roles), role_index=index,
+        role_sign=ro([r[2] for r in roles]), role_offset=ro([r[3] for r in roles]),
+        rest_q=ro(rest), cycle=cyc, table=table, waypoint_pct=ro(table.cycle_pct[rows]),
+        period=period, phase_shift=float(phase_shift), cycles=cycles, transition_time=ttr,
+        left_cycle=left_cyc,
     )  # fmt: skip
 
 

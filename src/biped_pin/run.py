@@ -19,6 +19,7 @@ __all__ = [
     "build_reference",
     "prepare",
     "run_config",
+    "with_gait_file_record",
     "write_outputs",
 ]
 
@@ -51,11 +52,26 @@ def build_model(config: RunConfig) -> BipedModel:
 
 
 def build_reference(config: RunConfig, model: BipedModel) -> Any:
-    """The gait reference a configuration's ``[gait]`` table describes, for ``model``."""
+    """The gait reference a configuration's ``[gait]`` table describes, for ``model`` (its
+    ``file``, when given, instead of the shipped ``source``)."""
     from biped_pin.gait import gait_reference
 
     g = config.gait
     waypoints = list(g.waypoints) if isinstance(g.waypoints, tuple) else g.waypoints
+    if g.file is not None:
+        from biped_pin.gait_file import read_gait_file
+        from biped_pin.gait_trial import file_reference
+
+        data = read_gait_file(g.file, mode=g.file_mode, heel_strikes=g.heel_strikes)
+        return file_reference(
+            model,
+            data,
+            period=g.period,
+            waypoints=waypoints,
+            cycles=g.cycles,
+            phase_shift=g.phase_shift,
+            transition_time=g.transition_time,
+        )
     return gait_reference(
         model,
         source=g.source,
@@ -77,9 +93,14 @@ def prepare(
 
         g, s = config.gait, config.simulation
         check_cycles(g.cycles)
-        check_run_size(g.duration, s.dt, s.record_every)
+        if g.file is None:  # a file's duration is known once it is read
+            check_run_size(g.duration, s.dt, s.record_every)
     bm = model if model is not None else build_model(config)
     ref = reference if reference is not None else build_reference(config, bm)
+    if reference is None and config.gait.file is not None:
+        from biped_pin.simulation import check_run_size
+
+        check_run_size(ref.duration, config.simulation.dt, config.simulation.record_every)
     c = config.controller
     controller = make_controller(c.kind, *c.gains(bm))
     s = config.simulation
@@ -110,7 +131,22 @@ def run_config(
     from biped_pin.simulation import simulate
 
     run = prepare(config, model, reference)
-    return simulate(run.model, run.reference, run.controller, progress=progress, **run.options)
+    result = simulate(run.model, run.reference, run.controller, progress=progress, **run.options)
+    return with_gait_file_record(result, run.reference)
+
+
+def with_gait_file_record(result: SimulationResult, reference: Any) -> SimulationResult:
+    """``result`` with ``info.extra["gait_file"]`` (file, hash, timing, fit RMS per role
+    [deg]: :func:`biped_pin.gait_trial.gait_file_record`) when the reference came from a
+    user's gait file; else ``result`` itself."""
+    if getattr(reference, "source_file", None) is None:
+        return result
+    from dataclasses import replace
+
+    from biped_pin.gait_trial import gait_file_record
+
+    extra = {**result.info.extra, "gait_file": gait_file_record(reference)}
+    return replace(result, info=replace(result.info, extra=extra))
 
 
 def write_outputs(
@@ -123,8 +159,10 @@ def write_outputs(
     model: BipedModel | None = None,
     parallel: bool = True,
 ) -> list[Path]:
-    """Write results.npz, summary.csv, summary.json, config.json, the figures (every entry
-    of :data:`biped_pin.figures.FIGURES`, PNG and SVG) and, with ``report``, report.html.
+    """Write results.npz, the other ``[output] formats`` (``results.<format>``:
+    :mod:`biped_pin.io.export`), summary.csv, summary.json, config.json, the figures (every
+    entry of :data:`biped_pin.figures.FIGURES`, PNG and SVG) and, with ``report``,
+    report.html.
 
     Each figure is drawn once: the files and the report share the drawing; figures and the
     report's animation scene are built in parallel where that pays
@@ -132,10 +170,12 @@ def write_outputs(
     and the report need it). The report is skipped when the visualisation extras are not
     installed.
     """
+    from biped_pin.io.export import export_run
+
     out = ensure_output_dir(out_dir)
     summary = result.summary()
     written = [
-        result.to_npz(out / "results.npz"),
+        *export_run(result, out, config.output.resolved()),
         atomic_write_text(out / "summary.csv", summary.to_csv()),
         atomic_write_text(out / "summary.json", summary.to_json()),
         atomic_write_text(out / "config.json", _config_json(config)),

@@ -40,6 +40,7 @@ from biped_pin.io import (
     read_external_loads,
     read_storage,
 )
+from biped_pin.io.coordinates import OPENSIM_COORDINATES, OPENSIM_SIDE_SUFFIX
 from biped_pin.joint_map import SIDES
 
 __all__ = [
@@ -60,13 +61,8 @@ GENERIC_PELVIS_TO_HIP = (-0.0707, -0.0661)
 GAIT2354_HEIGHT = 1.8
 """Standing height of the unscaled Gait2354 model [m]; ``pelvis_scale = H / 1.8``."""
 
-_SUFFIX = {"right": "r", "left": "l"}
-# OpenSim coordinate -> (kind, sign): anatomical angle = sign * coordinate
-_COORDINATES = {
-    "hip": ("hip_flexion", 1.0),
-    "knee": ("knee_angle", -1.0),
-    "ankle": ("ankle_angle", 1.0),
-}
+_SUFFIX = OPENSIM_SIDE_SUFFIX
+_COORDINATES = OPENSIM_COORDINATES  # kind -> (OpenSim coordinate, sign), shared with io
 
 
 @dataclass(frozen=True)

@@ -22,13 +22,17 @@ import numpy as np
 
 from biped_pin._files import atomic_write_text
 from biped_pin.errors import DataFileError
-from biped_pin.io.storage import StorageTable, sample_table
+from biped_pin.io.storage import StorageTable, check_samples, sample_table
 
 __all__ = ["read_csv_table", "write_csv_table"]
 
 
-def read_csv_table(path: str | Path) -> StorageTable:
-    """Read a CSV table with the documented header (see the module docstring)."""
+def read_csv_table(path: str | Path, *, index_names: Sequence[str] = ("time",)) -> StorageTable:
+    """Read a CSV table with the documented header (see the module docstring).
+
+    ``index_names``: the names the first column may have (``time`` [s]; a gait file also
+    accepts ``percent`` [% of the gait cycle]); the one found is ``StorageTable.index_name``.
+    """
     path = Path(path)
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
@@ -48,10 +52,10 @@ def read_csv_table(path: str | Path) -> StorageTable:
     if k == len(lines):
         raise DataFileError(f"{str(path)!r} has no column-name line; see the CSV header format")
     names = [n.strip() for n in lines[k].split(",")]
-    if names[0].lower() != "time":
+    if names[0].lower() not in index_names:
         raise DataFileError(
-            f"{str(path)!r}: the first column is {names[0]!r}, not 'time'; "
-            "put the sample times [s] first"
+            f"{str(path)!r}: the first column is {names[0]!r}, not "
+            f"{' or '.join(repr(n) for n in index_names)}; put the sample times [s] first"
         )
     rows = []
     for i, line in enumerate(lines[k + 1 :], start=k + 2):
@@ -67,10 +71,8 @@ def read_csv_table(path: str | Path) -> StorageTable:
             )
         rows.append(values)
     table = np.array(rows, float).reshape(-1, len(names))
-    if table.shape[0] < 2 or not np.all(np.isfinite(table)) or np.any(np.diff(table[:, 0]) <= 0):
-        raise DataFileError(
-            f"{str(path)!r}: need at least 2 rows of finite numbers with increasing time"
-        )
+    check_samples(table, str(path), names)
+    stated = "in_degrees" in header
     degrees = header.pop("in_degrees", "no").lower()
     if degrees not in ("yes", "no"):
         raise DataFileError(f"{str(path)!r}: in_degrees = {degrees!r}; write 'yes' or 'no'")
@@ -83,6 +85,8 @@ def read_csv_table(path: str | Path) -> StorageTable:
         header=header,
         comments=tuple(comments),
         source=str(path),
+        units_stated=stated,
+        index_name=names[0].lower(),
     )
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from biped_pin._files import atomic_write_text
 from biped_pin.errors import DataFileError
 
-__all__ = ["StorageTable", "read_storage", "sample_table", "write_storage"]
+__all__ = ["StorageTable", "check_samples", "read_storage", "sample_table", "write_storage"]
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,11 @@ class StorageTable:
 
     ``data`` has one row per sample and one column per name in ``columns`` (``time`` is not
     among them). ``in_degrees`` tells whether angle columns hold degrees (OpenSim's
-    ``inDegrees``). ``header`` keeps the other ``key=value`` lines; ``comments`` the free text.
+    ``inDegrees``); ``units_stated`` whether the file said so (``inDegrees`` / ``in_degrees``
+    present: without it ``in_degrees`` is the reader's default, radians). ``index_name`` is the
+    first column's name: ``time`` [s] (``time`` holds its values), or in a gait CSV ``percent``
+    [% of the gait cycle]. ``header`` keeps the other ``key=value`` lines; ``comments`` the
+    free text.
     """
 
     name: str
@@ -44,6 +48,8 @@ class StorageTable:
     header: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
     comments: tuple[str, ...] = ()
     source: str = ""
+    units_stated: bool = True
+    index_name: str = "time"
 
     def __post_init__(self) -> None:
         time = np.asarray(self.time, float)
@@ -122,7 +128,8 @@ def read_storage(path: str | Path) -> StorageTable:
             )
         values.append(numbers)
     table = np.array(values, float).reshape(-1, len(names))
-    _check_samples(table, str(path))
+    check_samples(table, str(path), names)
+    stated = "inDegrees" in header
     degrees = header.pop("inDegrees", "no").lower()
     if degrees not in ("yes", "no"):
         raise DataFileError(f"{str(path)!r}: inDegrees={degrees!r}; it must be 'yes' or 'no'")
@@ -137,20 +144,29 @@ def read_storage(path: str | Path) -> StorageTable:
         header=header,
         comments=tuple(comments),
         source=str(path),
+        units_stated=stated,
     )
 
 
-def _check_samples(table: np.ndarray, source: str) -> None:
+def check_samples(table: np.ndarray, source: str, names: Sequence[str] | None = None) -> None:
+    """The checks every table reader and writer makes: at least 2 samples, finite numbers
+    (the first non-finite one named by sample and column), strictly increasing first column;
+    :class:`DataFileError` otherwise. ``names``: the column names (the first is time)."""
+    index = names[0] if names else "time"
     if table.shape[0] < 2:
         raise DataFileError(f"{source!r} holds {table.shape[0]} sample(s); at least 2 are needed")
     if not np.all(np.isfinite(table)):
         row, col = np.argwhere(~np.isfinite(table))[0]
-        raise DataFileError(f"{source!r}: sample {row} column {col} is not a finite number")
+        label = repr(names[col]) if names and col < len(names) else str(col)
+        raise DataFileError(
+            f"{source!r}: sample {row} (row {row + 1} of the data) column {label} is "
+            f"{table[row, col]!r}, not a finite number; fill or cut the gap"
+        )
     steps = np.diff(table[:, 0])
     if np.any(steps <= 0.0):
         k = int(np.argmax(steps <= 0.0))
         raise DataFileError(
-            f"{source!r}: time does not increase at sample {k + 1} "
+            f"{source!r}: {index} does not increase at sample {k + 1} "
             f"({table[k, 0]!r} -> {table[k + 1, 0]!r}); sort or de-duplicate the rows"
         )
 
@@ -195,7 +211,7 @@ def write_storage(
             "write them without '=' (and not 'endheader')"
         )
     table = sample_table(time, columns)
-    _check_samples(table, str(path))
+    check_samples(table, str(path), ["time", *columns])
     lines = [
         name,
         "version=1",
