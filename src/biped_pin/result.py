@@ -364,6 +364,14 @@ class SimulationResult:
         except (TypeError, ValueError) as exc:
             raise _unreadable(name, exc) from exc
 
+    def export(self, path: str | Path, format: str | None = None) -> Path:
+        """Write the result as ``format`` (``npz``, ``sto``, ``mot``, ``mat``, ``csv``;
+        default: from the suffix of ``path``), OpenSim names and signs in ``sto``/``mot``,
+        anatomical signs and units in ``csv``: :mod:`biped_pin.io.export`."""
+        from biped_pin.io.export import export_result
+
+        return export_result(self, path, format)
+
     def to_csv(self, path: str | Path) -> Path:
         """Write the time series as CSV: one row per sample, columns ``<key>:<joint>``."""
         cols, data = ["t"], [self.t[:, None]]

@@ -160,7 +160,7 @@ def check_samples(table: np.ndarray, source: str, names: Sequence[str] | None = 
         label = repr(names[col]) if names and col < len(names) else str(col)
         raise DataFileError(
             f"{source!r}: sample {row} (row {row + 1} of the data) column {label} is "
-            f"{table[row, col]!r}, not a finite number; fill or cut the gap"
+            f"{float(table[row, col])}, not a finite number; fill or cut the gap"
         )
     steps = np.diff(table[:, 0])
     if np.any(steps <= 0.0):
