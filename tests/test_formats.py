@@ -182,6 +182,8 @@ def test_trial_transitions_start_and_end_at_rest(human) -> None:
     q0, v0, a0 = ref(ref.t0)
     q1, v1, a1 = ref(ref.t_end)
     assert np.abs(v0).max() == 0 and np.abs(a0).max() == 0
+    np.testing.assert_allclose(q0, ref(ref.cycle_start)[0], atol=1e-12)  # rest: first pose
+    np.testing.assert_allclose(q1, ref(ref.cycle_end)[0], atol=1e-12)  # and the last one
     assert np.abs(v1).max() < 1e-12 and np.abs(a1).max() < 1e-12
     first = ref.anatomical(ref.cycle_start)[0]
     knee = ref.roles.index("right_knee")
