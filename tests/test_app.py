@@ -116,7 +116,8 @@ def test_a_shorter_simulation_time_is_the_start_of_the_full_run() -> None:
 
 def test_the_drop_downs_offer_exactly_what_the_config_accepts(biped: Any) -> None:
     lists = choice_lists()
-    tables = {"kind": "controller", "integrator": "simulation", "kernel": "simulation"}
+    tables = {"kind": "controller", "integrator": "simulation", "kernel": "simulation",
+              "control": "simulation", "file_mode": "gait"}  # fmt: skip
     assert set(lists) == {*tables, "source", "robot"}
     for key, entries in lists.items():
         assert len(entries) >= 2 and len(set(entries)) == len(entries), key

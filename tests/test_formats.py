@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import html
 import math
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from biped_pin.gait_file import read_gait_file
 from biped_pin.gait_trial import TrialReference, file_fit_rms, file_reference
 from biped_pin.inverse.commands import example_paths
 from biped_pin.result import SimulationResult
-from biped_pin.run import run_config
+from biped_pin.run import build_reference, run_config
 
 JOINTS = ("hip", "knee", "ankle")
 # docs/conventions.md, shipped biped: q = offset + sign * anatomical
@@ -136,6 +137,12 @@ def test_a_trial_cut_at_heel_strikes_averages_its_cycles(tmp_path, human) -> Non
     np.testing.assert_allclose(data.right.knee_sd, sd, atol=2e-3)  # type: ignore[union-attr]
     ref = file_reference(human, data, period=period)
     assert ref.left_cycle is not None  # measured phase: the file's left columns
+    config = RunConfig().with_overrides(
+        gait={"file": str(tmp_path / "trial.mot"), "heel_strikes": strikes, "period": "file"}
+    )
+    assert build_reference(config, human).period == pytest.approx(period, abs=1e-12)
+    with pytest.raises(ConfigError, match=r'period = \'file\': give a number \[s\], or "file"'):
+        RunConfig().with_overrides(gait={"period": "file"})  # without a file
     lmean = np.degrees(_analytic(grid - 0.4) - _analytic(-0.4 + np.zeros(1)))
     np.testing.assert_allclose(np.degrees(ref.left_cycle(grid * period, 0)[0]), lmean, atol=0.02)
 
@@ -369,3 +376,39 @@ def test_cli_formats_default_and_bad(tmp_path, capsys) -> None:
     assert err.count("\n") == 1 and "choose from npz,sto,mot,mat,csv" in err
     with pytest.raises(ConfigError, match="export format = 'xls' is unknown"):
         SimulationResult.from_npz(out / "results.npz").export(out / "r.xls")
+
+
+# -- the app ------------------------------------------------------------------------------
+
+
+def test_the_app_runs_an_uploaded_gait_file_with_zoh_control() -> None:
+    pytest.importorskip("panel")
+    from biped_pin.app import BipedApp
+    from biped_pin.app.runner import simulate_form
+
+    motion = Path(example_paths()[0])
+    app = BipedApp(fps=10.0)
+    app.upload.filename = "patient.mot"
+    app.upload.value = motion.read_bytes()
+    kept = Path(app.widgets["gait.file"].value)
+    assert kept.name == "patient.mot" and kept.read_bytes() == motion.read_bytes()
+    app.set(gait__file_mode="trial", simulation__control="zoh",
+            simulation__control_period=0.002, run__duration=1.0)  # fmt: skip
+    out = app.run()
+    assert out is not None, app.status_text
+    config = RunConfig().with_overrides(
+        gait={"file": str(motion), "file_mode": "trial"},
+        simulation={"control": "zoh", "control_period": 0.002},
+    )
+    direct = simulate_form(config, 1.0)
+    np.testing.assert_array_equal(out.result.tau, direct.tau)
+    assert out.result.info.control == "zoh" and out.result.info.control_period == 0.002
+    # zero-order hold at 2 ms on the 1 ms grid: the torque changes at most every other sample
+    changes = np.any(np.diff(out.result.tau, axis=0) != 0, axis=1)
+    assert changes.sum() <= changes.size // 2 + 1
+    assert "fit RMS at the file's samples [deg]: right hip" in html.unescape(app.summary.object)
+    app.set(gait__heel_strikes="0.5, x")
+    assert app.run() is None and "heel_strikes" in app.status_text
+    app.upload.filename = "notes.txt"
+    app.upload.value = b"1,2,3"
+    assert app.status_text.startswith("error: gait file 'notes.txt'")

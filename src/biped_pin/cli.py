@@ -42,6 +42,16 @@ def _number_list(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma list of numbers") from exc
 
 
+def _period(text: str) -> float | str:
+    """A gait period [s], or ``file`` (the gait file's measured cycle)."""
+    if text == "file":
+        return text
+    try:
+        return float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number [s] or 'file'") from exc
+
+
 def _format_list(text: str) -> list[str]:
     """Comma-separated export formats, each one of ``choices.EXPORT_FORMATS``."""
     names = [x.strip().lower() for x in text.split(",") if x.strip()]
@@ -201,7 +211,11 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--rotor-inertia", type=float, help="actuator rotor inertia J [kg m^2]")
     sim.add_argument("--efficiency", type=float, help="actuator gear efficiency (0, 1]")
     sim.add_argument("--cycles", type=int, help="gait cycles")
-    sim.add_argument("--period", type=float, help="gait period [s]")
+    sim.add_argument(
+        "--period",
+        type=_period,
+        help="gait period [s]; 'file': a time-based --gait-file's measured cycle",
+    )
     sim.add_argument("--source", help=f"gait data: {', '.join(choices.gait_sources())}")
     sim.add_argument(
         "--gait-file",
@@ -210,8 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument(
         "--gait-mode",
-        choices=choices.GAIT_FILE_MODES,
-        help="cycle: the file's (mean) cycle, repeated; trial: the file followed in time",
+        help=f"{' | '.join(choices.GAIT_FILE_MODES)}: the gait file's (mean) cycle repeated "
+        "(default), or the file followed in time",
     )
     sim.add_argument(
         "--heel-strikes",

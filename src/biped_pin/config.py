@@ -21,7 +21,7 @@ Every table and key is optional; unknown keys and bad values are errors naming t
 
     [gait]
     source = "opensim"      # opensim | schwartz2008 | winter2009
-    period = 1.1            # [s] per gait cycle
+    period = 1.1            # [s] per gait cycle; "file": a time-based gait file's own
     cycles = 3
     waypoints = 4.0         # step [% of cycle], "events", or a list of percentages
     phase_shift = 0.5       # left leg behind the right, fraction of a cycle
@@ -155,7 +155,8 @@ class GaitConfig:
     """The gait reference (see :func:`biped_pin.gait.gait_reference`)."""
 
     source: str = "opensim"
-    period: float = 1.1
+    period: float | str = 1.1
+    """[s] per cycle; ``"file"``: the mean measured cycle of a time-based gait ``file``."""
     cycles: int = 3
     waypoints: float | str | tuple[float, ...] = 4.0
     phase_shift: float = 0.5
@@ -175,6 +176,11 @@ class GaitConfig:
     def duration(self) -> float:
         """The run's length [s]: rest -> transition -> ``cycles`` periods -> transition
         (a gait file: known once it is read, :attr:`GaitReference.duration`)."""
+        if isinstance(self.period, str):
+            raise ConfigError(
+                f"[gait] period = {self.period!r}: the run's length is known once the gait "
+                "file is read; give the period in s"
+            )
         ramp = self.period if self.transition_time is None else self.transition_time
         return 2.0 * ramp + self.cycles * self.period
 
@@ -327,7 +333,14 @@ class RunConfig:
             positive("[simulation] control_period", sim.control_period)
         if sim.record_every < 1:
             raise ConfigError(f"[simulation] record_every = {sim.record_every} must be >= 1")
-        positive("[gait] period", gait.period)
+        if isinstance(gait.period, str):
+            if gait.period != "file" or gait.file is None:
+                raise ConfigError(
+                    f"[gait] period = {gait.period!r}: give a number [s], or \"file\" together "
+                    "with [gait] file (its measured cycle)"
+                )
+        else:
+            positive("[gait] period", gait.period)
         if gait.transition_time is not None:
             positive("[gait] transition_time", gait.transition_time)
         if gait.cycles < 1:
@@ -390,7 +403,7 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "bandwidth": (float, int),
     "damping": (float, int),
     "source": (str,),
-    "period": (float, int),
+    "period": (float, int, str),
     "cycles": (int,),
     "waypoints": (float, int, str, list, tuple),
     "phase_shift": (float, int),

@@ -90,6 +90,15 @@ class GaitFile:
     cycle_bounds: tuple[tuple[float, float], ...]
     period_file: float | None
 
+    def measured_period(self) -> float:
+        """``period_file`` [s]; :class:`DataFileError` for a ``percent`` file (no time)."""
+        if self.period_file is None:
+            raise DataFileError(
+                f"{self.source!r} is in % of the cycle: it has no period of its own; give the "
+                "period in s"
+            )
+        return self.period_file
+
     @property
     def roles(self) -> tuple[str, ...]:
         """Roles the file gives, in role order."""

@@ -66,7 +66,7 @@ def build_reference(config: RunConfig, model: BipedModel) -> Any:
         return file_reference(
             model,
             data,
-            period=g.period,
+            period=data.measured_period() if g.period == "file" else float(g.period),
             waypoints=waypoints,
             cycles=g.cycles,
             phase_shift=g.phase_shift,
@@ -75,7 +75,7 @@ def build_reference(config: RunConfig, model: BipedModel) -> Any:
     return gait_reference(
         model,
         source=g.source,
-        period=g.period,
+        period=float(g.period),
         waypoints=waypoints,
         cycles=g.cycles,
         phase_shift=g.phase_shift,

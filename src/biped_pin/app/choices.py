@@ -10,14 +10,17 @@ __all__ = ["choice_lists"]
 
 
 def choice_lists() -> dict[str, tuple[str, ...]]:
-    """Every list a drop-down shows: ``robot``, ``source`` (gait data), ``kind``
-    (controller), ``integrator`` and ``kernel``, keyed like the config keys."""
+    """Every list a drop-down shows: ``robot``, ``source`` (gait data), ``file_mode`` (a
+    gait file's), ``kind`` (controller), ``integrator``, ``control`` (continuous or
+    zero-order hold) and ``kernel``, keyed like the config keys."""
     from biped_pin import choices
 
     return {
         "robot": tuple(choices.robots()),
         "source": tuple(choices.gait_sources()),
+        "file_mode": tuple(choices.GAIT_FILE_MODES),
         "kind": tuple(choices.CONTROLLERS),
         "integrator": tuple(choices.INTEGRATORS),
+        "control": tuple(choices.CONTROL_MODES),
         "kernel": tuple(choices.KERNELS),
     }

@@ -39,7 +39,8 @@ URDF_CHOICE = "URDF file"
 class Field:
     """One widget: ``[table] key`` of the run config, its label (unit in brackets) and
     kind: ``"choice"`` (a list of :func:`~biped_pin.app.choices.choice_lists`, by ``key``),
-    ``"float"``, ``"int"``, ``"text"`` or ``"bool"``; ``step`` of a number input."""
+    ``"float"``, ``"int"``, ``"text"``, ``"numbers"`` (a comma list typed as text) or
+    ``"bool"``; ``step`` of a number input."""
 
     table: str
     key: str
@@ -70,6 +71,9 @@ FIELDS: tuple[Field, ...] = (
     Field(
         "gait", "transition_time", "rest <-> gait transition [s] (empty: one period)", "float", 0.1
     ),
+    Field("gait", "file", "gait file: CSV or OpenSim .mot/.sto path (empty: the source)", "text"),
+    Field("gait", "file_mode", "gait file: cycle (repeated) or trial (in time)", "choice"),
+    Field("gait", "heel_strikes", "gait file: right heel strikes [s], comma list", "numbers"),
     Field("controller", "kind", "controller", "choice"),
     Field("controller", "kp", "Kp [N m/rad] (empty: from the bandwidth)", "float", 50.0),
     Field("controller", "kv", "Kv [N m s/rad] (empty: from the bandwidth)", "float", 5.0),
@@ -77,6 +81,8 @@ FIELDS: tuple[Field, ...] = (
     Field("controller", "damping", "damping ratio [-]", "float", 0.1),
     Field("simulation", "integrator", "integrator", "choice"),
     Field("simulation", "dt", "step dt [s]", "float", 1e-4),
+    Field("simulation", "control", "control: continuous or zoh (sampled, held)", "choice"),
+    Field("simulation", "control_period", "zoh control period [s] (empty: dt)", "float", 1e-3),
     Field("simulation", "kernel", "kernel", "choice"),
     Field("simulation", "saturate", "clip torques at the URDF effort limits", "bool"),
 )
@@ -122,6 +128,8 @@ def default_values(config: RunConfig | None = None) -> dict[str, Any]:
             value = value or (URDF_CHOICE if config.model.urdf else "biped")
         elif f.kind == "text":
             value = value or ""
+        elif f.kind == "numbers":
+            value = ", ".join(f"{x:g}" for x in value) if value else ""
         values[f.name] = value
     values[DURATION.name] = None
     return values
@@ -144,6 +152,8 @@ def form_config(
         value = values[f.name]
         if f.kind == "text":
             value = str(value).strip() or None
+        elif f.kind == "numbers":
+            value = _numbers(f, value)
         tables.setdefault(f.table, {})[f.key] = value
     model = tables.get("model", {})
     if model.get("robot") == URDF_CHOICE:
@@ -159,6 +169,19 @@ def form_config(
     if duration is not None and not isinstance(duration, int | float):
         raise ConfigError(f"simulation time = {duration!r} must be a number [s] or empty")
     return config, (None if duration is None else float(duration))
+
+
+def _numbers(field: Field, text: Any) -> list[float] | None:
+    """A comma list typed in a text box as numbers (empty: None, the base's value)."""
+    if isinstance(text, list | tuple):
+        return [float(x) for x in text] or None
+    parts = [p.strip() for p in str(text or "").split(",") if p.strip()]
+    try:
+        return [float(p) for p in parts] or None
+    except ValueError as exc:
+        raise ConfigError(
+            f"[{field.table}] {field.key} = {text!r}: type numbers separated by commas"
+        ) from exc
 
 
 def _tables(config: RunConfig) -> dict[str, dict[str, Any]]:

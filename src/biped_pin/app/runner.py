@@ -61,14 +61,15 @@ def simulate_form(
 ) -> SimulationResult:
     """:func:`~biped_pin.run.run_config` for ``duration`` [s] of simulated time (None: the
     reference's own duration, exactly ``run_config``)."""
-    from biped_pin.run import prepare
+    from biped_pin.run import prepare, with_gait_file_record
     from biped_pin.simulation import simulate
 
     run = prepare(config, model, reference)
     options = dict(run.options)
     if duration is not None:
         options["duration"] = duration
-    return simulate(run.model, run.reference, run.controller, **options)
+    result = simulate(run.model, run.reference, run.controller, **options)
+    return with_gait_file_record(result, run.reference)
 
 
 def run_app(

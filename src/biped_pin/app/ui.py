@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import html
 import sys
+import tempfile
 import threading
 import traceback
+from pathlib import Path
 from typing import Any
 
 from biped_pin.app.form import (
@@ -39,6 +41,7 @@ _TITLES = {
     "run": "Run",
 }
 _ANIMATION_HEIGHT = 520  # [px]
+_GAIT_SUFFIXES = (".csv", ".mot", ".sto")  # what biped_pin.gait_file reads
 
 
 def require_panel() -> Any:
@@ -58,6 +61,9 @@ class BipedApp:
     ``"run.duration"``, ...) to its widget; ``layout`` is the whole app, ``results`` its
     results column (animation, summary, plots); ``last`` is the latest :class:`AppRun`;
     ``status_text`` the status line (``"done: 3.000 s simulated"``, ``"error: ..."``).
+    ``upload``: the gait-file upload (next to the ``gait.file`` path box): an uploaded file
+    is kept in a folder of this app's own (removed with the app) and its path typed into
+    the box.
     """
 
     def __init__(self, config: RunConfig | None = None, *, fps: float = 30.0) -> None:
@@ -89,6 +95,15 @@ class BipedApp:
         groups: dict[str, list[Any]] = {}
         for f in self.fields:
             groups.setdefault(f.table, []).append(self.widgets[f.name])
+        self._uploads: tempfile.TemporaryDirectory[str] | None = None
+        self.upload = pn.widgets.FileInput(
+            accept=",".join(_GAIT_SUFFIXES), css_classes=["biped-gait-upload"],
+            **{_label_key(pn.widgets.FileInput): "or upload a gait file"},
+        )  # fmt: skip
+        self.upload.param.watch(self._uploaded, "value")
+        if "gait.file" in self.widgets:
+            gait = groups["gait"]
+            gait.insert(gait.index(self.widgets["gait.file"]) + 1, self.upload)
         form = pn.Column(
             *(pn.Card(*ws, title=_TITLES.get(t, t), collapsible=False) for t, ws in groups.items()),
             width=360,
@@ -172,6 +187,21 @@ class BipedApp:
     def _repr_mimebundle_(self, include: Any = None, exclude: Any = None) -> Any:
         return self.layout._repr_mimebundle_(include, exclude)
 
+    def _uploaded(self, event: Any) -> None:
+        """Keep an uploaded gait file and type its path into the ``gait.file`` box."""
+        name = Path(str(self.upload.filename or "")).name
+        if not event.new or not name:
+            return
+        if Path(name).suffix.lower() not in _GAIT_SUFFIXES:
+            self._fail(f"gait file {name!r}: give a {', '.join(_GAIT_SUFFIXES)} file")
+            return
+        if self._uploads is None:
+            self._uploads = tempfile.TemporaryDirectory(prefix="biped-pin-app-")
+        path = Path(self._uploads.name) / name
+        path.write_bytes(bytes(event.new))
+        self.widgets["gait.file"].value = str(path)
+        self._set_status("ready", f"gait file {name} uploaded ({path.stat().st_size} bytes)")
+
     def _stage(self, fraction: float, text: str) -> None:
         self.progress.value = round(100 * fraction)
         self._set_status("running", text)
@@ -197,6 +227,11 @@ class BipedApp:
             f'<p class="biped-warning" style="color:#8a5a00">{html.escape(n)}</p>'
             for n in out.warnings
         )
+        if "gait_file" in i.extra:
+            from biped_pin.gait_trial import describe_gait_file
+
+            text = html.escape(describe_gait_file(i.extra["gait_file"])).replace("\n", "<br>")
+            notes += f'<p class="biped-gait-file">{text}</p>'
         self.summary.object = (
             f'<p class="biped-facts">{html.escape(facts)}</p>{notes}'
             '<pre class="biped-summary" style="overflow-x:auto">'
