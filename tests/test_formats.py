@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import html
+import json
 import math
 from pathlib import Path
 
@@ -160,6 +161,8 @@ def test_the_shipped_opensim_trial_runs_through_simulate(tmp_path, capsys) -> No
     assert record["sha256"] == hashlib.sha256(Path(motion).read_bytes()).hexdigest()
     assert record["mode"] == "trial" and record["columns"]["right_knee"] == "knee_angle_r"
     assert max(record["fit_rms_deg"].values()) < 0.2
+    assert json.loads((out / "gait_file.json").read_text()) == record
+    assert "gait file subject01_walk1_ik.mot (trial, sha256" in (out / "results.sto").read_text()
     # the desired motion, exported in OpenSim's names and signs, is the file's own motion
     header, sto = _read_sto(out / "results.sto")
     assert header["inDegrees"] == "yes"

@@ -160,7 +160,8 @@ def write_outputs(
     parallel: bool = True,
 ) -> list[Path]:
     """Write results.npz, the other ``[output] formats`` (``results.<format>``:
-    :mod:`biped_pin.io.export`), summary.csv, summary.json, config.json, the figures (every
+    :mod:`biped_pin.io.export`), summary.csv, summary.json, config.json, gait_file.json (a
+    user's gait file: :func:`biped_pin.gait_trial.gait_file_record`), the figures (every
     entry of :data:`biped_pin.figures.FIGURES`, PNG and SVG) and, with ``report``,
     report.html.
 
@@ -180,6 +181,11 @@ def write_outputs(
         atomic_write_text(out / "summary.json", summary.to_json()),
         atomic_write_text(out / "config.json", _config_json(config)),
     ]
+    if "gait_file" in result.info.extra:
+        import json
+
+        record = json.dumps(result.info.extra["gait_file"], indent=2) + "\n"
+        written.append(atomic_write_text(out / "gait_file.json", record))
     if report:
         try:
             from biped_pin.viz import report as report_mod

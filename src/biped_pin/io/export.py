@@ -15,7 +15,8 @@ Formats (:data:`biped_pin.choices.EXPORT_FORMATS`), file ``<stem>.<format>``:
   ``error``, ``power`` [W]; ``V``, ``Vdot``, ``kinetic``, ``potential`` as N x 1 columns),
   ``joint_names`` (cell), ``roles`` (struct: ``column`` 1-based, ``joint``, ``sign``,
   ``offset`` [rad]), ``anatomical`` (struct of the CSV's columns), ``units`` (struct of
-  strings) and ``info`` (struct: the run information; ``info.json`` all of it).
+  strings) and ``info`` (struct: the run information, ``info.gait_file`` the gait file's
+  record when there is one; ``info.json`` all of it).
 - ``csv``: a time-series CSV (:mod:`biped_pin.io.csv_table`), anatomical signs: per role
   ``<role>_angle``, ``<role>_angle_desired``, ``<role>_error`` [deg] (flexion/dorsiflexion +),
   ``<role>_velocity`` [deg/s], ``<role>_moment`` [N m] extensor (ankle plantarflexor) +, as
@@ -128,10 +129,16 @@ def _header(result: Any) -> list[str]:
     info = result.info
     dt = "adaptive" if info.dt is None else f"{info.dt:g} s"
     control = info.control + (f" {info.control_period:g} s" if info.control_period else "")
-    return [
+    lines = [
         f"biped_pin simulation of {info.model_name} ({info.status})",
         f"controller {info.controller}, integrator {info.integrator} dt {dt}, control {control}",
     ]
+    gait = info.extra.get("gait_file")
+    if gait:
+        rms = ", ".join(f"{r} {v:.3f}" for r, v in gait["fit_rms_deg"].items())
+        lines.append(f"gait file {Path(gait['file']).name} ({gait['mode']}, sha256 "
+                     f"{gait['sha256'][:16]}), fit RMS [deg] {rms}")  # fmt: skip
+    return lines
 
 
 def write_result_sto(result: Any, path: str | Path) -> Path:
@@ -206,6 +213,8 @@ def write_result_mat(result: Any, path: str | Path) -> Path:
     record = json.loads(info.to_json())
     record.pop("model_urdf", None)
     plain = {k: _mat_value(v) for k, v in record.items() if not isinstance(v, dict)}
+    if "gait_file" in info.extra:
+        plain["gait_file"] = _mat_value(info.extra["gait_file"])
     plain["json"] = info.to_json()
     data["info"] = plain
     buf = io.BytesIO()
