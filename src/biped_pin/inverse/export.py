@@ -27,6 +27,7 @@ from biped_pin._files import atomic_write_text, ensure_output_dir
 from biped_pin.inverse.sizing import sizing_table
 from biped_pin.inverse.solve import InverseResult
 from biped_pin.io import write_csv_table, write_storage
+from biped_pin.io.matlab import write_mat
 
 __all__ = ["result_columns", "write_inverse_outputs"]
 
@@ -81,8 +82,6 @@ def write_inverse_outputs(
     result: InverseResult, out: str | Path, *, figures: bool = True
 ) -> list[Path]:
     """Write every file of the module docstring into folder ``out``; return the paths."""
-    from scipy.io import savemat
-
     out = ensure_output_dir(out)
     cols = result_columns(result)
     comments = _comments(result)
@@ -107,8 +106,7 @@ def write_inverse_outputs(
             load.point,
             load.moment,
         )
-    savemat(out / "inverse_dynamics.mat", mat, do_compression=True)
-    paths.append(out / "inverse_dynamics.mat")
+    paths.append(write_mat(out / "inverse_dynamics.mat", mat, oned_as="row"))
     table = sizing_table(result)
     paths.append(atomic_write_text(out / "sizing.csv", table.to_csv()))
     paths.append(atomic_write_text(out / "sizing.txt", table.to_text() + "\n"))

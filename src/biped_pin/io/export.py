@@ -36,10 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin._files import atomic_write_bytes
 from biped_pin.choices import EXPORT_FORMATS, check_choice
 from biped_pin.io.coordinates import opensim_coordinate
 from biped_pin.io.csv_table import write_csv_table
+from biped_pin.io.matlab import write_mat
 from biped_pin.io.storage import write_storage
 
 __all__ = [
@@ -191,10 +191,6 @@ def _mat_value(x: Any) -> Any:
 
 def write_result_mat(result: Any, path: str | Path) -> Path:
     """MATLAB v5 ``.mat`` (module docstring), written atomically."""
-    import io
-
-    from scipy.io import savemat
-
     from biped_pin.result import ARRAY_KEYS
 
     info = result.info
@@ -217,9 +213,7 @@ def write_result_mat(result: Any, path: str | Path) -> Path:
         plain["gait_file"] = _mat_value(info.extra["gait_file"])
     plain["json"] = info.to_json()
     data["info"] = plain
-    buf = io.BytesIO()
-    savemat(buf, data, do_compression=True, oned_as="column", long_field_names=True)
-    return atomic_write_bytes(path, buf.getvalue())
+    return write_mat(path, data)
 
 
 def _npz(result: Any, path: str | Path) -> Path:
