@@ -156,11 +156,13 @@ def test_the_shipped_opensim_trial_runs_through_simulate(tmp_path, capsys) -> No
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "fit RMS at the file's samples [deg]: right hip" in printed
+    assert "the file's pelvis motion not applied" in printed  # the base is fixed: said
     result = SimulationResult.from_npz(out / "results.npz")
     record = result.info.extra["gait_file"]
     assert record["sha256"] == hashlib.sha256(Path(motion).read_bytes()).hexdigest()
     assert record["mode"] == "trial" and record["columns"]["right_knee"] == "knee_angle_r"
     assert max(record["fit_rms_deg"].values()) < 0.2
+    assert record["pelvis_motion_in_file"] and "pelvis_tilt" in record["unused_columns"]
     assert json.loads((out / "gait_file.json").read_text()) == record
     assert "gait file subject01_walk1_ik.mot (trial, sha256" in (out / "results.sto").read_text()
     # the desired motion, exported in OpenSim's names and signs, is the file's own motion

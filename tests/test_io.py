@@ -107,3 +107,25 @@ def test_malformed_external_loads_is_one_clear_error(tmp_path) -> None:
 def test_a_comment_that_would_read_back_as_a_header_key_is_refused(tmp_path) -> None:
     with pytest.raises(DataFileError, match="without '='"):
         write_storage(tmp_path / "x.sto", [0.0, 1.0], {"a": [1.0, 2.0]}, comments=["g = 9.81"])
+
+
+def test_readers_tell_a_stated_unit_from_the_default_and_name_a_bad_cell(tmp_path) -> None:
+    body = "endheader\ntime\tknee_angle_r\n0\t1\n1\t2\n"
+    assert not read_storage(_text(tmp_path / "a.mot", "x\n" + body)).units_stated
+    stated = read_storage(_text(tmp_path / "b.mot", "x\ninDegrees=no\n" + body))
+    assert stated.units_stated and not stated.in_degrees and stated.index_name == "time"
+    pct = read_csv_table(
+        _text(tmp_path / "c.csv", "# in_degrees = yes\npercent,a\n0,1\n100,2\n"),
+        index_names=("time", "percent"),
+    )
+    assert pct.index_name == "percent" and pct.units_stated and pct.in_degrees
+    with pytest.raises(DataFileError, match=r"first column is 'percent', not 'time'"):
+        read_csv_table(tmp_path / "c.csv")
+    bad = _text(tmp_path / "d.mot", "x\nendheader\ntime\ta\tb\n0\t1\t2\n1\t3\tnan\n")
+    with pytest.raises(DataFileError, match=r"sample 1 \(row 2 of the data\) column 'b' is nan"):
+        read_storage(bad)
+
+
+def _text(path, text: str):
+    path.write_text(text)
+    return path

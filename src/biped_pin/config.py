@@ -336,7 +336,7 @@ class RunConfig:
         if isinstance(gait.period, str):
             if gait.period != "file" or gait.file is None:
                 raise ConfigError(
-                    f"[gait] period = {gait.period!r}: give a number [s], or \"file\" together "
+                    f'[gait] period = {gait.period!r}: give a number [s], or "file" together '
                     "with [gait] file (its measured cycle)"
                 )
         else:

@@ -74,7 +74,9 @@ class GaitFile:
     Cycle mode: ``right`` / ``left`` the mean cycle on the 0..100 % grid [deg] (a
     :class:`GaitTable`, between-cycle sd when averaged; ``left`` None without left columns),
     ``cycle_bounds`` the (start, end) of each cycle in the file's units. ``period_file`` [s]:
-    the mean measured cycle (trial mode: the span), None for a ``percent`` file.
+    the mean measured cycle (trial mode: the span), None for a ``percent`` file. The angles
+    are joint angles (OpenSim's hip angle is the thigh's relative to the pelvis): the
+    biped's base, the pelvis, is fixed, so pelvis columns are ``unused``.
     """
 
     source: str
@@ -89,6 +91,8 @@ class GaitFile:
     left: GaitTable | None
     cycle_bounds: tuple[tuple[float, float], ...]
     period_file: float | None
+    unused: tuple[str, ...] = ()
+    """The file's columns not read (pelvis motion, other coordinates)."""
 
     def measured_period(self) -> float:
         """``period_file`` [s]; :class:`DataFileError` for a ``percent`` file (no time)."""
@@ -335,4 +339,5 @@ def read_gait_file(
         left=left,
         cycle_bounds=tuple(bounds),
         period_file=period,
+        unused=tuple(c for c in table.columns if c not in {n for n, _ in cols.values()}),
     )

@@ -207,6 +207,9 @@ def gait_file_record(ref: GaitReference | TrialReference) -> dict[str, Any] | No
         "left_leg": "measured" if data.left is not None or data.mode == "trial"
         else f"right leg delayed {getattr(ref, 'phase_shift', 0.5):g} cycle",
         "fit_rms_deg": file_fit_rms(ref, data),
+        "unused_columns": list(data.unused),
+        # the biped's base (the pelvis) is fixed: a pelvis motion in the file is not applied
+        "pelvis_motion_in_file": any(c.startswith("pelvis_") for c in data.unused),
     }  # fmt: skip
     return record
 
@@ -225,7 +228,10 @@ def describe_gait_file(record: dict[str, Any]) -> str:
             + (f", measured period {measured:.3f} s" if measured is not None else "")
             + f", run at period {record['period_run_s']:g} s; left leg {record['left_leg']}"
         )
+    pelvis = ""
+    if record.get("pelvis_motion_in_file"):
+        pelvis = "; pelvis fixed, the file's pelvis motion not applied"
     return (
-        f"gait file {record['file']} ({record['units']}): {timing}\n"
+        f"gait file {record['file']} ({record['units']}): {timing}{pelvis}\n"
         f"fit RMS at the file's samples [deg]: {rms}"
     )
