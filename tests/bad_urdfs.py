@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import re
 
-from biped_pin.model import default_urdf_path
+from biped_pin.model.loader import default_urdf_path
 
 __all__ = [
     "GOOD",

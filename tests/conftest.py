@@ -14,7 +14,7 @@ import pytest
 from hypothesis import settings
 
 import biped_pin
-from biped_pin.actuator import Actuator
+from biped_pin.model.actuator import Actuator
 
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 

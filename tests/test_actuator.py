@@ -8,10 +8,10 @@ import pytest
 
 import biped_pin
 from biped_pin import dynamics
-from biped_pin.actuator import Actuator, actuators_from_dict
 from biped_pin.errors import BipedError, ConfigError
-from biped_pin.gait import gait_reference
-from biped_pin.joint_map import ROLES
+from biped_pin.gait.normative import gait_reference
+from biped_pin.model.actuator import Actuator, actuators_from_dict
+from biped_pin.model.joint_map import ROLES
 
 DRIVE = Actuator(gear_ratio=100.0, rotor_inertia=5e-6, efficiency=0.8)
 

@@ -27,12 +27,12 @@ from biped_pin.app.form import (
 from biped_pin.app.runner import STAGES, run_app, simulate_form
 from biped_pin.cli import main
 from biped_pin.config import RunConfig
-from biped_pin.control import PDGravity
+from biped_pin.control.laws import PDGravity
+from biped_pin.control.stability import AccuracyWarning
 from biped_pin.errors import ConfigError, MissingDependencyError
-from biped_pin.figures import FIGURES
-from biped_pin.gait import gait_reference
+from biped_pin.gait.normative import gait_reference
+from biped_pin.outputs.figures import FIGURES
 from biped_pin.run import run_config
-from biped_pin.stability import AccuracyWarning
 
 KP, KV, PERIOD, T = 900.0, 20.0, 1.2, 1.5  # [N m/rad], [N m s/rad], [s], [s]
 # (scalar gains: with Kv = 20 the ankle's fastest pole stays inside RK4's region at dt = 1 ms)
@@ -79,8 +79,8 @@ def test_a_run_from_the_form_equals_the_direct_simulate_call() -> None:
 
 def test_subject_and_actuator_boxes_reach_the_model() -> None:
     """50 kg / 1.55 m and J = 5e-6 kg m^2 behind N = 100 (armature J N^2 = 0.05 kg m^2)."""
-    from biped_pin.actuator import Actuator
-    from biped_pin.subject import Subject
+    from biped_pin.model.actuator import Actuator
+    from biped_pin.model.subject import Subject
 
     config, _ = form_config(
         _values(subject__mass=50.0, subject__height=1.55, actuator__gear_ratio=100.0,

@@ -28,10 +28,10 @@ from typing import Any
 import pytest
 
 import biped_pin
-from biped_pin.control import PDGravity
-from biped_pin.figures import FIGURES
-from biped_pin.gait import gait_reference
-from biped_pin.stability import AccuracyWarning
+from biped_pin.control.laws import PDGravity
+from biped_pin.control.stability import AccuracyWarning
+from biped_pin.gait.normative import gait_reference
+from biped_pin.outputs.figures import FIGURES
 
 KP, KV, T = 900.0, 20.0, 2.5  # [N m/rad], [N m s/rad] the changed gains, [s] the changed time
 FPS = 30.0  # [1/s] the app's animation rate

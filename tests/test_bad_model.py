@@ -8,7 +8,7 @@ import pytest
 
 import biped_pin
 from biped_pin.errors import InertiaError, JointMapError, ModelError, UrdfError
-from biped_pin.model import default_urdf_path
+from biped_pin.model.loader import default_urdf_path
 
 GOOD = default_urdf_path().read_text()
 

@@ -22,7 +22,7 @@ import biped_pin
 from biped_pin.batch import SweepSpec, check_runs, load_spec, load_sweep, run_sweep
 from biped_pin.batch.perturb import scale_model
 from biped_pin.cli import main
-from biped_pin.dynamics import forward_kinematics, gravity
+from biped_pin.dynamics.rigid_body import forward_kinematics, gravity
 from biped_pin.errors import ConfigError, SweepError
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 import biped_pin
-from biped_pin.control import PDGravity
-from biped_pin.result import SimulationResult
-from biped_pin.simulation import simulate
+from biped_pin.control.laws import PDGravity
+from biped_pin.sim.closed_loop import simulate
+from biped_pin.sim.result import SimulationResult
 from conftest import GEARED
 
 FPS = 30.0

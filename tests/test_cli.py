@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from biped_pin.cli import main
-from biped_pin.result import SimulationResult
+from biped_pin.sim.result import SimulationResult
 
 
 def test_simulate_writes_every_output(tmp_path, capsys) -> None:

@@ -29,9 +29,9 @@ event.register("numba:compile", _Count())
 
 import biped_pin
 from biped_pin import simulate
-from biped_pin.control import PDGravity
+from biped_pin.control.laws import PDGravity
 from biped_pin.fast import _disk_cache, simulate_batch
-from biped_pin.reference import SetPoint
+from biped_pin.gait.reference import SetPoint
 
 bm = biped_pin.load_model()
 ref = SetPoint(np.zeros(bm.nq))
@@ -100,7 +100,7 @@ def test_the_cache_key_covers_every_source_of_the_package(tmp_path: Path) -> Non
 def test_the_eta_leaves_out_the_time_before_stepping(monkeypatch: Any, capsys: Any) -> None:
     """100 s of compiling, then stepping at 1 wall s per simulated s: at t = 1 s of 10 s the
     remaining 9 s of stepping take 9 s (the old ETA, from the bar's creation, said 909 s)."""
-    from biped_pin import _job
+    from biped_pin.sim import _job
 
     clock = [0.0]
     monkeypatch.setattr(_job.time, "perf_counter", lambda: clock[0])

@@ -92,7 +92,7 @@ def test_cli_and_api_defaults_are_one_run() -> None:
     (transition_time: one period in both) and the same gains (bandwidth_gains)."""
     import biped_pin
     from biped_pin.config import bandwidth_gains
-    from biped_pin.gait import gait_reference
+    from biped_pin.gait.normative import gait_reference
     from biped_pin.run import prepare
 
     run = prepare(RunConfig())

@@ -276,7 +276,7 @@ def test_belt_speed_is_stride_over_period():
 def test_stride_length_is_two_steps_between_the_ankles_at_heel_strike(bm):
     # by hand for the planar legs: ankle y = l1 sin(h) - l2 sin(k - h) (knee q = -flexion),
     # at 0 % (right) and 50 % (left) of each table; thigh 0.245 H, shank 0.246 H
-    from biped_pin.gait_data import gait_sources, load_gait_table
+    from biped_pin.gait.tables import gait_sources, load_gait_table
 
     l1, l2 = 0.245 * 1.75, 0.246 * 1.75
     strides = []

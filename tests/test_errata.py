@@ -2,7 +2,7 @@
 
 E1-E6 are the wrong printed entries of eq. 9-26; P* and L* are the remarks on the properties
 (section 2.2) and on the Lyapunov argument (eq. 27-33). The truth is the sympy derivation
-(tools/derive_closed_form.py) and biped_pin.paper, itself checked in tests/test_paper.py.
+(tools/derive_closed_form.py) and biped_pin.dynamics.paper, itself checked in tests/test_paper.py.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
-from biped_pin import paper as bp
+from biped_pin.dynamics import paper as bp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 import derive_closed_form as dcf
@@ -88,7 +88,7 @@ def lamb_printed() -> Any:
 
 
 def test_printed_functions_equal_the_independent_transcription(rng: np.random.Generator) -> None:
-    """biped_pin.paper.printed_* == tools' sympy transcription of eq. 9-26 (typos kept)."""
+    """biped_pin.dynamics.paper.printed_* == tools' sympy transcription of eq. 9-26 (typos kept)."""
     for _ in range(30):
         p = random_params(rng)
         th, dth = rng.uniform(-np.pi, np.pi, 3), rng.uniform(-6, 6, 3)

@@ -11,20 +11,20 @@ import pinocchio as pin
 import pytest
 
 import biped_pin
-from biped_pin.control import PD, ComputedTorque, PDGravity
+from biped_pin.control.laws import PD, ComputedTorque, PDGravity
 from biped_pin.errors import ConfigError, DivergenceError, ModelError
 from biped_pin.fast import planar_biped, simulate_batch, try_planar_biped
-from biped_pin.reference import SetPoint
-from biped_pin.result import ARRAY_KEYS
-from biped_pin.simulation import simulate
-from biped_pin.trajectory import QuinticSpline
+from biped_pin.gait.reference import SetPoint
+from biped_pin.gait.trajectory import QuinticSpline
+from biped_pin.sim.closed_loop import simulate
+from biped_pin.sim.result import ARRAY_KEYS
 
 TOL = 1e-9
 
 
 @pytest.fixture(scope="module")
 def gait(biped: Any) -> Any:
-    from biped_pin.gait import gait_reference
+    from biped_pin.gait.normative import gait_reference
 
     return gait_reference(biped, cycles=1, transition_time=0.4)
 
@@ -251,14 +251,14 @@ def test_compiled_jacobians_equal_the_pinocchio_ones(
     sqrt(eps), so their dt limits would agree only to about 1e-5.)"""
     import functools
 
-    from biped_pin import _compiled_path
-    from biped_pin._job import Job, Progress
-    from biped_pin.control import bind_controller
-    from biped_pin.stability import (
+    from biped_pin.control.laws import bind_controller
+    from biped_pin.control.stability import (
         closed_loop_eigenvalues,
         closed_loop_jacobians,
         rk4_max_stable_step,
     )
+    from biped_pin.sim import _compiled_path
+    from biped_pin.sim._job import Job, Progress
 
     bound = bind_controller(ctrl, biped)
     lim = biped.effort_limit * 0.05 if saturate else None  # some joints saturate
@@ -351,7 +351,7 @@ def test_lean_legs_equal_the_general_legs(
     compiler contracts multiply-adds differently, 8e-13 here)."""
     import dataclasses as dc
 
-    from biped_pin.control import bind_controller
+    from biped_pin.control.laws import bind_controller
     from biped_pin.fast import single
 
     if gains == "scalar":

@@ -11,10 +11,10 @@ import pytest
 
 import biped_pin
 from biped_pin import simulate
-from biped_pin.control import PD, PDGravity
+from biped_pin.control.laws import PD, PDGravity
 from biped_pin.errors import DivergenceError
 from biped_pin.fast import tree
-from biped_pin.reference import SetPoint
+from biped_pin.gait.reference import SetPoint
 from conftest import GEARED
 
 TOL = 1e-9
@@ -28,7 +28,7 @@ def _load(name: str) -> Any:
 
 @pytest.fixture(scope="module", params=["talos", "human"])
 def robot_gait(request: pytest.FixtureRequest) -> tuple[Any, Any]:
-    from biped_pin.gait import gait_reference
+    from biped_pin.gait.normative import gait_reference
 
     # the human model has no armature: these gains (Kv up to 100 on a 0.0085 kg m^2 ankle)
     # need the rotor inertia of an exoskeleton actuator (0.05 kg m^2 reflected) at dt = 1 ms
@@ -131,7 +131,7 @@ def test_other_settings_stay_on_pinocchio() -> None:
 
 def test_compiled_tree_can_be_forced_and_refuses_what_it_cannot_run() -> None:
     from biped_pin.errors import ConfigError
-    from biped_pin.gait import gait_reference
+    from biped_pin.gait.normative import gait_reference
 
     bm = biped_pin.load_model(actuator=GEARED)
     ref = gait_reference(bm, cycles=1, transition_time=0.3)

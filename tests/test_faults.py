@@ -28,11 +28,11 @@ import biped_pin
 from biped_pin import _files
 from biped_pin.cli import main
 from biped_pin.config import RunConfig
-from biped_pin.control import BoundController, PDGravity
+from biped_pin.control.laws import BoundController, PDGravity
 from biped_pin.errors import ConfigError, DivergenceError
-from biped_pin.result import SimulationResult
 from biped_pin.run import write_outputs
-from biped_pin.simulation import simulate
+from biped_pin.sim.closed_loop import simulate
+from biped_pin.sim.result import SimulationResult
 
 TMP_NAME = re.compile(r"^\..+\.tmp$")
 
@@ -135,9 +135,9 @@ import os, sys, time
 import biped_pin
 from biped_pin import _files
 from biped_pin.config import RunConfig
-from biped_pin.control import PDGravity
+from biped_pin.control.laws import PDGravity
 from biped_pin.run import write_outputs
-from biped_pin.simulation import simulate
+from biped_pin.sim.closed_loop import simulate
 
 real_fsync = os.fsync
 
@@ -230,7 +230,7 @@ def test_divergence_through_the_cli_writes_the_partial_result(
 ) -> None:
     """A controller that turns unstable at t = 0.3 s: the CLI saves what was computed."""
     import biped_pin.run as run_module
-    from biped_pin.dynamics import gravity
+    from biped_pin.dynamics.rigid_body import gravity
 
     class Unstable:
         def bind(self, bm: Any) -> BoundController:

@@ -1,4 +1,4 @@
-"""Tests of biped_pin.gait: data, fit quality, published features, mapping, transitions."""
+"""Tests of biped_pin.gait.normative: data, fit quality, published features, mapping, ramps."""
 
 from __future__ import annotations
 
@@ -14,20 +14,20 @@ import pytest
 from numpy.polynomial import polynomial as npoly
 
 from biped_pin.errors import JointMapError, TrajectoryError
-from biped_pin.gait import (
+from biped_pin.gait.normative import (
     fit_quality,
     gait_reference,
     gait_sources,
     load_gait_table,
 )
-from biped_pin.gait_outputs import write_gait_outputs
+from biped_pin.gait.outputs import write_gait_outputs
 
 ROLES = ("right_hip", "right_knee", "right_ankle", "left_hip", "left_knee", "left_ankle")
 
 
 @dataclass(frozen=True)
 class Role:
-    """Stand-in for biped_pin.model.JointRole: q[index] = offset + sign * anatomical."""
+    """Stand-in for biped_pin.model.loader.JointRole: q[index] = offset + sign * anatomical."""
 
     joint: str
     index: int
@@ -37,7 +37,7 @@ class Role:
 
 @dataclass(frozen=True)
 class Model:
-    """Stand-in for biped_pin.model.BipedModel (joint_names, roles)."""
+    """Stand-in for biped_pin.model.loader.BipedModel (joint_names, roles)."""
 
     joint_names: tuple[str, ...]
     roles: MappingProxyType
@@ -310,7 +310,7 @@ def test_write_gait_outputs(tmp_path, model: Model) -> None:
 
 
 def test_import_does_not_load_matplotlib() -> None:
-    code = "import sys, biped_pin.gait; print('matplotlib' in sys.modules)"
+    code = "import sys, biped_pin.gait.normative; print('matplotlib' in sys.modules)"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "False"
 

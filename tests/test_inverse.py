@@ -32,7 +32,7 @@ from biped_pin.inverse import (
 )
 from biped_pin.inverse.commands import example_paths
 from biped_pin.inverse.trial import GAIT2354_HEIGHT
-from biped_pin.subject import Subject
+from biped_pin.model.subject import Subject
 
 SUBJECT = Subject(mass=72.6, height=1.8)
 # Winter 2009, Table 4.1 (HAT, greater trochanter to glenohumeral joint) and Fig. 4.1

@@ -12,7 +12,7 @@ import yaml
 
 import biped_pin
 from biped_pin import dynamics
-from biped_pin.joint_map import ROLES
+from biped_pin.model.joint_map import ROLES
 
 ROOT = Path(__file__).resolve().parents[1]
 

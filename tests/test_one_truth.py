@@ -18,9 +18,9 @@ import pytest
 
 import biped_pin
 from biped_pin import simulate
-from biped_pin.control import PD, BoundController, PDGravity, bind_controller
+from biped_pin.control.laws import PD, BoundController, PDGravity, bind_controller
 from biped_pin.errors import ConfigError
-from biped_pin.gait import gait_reference
+from biped_pin.gait.normative import gait_reference
 
 ARRAYS = ("t", "q", "v", "a", "tau", "q_des", "v_des", "a_des", "error", "power")
 

@@ -14,15 +14,15 @@ import numpy as np
 import pytest
 
 import biped_pin
-from biped_pin import figures
-from biped_pin._parallel import run_tasks
 from biped_pin.config import load_config
-from biped_pin.control import PDGravity
-from biped_pin.dynamics import forward_kinematics
+from biped_pin.control.laws import PDGravity
+from biped_pin.dynamics.rigid_body import forward_kinematics
 from biped_pin.errors import ConfigError
-from biped_pin.gait import gait_reference
+from biped_pin.gait.normative import gait_reference
+from biped_pin.outputs import figures
+from biped_pin.outputs._parallel import run_tasks
 from biped_pin.run import write_outputs
-from biped_pin.simulation import simulate
+from biped_pin.sim.closed_loop import simulate
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +56,7 @@ def test_each_figure_is_drawn_once_for_files_and_report(gait_run, biped, tmp_pat
 
 
 def test_parallel_rendering_gives_the_serial_bytes(gait_run, biped) -> None:
-    from biped_pin._parallel import forking
+    from biped_pin.outputs._parallel import forking
 
     if not forking(6):
         pytest.skip("no fork here (not Linux, one CPU, or other threads running)")

@@ -13,9 +13,12 @@ def test_every_export_resolves() -> None:
     for name in biped_pin.__all__:
         assert getattr(biped_pin, name) is not None
     assert callable(biped_pin.simulate)
-    importlib.import_module("biped_pin.simulation")  # must not shadow the function
+    importlib.import_module("biped_pin.sim.closed_loop")  # must not shadow the function
 
-    assert callable(biped_pin.simulate) and biped_pin.simulate.__module__ == "biped_pin.simulation"
+    assert (
+        callable(biped_pin.simulate)
+        and biped_pin.simulate.__module__ == "biped_pin.sim.closed_loop"
+    )
 
 
 def test_import_is_light() -> None:
@@ -75,13 +78,13 @@ def test_model_and_robots_do_not_import_each_other() -> None:
     from pathlib import Path
 
     def imports(module: str) -> set[str]:
-        path = Path(biped_pin.__file__).parent / f"{module}.py"
+        path = Path(biped_pin.__file__).parent / "model" / f"{module}.py"
         tree = ast.parse(path.read_text("utf-8"))
         return {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
 
-    assert "biped_pin.robots" not in imports("model")
-    assert "biped_pin.model" not in imports("robot_files")
-    assert "biped_pin.robots" not in imports("robot_files")
+    assert "biped_pin.model.robots" not in imports("loader")
+    assert "biped_pin.model.loader" not in imports("robot_files")
+    assert "biped_pin.model.robots" not in imports("robot_files")
 
 
 def test_the_dependency_page_names_every_declared_dependency() -> None:

@@ -1,4 +1,4 @@
-"""The corrected closed form (biped_pin.paper) against independent truth.
+"""The corrected closed form (biped_pin.dynamics.paper) against independent truth.
 
 Truth sources: the sympy Euler-Lagrange derivation (tools/derive_closed_form.py), central finite
 differences, a forward-dynamics integration (energy balance) and Pinocchio (crba, Coriolis
@@ -21,7 +21,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from biped_pin import paper as bp
+from biped_pin.dynamics import paper as bp
 from biped_pin.errors import ConfigError, ModelError
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))

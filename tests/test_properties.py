@@ -23,9 +23,10 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import biped_pin
-from biped_pin import dynamics, paper
+from biped_pin import dynamics
 from biped_pin.config import RunConfig
-from biped_pin.control import as_gain_matrix
+from biped_pin.control.laws import as_gain_matrix
+from biped_pin.dynamics import paper
 from biped_pin.errors import (
     BipedError,
     ConfigError,
@@ -33,12 +34,12 @@ from biped_pin.errors import (
     ResultsFileError,
     TrajectoryError,
 )
-from biped_pin.gait import gait_reference
-from biped_pin.joint_map import ROLES, JointMap
-from biped_pin.model import default_urdf_path
-from biped_pin.result import SimulationResult
-from biped_pin.trajectory import QuinticSpline
-from biped_pin.urdf_check import check_urdf
+from biped_pin.gait.normative import gait_reference
+from biped_pin.gait.trajectory import QuinticSpline
+from biped_pin.model.joint_map import ROLES, JointMap
+from biped_pin.model.loader import default_urdf_path
+from biped_pin.model.urdf_check import check_urdf
+from biped_pin.sim.result import SimulationResult
 
 # Any RuntimeWarning (numpy overflow, invalid value) or unclosed file is a failure here.
 pytestmark = [
@@ -487,8 +488,8 @@ def test_any_gain_is_an_spd_matrix_or_a_config_error(gain: Any) -> None:
 
 @pytest.fixture(scope="module")
 def good_bytes(tmp_path_factory: pytest.TempPathFactory) -> bytes:
-    from biped_pin.control import PDGravity
-    from biped_pin.simulation import simulate
+    from biped_pin.control.laws import PDGravity
+    from biped_pin.sim.closed_loop import simulate
 
     bm = biped_pin.load_model()
     r = simulate(bm, bm.q_rest, PDGravity(100.0, 10.0), duration=0.01, kernel="pinocchio")

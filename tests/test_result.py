@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from biped_pin.control import PDGravity
+from biped_pin.control.laws import PDGravity
 from biped_pin.errors import ResultsFileError
-from biped_pin.gait import gait_reference
-from biped_pin.result import ARRAY_KEYS, SimulationResult
-from biped_pin.simulation import simulate
+from biped_pin.gait.normative import gait_reference
+from biped_pin.sim.closed_loop import simulate
+from biped_pin.sim.result import ARRAY_KEYS, SimulationResult
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +65,7 @@ def test_npz_roundtrip_and_errors(result, biped, tmp_path) -> None:
     with pytest.raises(ResultsFileError, match="does not exist"):
         SimulationResult.from_npz(tmp_path / "none.npz")
     pickled = tmp_path / "p.npz"
-    np.savez(pickled, format=np.array(["biped_pin.result/1", {"a": 1}], dtype=object))
+    np.savez(pickled, format=np.array(["biped_pin.sim.result/1", {"a": 1}], dtype=object))
     with pytest.raises(ResultsFileError):
         SimulationResult.from_npz(pickled)
 

@@ -26,13 +26,16 @@ import numpy as np
 import pytest
 
 import biped_pin
-from biped_pin import _files, errors, gait, gait_outputs, trajectory, urdf_check
+from biped_pin import _files, errors, gait
 from biped_pin.cli import main
 from biped_pin.config import RunConfig, load_config
-from biped_pin.control import PDGravity
-from biped_pin.model import default_urdf_path
-from biped_pin.result import SimulationResult
-from biped_pin.simulation import simulate
+from biped_pin.control.laws import PDGravity
+from biped_pin.gait import outputs as gait_outputs
+from biped_pin.gait import trajectory
+from biped_pin.model import urdf_check
+from biped_pin.model.loader import default_urdf_path
+from biped_pin.sim.closed_loop import simulate
+from biped_pin.sim.result import SimulationResult
 
 ROOT = Path(__file__).resolve().parents[1]
 GOOD = default_urdf_path().read_text()
@@ -600,7 +603,7 @@ CASES: tuple[Case, ...] = (
                                                info=np.array([{"a": 1}], dtype=object))),
           cli_needs="biped_pin.viz.commands"),
     _case("results-wrong-format", RS, "format 'other/1'", E.ResultsFileError,
-          ("has format 'other/1', expected 'biped_pin.result/1'",),
+          ("has format 'other/1', expected 'biped_pin.sim.result/1'",),
           _results_case(lambda c: _npz_variant(c, "f.npz", format=np.array("other/1"))),
           cli_needs="biped_pin.viz.commands"),
     _case("results-missing-array", RS, "no array q", E.ResultsFileError,

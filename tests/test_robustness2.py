@@ -32,11 +32,11 @@ import biped_pin
 from bad_urdfs import GOOD
 from biped_pin import _files, errors
 from biped_pin.config import load_config
-from biped_pin.control import PDGravity
-from biped_pin.result import ARRAY_KEYS, SimulationResult
-from biped_pin.robot_files import check_meshes
-from biped_pin.simulation import simulate
-from biped_pin.urdf_check import check_urdf, read_description
+from biped_pin.control.laws import PDGravity
+from biped_pin.model.robot_files import check_meshes
+from biped_pin.model.urdf_check import check_urdf, read_description
+from biped_pin.sim.closed_loop import simulate
+from biped_pin.sim.result import ARRAY_KEYS, SimulationResult
 from test_robustness import Ctx, _free_port, _run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -528,7 +528,7 @@ def test_a_10000_cycle_gait_is_refused_before_its_reference_is_built(
 
 
 def test_adaptive_run_stops_at_its_evaluation_budget(monkeypatch: pytest.MonkeyPatch) -> None:
-    import biped_pin._pinocchio_path as path
+    import biped_pin.sim._pinocchio_path as path
 
     monkeypatch.setattr(path, "EVALUATIONS_PER_SECOND", 20_000)
     monkeypatch.setattr(path, "MIN_EVALUATIONS", 2_000)
@@ -723,16 +723,16 @@ def test_custom_model_end_to_end_simulate_animate_report_sweep(
 def test_a_results_file_never_makes_the_viewer_load_its_model_path(
     ctx: Ctx, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import biped_pin.model
+    import biped_pin.model.loader
 
     opened: list[str] = []
-    real = biped_pin.model.read_description
+    real = biped_pin.model.loader.read_description
 
     def spy(path: Any, **kwargs: Any) -> str:
         opened.append(str(path))
         return real(path, **kwargs)
 
-    monkeypatch.setattr(biped_pin.model, "read_description", spy)
+    monkeypatch.setattr(biped_pin.model.loader, "read_description", spy)
     old = _old_custom(ctx)
     source = SimulationResult.from_npz(old).info.model_source
     with pytest.raises(errors.ResultsFileError, match="is never loaded"):

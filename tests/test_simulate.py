@@ -8,11 +8,12 @@ import pytest
 from scipy.optimize import fsolve
 
 import biped_pin
-from biped_pin import dynamics, paper
-from biped_pin.control import PD, ComputedTorque, PDGravity
-from biped_pin.gait import gait_reference
-from biped_pin.lyapunov import lyapunov_certificate
-from biped_pin.simulation import simulate
+from biped_pin import dynamics
+from biped_pin.control.laws import PD, ComputedTorque, PDGravity
+from biped_pin.control.lyapunov import lyapunov_certificate
+from biped_pin.dynamics import paper
+from biped_pin.gait.normative import gait_reference
+from biped_pin.sim.closed_loop import simulate
 from conftest import GEARED
 
 
@@ -206,7 +207,7 @@ def test_step_size_check_gives_the_stable_limit(biped, gait) -> None:
     msg = str(info.value)
     dt_max = float(msg.split("largest stable step is ")[1].split(" s")[0])
     assert "armature" not in msg  # the hint never changes the plant (tests/test_stability.py)
-    with pytest.warns(biped_pin.stability.AccuracyWarning):  # stable, at the edge
+    with pytest.warns(biped_pin.control.stability.AccuracyWarning):  # stable, at the edge
         simulate(biped, gait, ctrl, dt=0.95 * dt_max, duration=0.1)
     with pytest.raises(biped_pin.errors.StepSizeError):
         simulate(biped, gait, ctrl, dt=1.1 * dt_max, duration=0.1)
@@ -264,7 +265,7 @@ def test_rk4_stability_limits_are_the_known_ones() -> None:
     """RK4's region meets the real axis at -2.7853 and the imaginary axis at 2 sqrt(2)."""
     from scipy.optimize import brentq
 
-    from biped_pin.stability import rk4_max_stable_step
+    from biped_pin.control.stability import rk4_max_stable_step
 
     real = brentq(lambda x: abs(1 - x + x**2 / 2 - x**3 / 6 + x**4 / 24) - 1, 2.0, 3.0)
     assert rk4_max_stable_step([-1.0]) == pytest.approx(real, abs=1e-9)

@@ -11,12 +11,12 @@ import pytest
 
 import biped_pin
 from biped_pin.config import RunConfig
-from biped_pin.control import PDGravity
+from biped_pin.control.laws import PDGravity
+from biped_pin.control.stability import TORQUE_RTOL, AccuracyWarning, check_rk4_step
 from biped_pin.errors import StepSizeError
-from biped_pin.gait import gait_reference
+from biped_pin.gait.normative import gait_reference
 from biped_pin.run import prepare
-from biped_pin.simulation import simulate
-from biped_pin.stability import TORQUE_RTOL, AccuracyWarning, check_rk4_step
+from biped_pin.sim.closed_loop import simulate
 
 DUR = 0.7  # [s] of the short runs: the 0.4 s transition and the start of the gait
 
@@ -116,6 +116,6 @@ def test_bandwidth_gains_are_inertia_times_w_squared(human) -> None:
     for role, r in human.roles.items():
         roots = np.roots([M[r.index, r.index], kv[role], kp[role]])
         np.testing.assert_allclose(roots, [-40.0, -40.0], rtol=1e-6)
-    geared = biped_pin.load_model(actuator=biped_pin.actuator.Actuator(100.0, 5e-6))
+    geared = biped_pin.load_model(actuator=biped_pin.model.actuator.Actuator(100.0, 5e-6))
     kp_g, _ = bandwidth_gains(geared, 40.0, 1.0)
     assert kp_g["right_ankle"] - kp["right_ankle"] == pytest.approx(0.05 * 40.0**2)

@@ -11,8 +11,8 @@ import yaml
 import biped_pin
 from biped_pin import dynamics
 from biped_pin.errors import BipedError, ConfigError
-from biped_pin.joint_map import ROLES
-from biped_pin.subject import Subject
+from biped_pin.model.joint_map import ROLES
+from biped_pin.model.subject import Subject
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -73,7 +73,7 @@ def test_dynamics_follow_the_scaling_law(human, small, rng) -> None:
 
 
 def test_expanding_the_default_subject_reproduces_the_shipped_urdf(biped, rng) -> None:
-    from biped_pin.model import _expand_for_subject, urdf_dir
+    from biped_pin.model.loader import _expand_for_subject, urdf_dir
 
     xml = _expand_for_subject(urdf_dir() / "biped.urdf.xacro", Subject())
     import pinocchio as pin

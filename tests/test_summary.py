@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from biped_pin.result import ARRAY_KEYS, GaitTiming, RunInfo, SimulationResult
-from biped_pin.summary import CYCLE_METRICS, role_column_names
+from biped_pin.outputs.summary import CYCLE_METRICS, role_column_names
+from biped_pin.sim.result import ARRAY_KEYS, GaitTiming, RunInfo, SimulationResult
 
 PERIOD = 1.0
 AMPLITUDES = (10.0, 20.0, 30.0)  # torque amplitude of cycle k [N m]
@@ -126,9 +126,9 @@ def test_without_cycles_the_whole_run_is_the_headline() -> None:
 
 
 def test_gait_timing_is_recorded_and_read_back(biped, tmp_path) -> None:
-    from biped_pin.control import PDGravity
-    from biped_pin.gait import gait_reference
-    from biped_pin.simulation import simulate
+    from biped_pin.control.laws import PDGravity
+    from biped_pin.gait.normative import gait_reference
+    from biped_pin.sim.closed_loop import simulate
 
     ref = gait_reference(biped, period=0.8, cycles=2, transition_time=0.4)
     r = simulate(biped, ref, PDGravity(1600.0, 80.0))

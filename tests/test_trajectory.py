@@ -1,4 +1,4 @@
-"""Tests of biped_pin.trajectory against independent truth (closed forms, scipy, FD)."""
+"""Tests of biped_pin.gait.trajectory against independent truth (closed forms, scipy, FD)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from numpy.polynomial import polynomial as npoly
 from scipy.interpolate import make_interp_spline
 
 from biped_pin.errors import TrajectoryError
-from biped_pin.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
+from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
 
 HYP = settings(max_examples=40, deadline=None)
 

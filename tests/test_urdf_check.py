@@ -23,8 +23,8 @@ from bad_urdfs import (
 )
 from biped_pin.cli import main
 from biped_pin.errors import InertiaError, ModelError, UrdfError
-from biped_pin.robot_files import check_meshes
-from biped_pin.urdf_check import (
+from biped_pin.model.robot_files import check_meshes
+from biped_pin.model.urdf_check import (
     MAX_MASS,
     check_urdf,
     mesh_references,

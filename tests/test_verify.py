@@ -6,9 +6,9 @@ from __future__ import annotations
 import pytest
 
 import biped_pin
-from biped_pin import paper
 from biped_pin.cli import main
-from biped_pin.verify import verify_model
+from biped_pin.dynamics import paper
+from biped_pin.dynamics.verify import verify_model
 
 
 @pytest.mark.parametrize("name", ["biped", "bolt", "talos", "human"])
@@ -42,11 +42,11 @@ def test_report_is_deterministic() -> None:
 def _human_map(**changes: object) -> dict:
     import tomllib
 
-    from biped_pin.robots import resolve_map_urdf, shipped_joint_map_path
+    from biped_pin.model.robots import resolve_map_urdf, shipped_joint_map_path
 
     path = shipped_joint_map_path("human")
     data = tomllib.loads(path.read_text())
-    data["urdf"] = str(resolve_map_urdf(biped_pin.joint_map.load_joint_map(path)))
+    data["urdf"] = str(resolve_map_urdf(biped_pin.model.joint_map.load_joint_map(path)))
     for key, value in changes.items():
         if value is None:
             data.pop(key, None)
@@ -88,10 +88,10 @@ def test_check_fails_a_model_whose_flexion_axes_are_parallel_to_gravity() -> Non
 def test_check_names_the_joint_whose_sign_looks_reversed() -> None:
     import tomllib
 
-    from biped_pin.robots import shipped_joint_map_path
+    from biped_pin.model.robots import shipped_joint_map_path
 
     data = tomllib.loads(shipped_joint_map_path("biped").read_text())
-    data["urdf"] = str(biped_pin.model.default_urdf_path())
+    data["urdf"] = str(biped_pin.model.loader.default_urdf_path())
     data["roles"]["left_knee"]["sign"] = 1.0
     data["roles"]["right_ankle"]["sign"] = -1.0
     report = verify_model(biped_pin.load_model(joint_map=data), samples=3)

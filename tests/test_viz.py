@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 import biped_pin
-from biped_pin.control import PDGravity
+from biped_pin.control.laws import PDGravity
 from biped_pin.errors import ConfigError, ResultsFileError, VisualizationError
-from biped_pin.result import ARRAY_KEYS, SimulationResult
-from biped_pin.simulation import simulate
+from biped_pin.sim.closed_loop import simulate
+from biped_pin.sim.result import ARRAY_KEYS, SimulationResult
 
 DURATION = 1.2  # [s]
 
@@ -184,7 +184,7 @@ def test_results_of_another_model_are_refused(run, npz, biped, tmp_path) -> None
 
 
 def test_sequence_is_drawn_from_forward_kinematics(run, biped, tmp_path) -> None:
-    from biped_pin.dynamics import forward_kinematics
+    from biped_pin.dynamics.rigid_body import forward_kinematics
     from biped_pin.viz import cycle_window, plot_frame_strip, plot_sequence, save_sequence
     from biped_pin.viz.animation import sample
 
@@ -212,7 +212,7 @@ def test_sequence_is_drawn_from_forward_kinematics(run, biped, tmp_path) -> None
 
 
 def test_report_is_one_self_contained_file(run, biped, tmp_path) -> None:
-    from biped_pin.figures import FIGURES
+    from biped_pin.outputs.figures import FIGURES
     from biped_pin.viz import write_report
 
     out = write_report(run, tmp_path / "report.html", figures_dir=tmp_path / "figs", fps=15)

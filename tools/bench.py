@@ -42,12 +42,12 @@ from numba import njit
 from scipy.integrate import solve_ivp
 
 import biped_pin
-from biped_pin.control import PDGravity
+from biped_pin.control.laws import PDGravity
 from biped_pin.fast import planar_biped, simulate_batch
 from biped_pin.fast.trig import sincos
-from biped_pin.gait import gait_reference
-from biped_pin.result import ARRAY_KEYS
-from biped_pin.simulation import simulate
+from biped_pin.gait.normative import gait_reference
+from biped_pin.sim.closed_loop import simulate
+from biped_pin.sim.result import ARRAY_KEYS
 
 DT, KP, KV = 1e-3, 1600.0, 80.0
 
@@ -368,9 +368,9 @@ _COLD = """
 import time, numpy as np
 t0 = time.perf_counter()
 import biped_pin
-from biped_pin.control import PDGravity
-from biped_pin.gait import gait_reference
-from biped_pin.simulation import simulate
+from biped_pin.control.laws import PDGravity
+from biped_pin.gait.normative import gait_reference
+from biped_pin.sim.closed_loop import simulate
 from biped_pin.fast import simulate_batch
 bm = biped_pin.load_model(actuator=biped_pin.Actuator(100.0, 5e-6)); ref = gait_reference(bm)
 t1 = time.perf_counter()

@@ -6,7 +6,7 @@ entries printed in the paper differ from them.
 
 The core is reusable: :func:`derive` returns the sympy matrices (cached), :func:`printed`
 returns the printed entries as sympy expressions (transcribed independently of
-``biped_pin.paper``), and :func:`compare` returns the differences.
+``biped_pin.dynamics.paper``), and :func:`compare` returns the differences.
 
 Model (one leg, the paper's {SPD}): a planar 3-link chain hanging from a fixed hip, revolute
 joints about the base x axis, theta = 0 hanging straight down, link i of length l_i, mass m_i,

@@ -23,7 +23,7 @@ __all__ = [
 ]
 
 CONTROLLERS: tuple[str, ...] = ("pd-gravity", "pd", "computed-torque")
-"""Built-in torque laws (:mod:`biped_pin.control`): the paper's PD + gravity (eq. 27), PD,
+"""Built-in torque laws (:mod:`biped_pin.control.laws`): the paper's PD + gravity (eq. 27), PD,
 computed torque."""
 INTEGRATORS: tuple[str, ...] = ("rk4", "rk45", "dop853")
 """Fixed-step RK4 (the paper's) and scipy's adaptive Dormand-Prince pairs."""
@@ -35,14 +35,14 @@ KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled", "compiled-tree")
 
 def gait_sources() -> tuple[str, ...]:
     """Names of the shipped gait tables; the first, ``"opensim"``, is the default."""
-    from biped_pin.gait_data import gait_sources as shipped
+    from biped_pin.gait.tables import gait_sources as shipped
 
     return shipped()
 
 
 def robots() -> tuple[str, ...]:
     """Names of the shipped robots (:func:`biped_pin.load_robot`)."""
-    from biped_pin.robot_files import list_robots
+    from biped_pin.model.robot_files import list_robots
 
     return list_robots()
 

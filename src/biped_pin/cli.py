@@ -64,7 +64,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from biped_pin._files import check_path, prepare_output_dir, record_outputs
     from biped_pin.config import load_config
     from biped_pin.errors import DivergenceError
-    from biped_pin.robot_files import check_meshes
+    from biped_pin.model.robot_files import check_meshes
     from biped_pin.run import build_model, run_config, write_outputs
 
     if args.config is not None:
@@ -115,7 +115,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_gait(args: argparse.Namespace) -> int:
     from biped_pin.config import load_config
-    from biped_pin.gait_outputs import write_gait_outputs
+    from biped_pin.gait.outputs import write_gait_outputs
     from biped_pin.run import build_model
 
     config = load_config(None).with_overrides(
@@ -134,8 +134,8 @@ def _cmd_gait(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from biped_pin.config import load_config
+    from biped_pin.dynamics.verify import verify_model
     from biped_pin.run import build_model
-    from biped_pin.verify import verify_model
 
     config = load_config(None).with_overrides(
         model={"urdf": args.urdf, "joint_map": args.joint_map, "robot": args.robot},

@@ -60,10 +60,10 @@ import numpy as np
 
 from biped_pin._checks import positive
 from biped_pin._toml import read_toml
-from biped_pin.actuator import Actuator
 from biped_pin.choices import CONTROL_MODES, CONTROLLERS, INTEGRATORS, KERNELS, check_choice
 from biped_pin.errors import ConfigError
-from biped_pin.subject import Subject
+from biped_pin.model.actuator import Actuator
+from biped_pin.model.subject import Subject
 
 __all__ = [
     "DEFAULT_BANDWIDTH",
@@ -109,7 +109,7 @@ class SubjectConfig:
     height: float | None = None
 
     def build(self) -> Subject | None:
-        """The :class:`~biped_pin.subject.Subject`, ``None`` when neither key is set."""
+        """The :class:`~biped_pin.model.subject.Subject`, ``None`` when neither key is set."""
         if self.mass is None and self.height is None:
             return None
         shipped = Subject.shipped()
@@ -121,7 +121,8 @@ class SubjectConfig:
 
 @dataclass(frozen=True)
 class ActuatorConfig:
-    """The actuator behind every joint (:class:`~biped_pin.actuator.Actuator`; unset: none)."""
+    """The actuator behind every joint (:class:`~biped_pin.model.actuator.Actuator`; unset:
+    none)."""
 
     gear_ratio: float | None = None
     rotor_inertia: float | None = None
@@ -137,7 +138,7 @@ class ActuatorConfig:
 
 @dataclass(frozen=True)
 class GaitConfig:
-    """The gait reference (see :func:`biped_pin.gait.gait_reference`)."""
+    """The gait reference (see :func:`biped_pin.gait.normative.gait_reference`)."""
 
     source: str = "opensim"
     period: float = 1.1
@@ -188,7 +189,7 @@ def bandwidth_gains(
     """
     positive("[controller] bandwidth", bandwidth)
     positive("[controller] damping", damping)
-    from biped_pin.dynamics import mass_matrix
+    from biped_pin.dynamics.rigid_body import mass_matrix
 
     inertia = np.diag(mass_matrix(bm, bm.q_rest))
     kp = {r.role: float(inertia[r.index] * bandwidth**2) for r in bm.roles.values()}

@@ -9,9 +9,9 @@ from typing import Any
 
 from biped_pin._files import atomic_write_text, ensure_output_dir
 from biped_pin.config import RunConfig
-from biped_pin.control import make_controller
-from biped_pin.model import BipedModel, load_model
-from biped_pin.result import SimulationResult
+from biped_pin.control.laws import make_controller
+from biped_pin.model.loader import BipedModel, load_model
+from biped_pin.sim.result import SimulationResult
 
 __all__ = [
     "PreparedRun",
@@ -44,7 +44,7 @@ def build_model(config: RunConfig) -> BipedModel:
     if actuator is not None:
         extra["actuator"] = actuator
     if m.robot is not None:
-        from biped_pin.robots import load_robot
+        from biped_pin.model.robots import load_robot
 
         return load_robot(m.robot, armature=m.armature, **extra)
     return load_model(m.urdf, joint_map=m.joint_map, armature=m.armature, **extra)
@@ -52,7 +52,7 @@ def build_model(config: RunConfig) -> BipedModel:
 
 def build_reference(config: RunConfig, model: BipedModel) -> Any:
     """The gait reference a configuration's ``[gait]`` table describes, for ``model``."""
-    from biped_pin.gait import gait_reference
+    from biped_pin.gait.normative import gait_reference
 
     g = config.gait
     waypoints = list(g.waypoints) if isinstance(g.waypoints, tuple) else g.waypoints
@@ -72,8 +72,8 @@ def prepare(
 ) -> PreparedRun:
     """Load the model and build the gait reference (unless given), and the controller."""
     if reference is None:  # refuse a run too long for memory before building its gait
-        from biped_pin.gait import check_cycles
-        from biped_pin.simulation import check_run_size
+        from biped_pin.gait.normative import check_cycles
+        from biped_pin.sim.closed_loop import check_run_size
 
         g, s = config.gait, config.simulation
         check_cycles(g.cycles)
@@ -107,7 +107,7 @@ def run_config(
 ) -> SimulationResult:
     """Simulate a configuration and return the result (``model`` and ``reference``: already
     built from this configuration, e.g. cached by a sweep worker)."""
-    from biped_pin.simulation import simulate
+    from biped_pin.sim.closed_loop import simulate
 
     run = prepare(config, model, reference)
     return simulate(run.model, run.reference, run.controller, progress=progress, **run.options)
@@ -124,11 +124,12 @@ def write_outputs(
     parallel: bool = True,
 ) -> list[Path]:
     """Write results.npz, summary.csv, summary.json, config.json, the figures (every entry
-    of :data:`biped_pin.figures.FIGURES`, PNG and SVG) and, with ``report``, report.html.
+    of :data:`biped_pin.outputs.figures.FIGURES`, PNG and SVG) and, with ``report``, report.html.
 
     Each figure is drawn once: the files and the report share the drawing; figures and the
     report's animation scene are built in parallel where that pays
-    (:mod:`biped_pin._parallel`). ``model``: the run's (default: reloaded from the result; Fig. 8
+    (:mod:`biped_pin.outputs._parallel`). ``model``: the run's (default: reloaded from the result;
+    Fig. 8
     and the report need it). The report is skipped when the visualisation extras are not
     installed.
     """
@@ -147,7 +148,7 @@ def write_outputs(
             report = False
     if not (figures or report):
         return written
-    from biped_pin.figures import render_figures, write_rendered
+    from biped_pin.outputs.figures import render_figures, write_rendered
     from biped_pin.viz.results import model_for_result
 
     bm = model if model is not None else model_for_result(result)

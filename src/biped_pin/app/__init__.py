@@ -20,8 +20,7 @@ choice_lists       the lists the drop-downs offer
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from biped_pin._lazy import lazy_exports
 
 _EXPORTS: dict[str, str] = {
     "BipedApp": "biped_pin.app.ui",
@@ -37,14 +36,4 @@ _EXPORTS: dict[str, str] = {
 }
 
 __all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'biped_pin.app' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from biped_pin.config import RunConfig
-from biped_pin.model import BipedModel
-from biped_pin.result import SimulationResult
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim.result import SimulationResult
 
 __all__ = ["STAGES", "AppRun", "run_app", "simulate_form"]
 
@@ -39,7 +39,7 @@ _ONE_RUN = threading.Lock()  # one run at a time per process: the warnings are i
 class AppRun:
     """What one press of Run produced: the result, the model, the standalone animation page
     (``scene_html``, its ``animation`` info) and the figures of ``biped-pin simulate``
-    (:class:`~biped_pin.figures.RenderedFigure`: spec with title and caption, PNG, SVG);
+    (:class:`~biped_pin.outputs.figures.RenderedFigure`: spec with title and caption, PNG, SVG);
     ``warnings``: the messages of the warnings the run raised (e.g. RK4 accuracy)."""
 
     config: RunConfig
@@ -62,7 +62,7 @@ def simulate_form(
     """:func:`~biped_pin.run.run_config` for ``duration`` [s] of simulated time (None: the
     reference's own duration, exactly ``run_config``)."""
     from biped_pin.run import prepare
-    from biped_pin.simulation import simulate
+    from biped_pin.sim.closed_loop import simulate
 
     run = prepare(config, model, reference)
     options = dict(run.options)
@@ -79,9 +79,9 @@ def run_app(
     on_stage: OnStage | None = None,
 ) -> AppRun:
     """Run ``config`` for ``duration`` [s] and build what the app shows: the meshcat
-    animation at ``fps`` [1/s] and every figure of :data:`biped_pin.figures.FIGURES`
+    animation at ``fps`` [1/s] and every figure of :data:`biped_pin.outputs.figures.FIGURES`
     (drawn in this process: no worker is forked from the app's threads)."""
-    from biped_pin.figures import render_figures
+    from biped_pin.outputs.figures import render_figures
     from biped_pin.run import build_model, build_reference
     from biped_pin.viz.animation import AnimationOptions, build_scene_html
 

@@ -32,8 +32,8 @@ import numpy as np
 import pinocchio as pin
 
 from biped_pin.errors import ConfigError
-from biped_pin.joint_map import ROLES, SIDES
-from biped_pin.model import BipedModel
+from biped_pin.model.joint_map import ROLES, SIDES
+from biped_pin.model.loader import BipedModel
 
 __all__ = ["SCALE_KINDS", "SEGMENTS", "body_factors", "check_scale_target", "scale_model"]
 

@@ -37,7 +37,7 @@ def check_runs(spec: SweepSpec) -> None:
     role, scale targets); it runs in this process before any run starts.
     """
     from biped_pin.batch.perturb import scale_model
-    from biped_pin.control import make_controller
+    from biped_pin.control.laws import make_controller
     from biped_pin.run import build_model
 
     models: dict[str, Any] = {}

@@ -38,8 +38,8 @@ from typing import Any
 from biped_pin._files import atomic_write_bytes, atomic_write_text, ensure_output_dir
 from biped_pin.batch.worker import METRIC_KEYS, ROLE_METRICS
 from biped_pin.errors import MissingDependencyError, SweepError
-from biped_pin.joint_map import ROLES
-from biped_pin.summary import role_column_names
+from biped_pin.model.joint_map import ROLES
+from biped_pin.outputs.summary import role_column_names
 
 __all__ = ["FORMAT", "SweepTable", "infer_param_type", "load_sweep", "table_columns"]
 

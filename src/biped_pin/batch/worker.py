@@ -36,7 +36,7 @@ ROLE_METRICS: tuple[str, ...] = (
     "positive_work",
     "saturated_samples",
 )
-"""Per-joint columns ``<metric>:<role>`` (see :class:`biped_pin.result.JointSummary`)."""
+"""Per-joint columns ``<metric>:<role>`` (see :class:`biped_pin.sim.result.JointSummary`)."""
 
 METRIC_KEYS: tuple[str, ...] = (
     "model_name",
@@ -164,7 +164,7 @@ def execute(task: RunTask) -> RunOutcome:
 
 
 def _metrics(result: Any) -> dict[str, Any]:
-    from biped_pin.lyapunov import lyapunov_certificate
+    from biped_pin.control.lyapunov import lyapunov_certificate
 
     summary = result.summary()
     joints = summary.joints

@@ -18,8 +18,8 @@ import numpy as np
 import pinocchio as pin
 
 from biped_pin._checks import positive
-from biped_pin.gait_data import load_gait_table
-from biped_pin.model import BipedModel
+from biped_pin.gait.tables import load_gait_table
+from biped_pin.model.loader import BipedModel
 
 __all__ = ["belt_speed", "gait_belt_speed", "stride_length"]
 

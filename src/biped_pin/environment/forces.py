@@ -35,7 +35,7 @@ from biped_pin.environment.resistance import (
 )
 from biped_pin.environment.scenario import Scenario
 from biped_pin.errors import ConfigError
-from biped_pin.joint_map import SIDES
+from biped_pin.model.joint_map import SIDES
 
 __all__ = [
     "BodyWeightSupport",

@@ -1,6 +1,6 @@
 """Scenario models: the biped with its pelvis fixed, on a treadmill, or free in the plane.
 
-``build_scenario(bm, pelvis)`` turns a :class:`~biped_pin.model.BipedModel` into a Pinocchio
+``build_scenario(bm, pelvis)`` turns a :class:`~biped_pin.model.loader.BipedModel` into a Pinocchio
 model whose first joint is the pelvis:
 
 - ``fixed``: no root joint, the paper's model (q, v are the model's);
@@ -13,7 +13,7 @@ With a moving pelvis the head-arms-trunk (HAT) rides on it, so the body weight i
 HAT of :mod:`biped_pin.inverse.model` (Winter 2009, Table 4.1: mass 0.678 of body mass, centre
 of mass 0.626 of the trochanter-to-shoulder distance 0.288 H above the mid-hip, radius of
 gyration 0.496 of it), the same body in both modes. Body mass and height: the model's
-:class:`~biped_pin.subject.Subject` when it has one, else inferred from the legs with
+:class:`~biped_pin.model.subject.Subject` when it has one, else inferred from the legs with
 Winter's proportions (legs 0.322 of body mass; hip to ankle 0.491 H).
 
 Contact points per foot: :func:`foot_contact_points` is the one place they come from. The
@@ -36,9 +36,9 @@ import pinocchio as pin
 from biped_pin._checks import positive
 from biped_pin.errors import ConfigError, ModelError
 from biped_pin.inverse.model import HAT_MASS_FRACTION, ROOT_COORDINATES, floating_biped
-from biped_pin.joint_map import SIDES
-from biped_pin.model import BipedModel
-from biped_pin.subject import shipped_params
+from biped_pin.model.joint_map import SIDES
+from biped_pin.model.loader import BipedModel
+from biped_pin.model.subject import shipped_params
 
 __all__ = [
     "PELVIS_MODES",

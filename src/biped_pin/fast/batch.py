@@ -2,7 +2,7 @@
 
 :func:`simulate_batch` integrates B runs with the compiled kernel (RK4, closed-form planar
 legs), spreading runs over numba threads, and returns per-run metrics: the figures of
-:meth:`biped_pin.result.SimulationResult.summary` (computed on every dt sample, as a single
+:meth:`biped_pin.sim.result.SimulationResult.summary` (computed on every dt sample, as a single
 run with ``record_every=1``), Lyapunov checks and the final state. Trajectories (q, v, tau)
 are optional, decimated, and can stream to a ``.npy`` file so memory stays bounded.
 """
@@ -19,14 +19,14 @@ import numpy as np
 
 from biped_pin._checks import positive
 from biped_pin.choices import CONTROL_MODES, CONTROLLERS, check_choice
-from biped_pin.control import as_gain_matrix
+from biped_pin.control.laws import as_gain_matrix
 from biped_pin.errors import ConfigError
 from biped_pin.fast import single, structs
 from biped_pin.fast._batch_kernel import M_FIELDS, S_FIELDS, run_batch
 from biped_pin.fast._lanes import run_lanes
-from biped_pin.model import BipedModel
-from biped_pin.reference import as_reference
-from biped_pin.result import JointSummary, Summary
+from biped_pin.gait.reference import as_reference
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim.result import JointSummary, Summary
 
 __all__ = ["BatchResult", "simulate_batch"]
 
@@ -85,7 +85,7 @@ class BatchResult:
         return int(self.status.shape[0])
 
     def summary(self, i: int) -> Summary:
-        """Run ``i`` as the per-joint :class:`~biped_pin.result.Summary` of a single run."""
+        """Run ``i`` as the per-joint :class:`~biped_pin.sim.result.Summary` of a single run."""
         rows = tuple(
             JointSummary(
                 joint=name,
@@ -169,7 +169,7 @@ def simulate_batch(
         model: a biped whose legs qualify for the closed form (else :class:`ConfigError`).
         reference: a piecewise-quintic reference (a gait, a spline), a SetPoint or an array.
         kp_batch, kv_batch: B gain sets each: shape (B,), (B, nq) or (B, nq, nq), or a list of
-            anything :func:`~biped_pin.control.as_gain_matrix` takes [N m/rad], [N m s/rad].
+            anything :func:`~biped_pin.control.laws.as_gain_matrix` takes [N m/rad], [N m s/rad].
         controller: ``"pd-gravity"``, ``"pd"`` or ``"computed-torque"``.
         duration: simulated time [s]; default the reference's duration.
         dt: RK4 step [s]; control, control_period: as in ``simulate`` (``"zoh"`` holds).
@@ -180,7 +180,7 @@ def simulate_batch(
         trajectory_file: stream the trajectories to this ``.npy`` (memory-mapped) file.
         threads: numba threads (default: all cores); chunk: runs per parallel call.
 
-    No RK4 step-size check is made (see :func:`biped_pin.stability.check_rk4_step`); runs
+    No RK4 step-size check is made (see :func:`biped_pin.control.stability.check_rk4_step`); runs
     that blow up are reported in ``status``.
     """
     import numba

@@ -12,7 +12,7 @@ Inputs are the named structures of :mod:`biped_pin.fast.structs` (model joint or
 offset), ``re`` a :class:`~biped_pin.fast.structs.Curve` (the piecewise-quintic reference),
 ``co`` a :class:`~biped_pin.fast.structs.Law` (controller code, gains, torque limits, diag).
 
-The truth of each law is :mod:`biped_pin.control` (evaluated with Pinocchio); its compiled
+The truth of each law is :mod:`biped_pin.control.laws` (evaluated with Pinocchio); its compiled
 form is written once here (:func:`pd_law`, :func:`law`) and used by every kernel. The leg
 dynamics are written once (:func:`leg_terms`). :func:`leg_lean` is a hand-specialised
 :func:`leg` (continuous PD(+g), diagonal gains, no limits); :func:`leg` is the truth it is
@@ -92,7 +92,7 @@ def reference(breaks, coeffs, periodic, t, W, hint):
     """Reference q, v, a at t [s] into W[W_QD..W_AD]; returns the segment (the next hint).
 
     Periodic curves wrap modulo the period, others hold the end position with zero
-    derivatives (``extrapolate="hold"``), as :mod:`biped_pin.trajectory` does.
+    derivatives (``extrapolate="hold"``), as :mod:`biped_pin.gait.trajectory` does.
     """
     W[W_TREF, 0] = t
     nb = breaks.shape[0]
@@ -200,7 +200,7 @@ def ldl_solve(m11, m12, m13, m22, m23, m33, q1, q2, q3):
 def pd_law(kind, pe, dv, g):
     """Unclipped PD (+ gravity) torque of one joint [N m] from pe = (Kp e)_i, dv = (Kv de)_i
     and g_i: ``pe + dv + g`` for PD_GRAVITY, ``pe + dv`` for PD. The compiled form of
-    :class:`biped_pin.control.PDGravity` / ``PD`` (the truth, evaluated with Pinocchio), used
+    :class:`biped_pin.control.laws.PDGravity` / ``PD`` (the truth, evaluated with Pinocchio), used
     by every kernel (planar legs, lean legs, lanes, tree)."""
     if kind == PD_GRAVITY:
         return pe + dv + g
@@ -216,7 +216,7 @@ def clip(tau, lim):
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def law(kind, p1, p2, p3, v1, v2, v3, y1, y2, y3, M, hh1, hh2, hh3, g1, g2, g3):
     """Unclipped torque [N m] of one leg: p = Kp e, v = Kv de/dt, y = a_des + v + p (used
-    by computed torque: M y + C v + g, :class:`biped_pin.control.ComputedTorque`), M = (m11
+    by computed torque: M y + C v + g, :class:`biped_pin.control.laws.ComputedTorque`), M = (m11
     m12 m13 m22 m23 m33); PD (+ gravity) through :func:`pd_law`."""
     m11, m12, m13, m22, m23, m33 = M
     if kind == COMPUTED_TORQUE:  # rnea(q, v, a_des + Kv de + Kp e)
@@ -371,7 +371,7 @@ def jacobians(mo, co, R, h, J):
     """Central-difference Jacobians of the closed loop x' = (v, a(x)) into J (T, 12, 12), at
     x = (q_des, v_des) of each reference row R[t] = (q_des, v_des, a_des) (T, 3, 6), with
     the step ``h`` and the torque law and limits of ``co`` (as
-    :func:`biped_pin.stability.closed_loop_eigenvalues` does with Python calls)."""
+    :func:`biped_pin.control.stability.closed_loop_eigenvalues` does with Python calls)."""
     X = np.zeros((4, 18))
     W = np.zeros((NW, 6))
     Mp = np.zeros((2, 6))

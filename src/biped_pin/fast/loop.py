@@ -1,7 +1,7 @@
 """The compiled time loop: RK4 over the closed loop, recording or accumulating samples.
 
 One loop serves single runs (``mode`` :data:`RECORD`: every ``every``-th sample into the
-arrays of :class:`~biped_pin.result.SimulationResult`) and batches (``mode``
+arrays of :class:`~biped_pin.sim.result.SimulationResult`) and batches (``mode``
 :data:`ACCUMULATE`: per-run metrics over every sample, optional decimated q, v, tau). The
 four RK4 stages of a step run in a loop over the rows of ``X`` (4, 18); stage s starts from
 ``x + h_s * X[s - 1, 6:]`` exactly like the Pinocchio path (``q2 = q + dt/2 v``, ``v2 = v +

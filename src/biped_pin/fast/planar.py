@@ -2,7 +2,7 @@
 
 A model qualifies when its six joints are two fixed-hip planar hip-knee-ankle chains of the
 paper (all joint axes +x of the base, links hanging along -z at q = 0, every centre of mass on
-its link line, gravity along -z): :meth:`biped_pin.paper.LegParams.from_model` reads the
+its link line, gravity along -z): :meth:`biped_pin.dynamics.paper.LegParams.from_model` reads the
 parameters of each leg. The closed-form M (armature included), C (Christoffel), C(q, v) v,
 g and the potential energy are then compared with Pinocchio (``crba``,
 ``computeCoriolisMatrix``, ``nonLinearEffects``, ``computeGeneralizedGravity``,
@@ -22,10 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from biped_pin.dynamics.paper import LegParams, coriolis_matrix
 from biped_pin.errors import ConfigError, ModelError
 from biped_pin.fast._cache import content_key, new_cache
-from biped_pin.model import BipedModel
-from biped_pin.paper import LegParams, coriolis_matrix
+from biped_pin.model.loader import BipedModel
 
 __all__ = ["SIDES", "TOLERANCE", "PlanarBiped", "planar_biped", "try_planar_biped"]
 
@@ -44,7 +44,8 @@ _CACHE: dict[tuple[str, bytes], PlanarBiped | str] = new_cache("planar")
 class PlanarBiped:
     """The verified closed-form model of a biped: what the compiled kernel needs.
 
-    ``legs``: right and left :class:`~biped_pin.paper.LegParams`; ``index`` (2, 3): q indices
+    ``legs``: right and left :class:`~biped_pin.dynamics.paper.LegParams`; ``index`` (2, 3): q
+    indices
     of (hip, knee, ankle) of the right and left leg (from ``bm.roles``); ``packed`` (2, 12):
     per leg the constant coefficients ``k0 k1 k2 A B D`` [kg m^2], ``g b1 g b2 g b3`` [N m]
     and the armature [kg m^2]; ``potential_offset`` [J]: Pinocchio's potential energy minus the

@@ -3,7 +3,7 @@
 :func:`ray_limits` gives, for each direction ``u`` (|u| = 1) of the complex plane, the first
 ``s > 0`` where the amplification ``|R(s u)|``, ``R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24``,
 exceeds ``1 + 1e-12``: a scan of ``(0, 3]`` in steps of 0.005 (|z| up to 3 covers the region
-along every ray), then 50 bisections of the bracket. :func:`biped_pin.stability.
+along every ray), then 50 bisections of the bracket. :func:`biped_pin.control.stability.
 rk4_max_stable_step` divides these by the eigenvalue magnitudes.
 """
 

@@ -2,7 +2,7 @@
 
 :func:`prepare` decides whether the kernel applies (model, controller, reference, integrator)
 and gives the reason when it does not; :func:`run` integrates and returns every array of
-:class:`~biped_pin.result.SimulationResult` with the Pinocchio path's definitions.
+:class:`~biped_pin.sim.result.SimulationResult` with the Pinocchio path's definitions.
 :func:`biped_pin.simulate` calls both (``kernel="auto"`` or ``"compiled"``).
 """
 
@@ -16,15 +16,15 @@ from typing import Any
 import numpy as np
 
 from biped_pin.choices import CONTROLLERS
-from biped_pin.control import BoundController, builtin_law
+from biped_pin.control.laws import BoundController, builtin_law
 from biped_pin.fast import kernel as kn
 from biped_pin.fast import loop as lp
 from biped_pin.fast import structs
 from biped_pin.fast.planar import PlanarBiped, try_planar_biped
 from biped_pin.fast.structs import Curve, Law, Legs
-from biped_pin.model import BipedModel
-from biped_pin.reference import SetPoint
-from biped_pin.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline
+from biped_pin.gait.reference import SetPoint
+from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline
+from biped_pin.model.loader import BipedModel
 
 __all__ = [
     "CONTROLLER_CODES",
@@ -41,7 +41,10 @@ CONTROLLER_CODES: dict[str, int] = dict(
 )
 """``BoundController.kind`` -> kernel code, for the controllers the kernel compiles."""
 
-_GAIT = ("biped_pin.gait", "GaitReference")  # its __call__ is its .trajectory's (exact type)
+_GAIT = (
+    "biped_pin.gait.normative",
+    "GaitReference",
+)  # its __call__ is its .trajectory's (exact type)
 _N_PROGRESS = 100
 
 
@@ -86,8 +89,9 @@ def piecewise_of(ref: Any, t_end: float) -> Curve | str:
     the reason.
 
     Accepted (exact types, whose values are the curve's by construction):
-    :class:`~biped_pin.trajectory.PiecewiseQuintic`, ``QuinticSpline``, ``QuinticSegment``,
-    :class:`~biped_pin.reference.SetPoint` and :class:`~biped_pin.gait.GaitReference`. Any
+    :class:`~biped_pin.gait.trajectory.PiecewiseQuintic`, ``QuinticSpline``, ``QuinticSegment``,
+    :class:`~biped_pin.gait.reference.SetPoint` and
+    :class:`~biped_pin.gait.normative.GaitReference`. Any
     other reference (a subclass, an object exposing a ``trajectory``) takes the general path:
     nothing is trusted after a spot check. Copies are writable float64 arrays.
     """

@@ -37,7 +37,7 @@ class Curve(NamedTuple):
 
 
 class Law(NamedTuple):
-    """A built-in torque law read from its fields (:class:`biped_pin.control.GainLaw`):
+    """A built-in torque law read from its fields (:class:`biped_pin.control.laws.GainLaw`):
     ``kind`` code (:data:`biped_pin.fast.kernel.PD_GRAVITY`, ``PD``, ``COMPUTED_TORQUE``), gains
     ``kp`` [N m/rad] and ``kv`` [N m s/rad] (n, n), torque limits ``lim`` (n,) [N m] (inf:
     none), ``diag``: both gains diagonal (a shortcut with the same results)."""

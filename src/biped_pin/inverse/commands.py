@@ -65,8 +65,8 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     from biped_pin.inverse.sizing import sizing_table
     from biped_pin.inverse.solve import InverseOptions, inverse_dynamics
     from biped_pin.inverse.trial import GAIT2354_HEIGHT, load_trial
-    from biped_pin.model import load_model
-    from biped_pin.subject import Subject
+    from biped_pin.model.loader import load_model
+    from biped_pin.model.subject import Subject
 
     if args.gait is not None or (args.motion is not None and args.grf is None and not args.example):
         raise ConfigError(STANCE_NEEDS_FORCES)

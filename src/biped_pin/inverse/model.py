@@ -1,6 +1,7 @@
 """The biped with a moving pelvis: a planar root joint and the head-arms-trunk on it.
 
-The legs are those of a :class:`~biped_pin.model.BipedModel` (the shipped biped, scaled to the
+The legs are those of a :class:`~biped_pin.model.loader.BipedModel` (the shipped biped, scaled to
+the
 subject). Their base frame (mid-hip: x right, y forward, z up) becomes a body moved by a planar
 root joint in the sagittal plane of the ground: a Pinocchio composite of a prismatic joint
 along ground y (forward), one along ground z (up) and a revolute joint about x (the pelvis
@@ -35,8 +36,8 @@ import numpy as np
 import pinocchio as pin
 
 from biped_pin.errors import ConfigError, JointMapError
-from biped_pin.joint_map import SIDES
-from biped_pin.model import BipedModel
+from biped_pin.model.joint_map import SIDES
+from biped_pin.model.loader import BipedModel
 
 __all__ = [
     "HAT_COM_FRACTION",

@@ -18,7 +18,7 @@ from importlib.resources import files
 
 import numpy as np
 
-from biped_pin.gait_data import read_only
+from biped_pin.gait.tables import read_only
 
 __all__ = ["MOMENT_POWER_FILE", "NormativeBand", "load_moment_power_band"]
 

@@ -35,8 +35,8 @@ from biped_pin.inverse.events import DEFAULT_FORCE_THRESHOLD, FootEvents, foot_e
 from biped_pin.inverse.model import FloatingBiped, floating_biped
 from biped_pin.inverse.signals import common_grid, lowpass, sampling_rate, spline_derivatives
 from biped_pin.inverse.trial import FootLoad, GaitTrial
-from biped_pin.model import BipedModel
-from biped_pin.subject import Subject
+from biped_pin.model.loader import BipedModel
+from biped_pin.model.subject import Subject
 
 __all__ = ["InverseOptions", "InverseResult", "inverse_dynamics", "spatial_loads"]
 

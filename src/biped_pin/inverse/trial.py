@@ -40,7 +40,7 @@ from biped_pin.io import (
     read_external_loads,
     read_storage,
 )
-from biped_pin.joint_map import SIDES
+from biped_pin.model.joint_map import SIDES
 
 __all__ = [
     "GAIT2354_HEIGHT",

@@ -23,8 +23,8 @@ import numpy as np
 
 from biped_pin._files import atomic_write_text
 from biped_pin.errors import ConfigError, ResultsFileError, VisualizationError
-from biped_pin.model import BipedModel
-from biped_pin.result import SimulationResult
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim.result import SimulationResult
 from biped_pin.viz._deps import require
 from biped_pin.viz.scene import LEG_COLOUR_NAMES, LEG_COLOURS, BipedScene, SceneStyle
 

@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 from biped_pin.errors import ConfigError, VisualizationError
-from biped_pin.model import BipedModel
-from biped_pin.result import SimulationResult
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim.result import SimulationResult
 from biped_pin.viz._deps import require
 from biped_pin.viz.animation import (
     AnimationInfo,

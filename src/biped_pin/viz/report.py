@@ -1,11 +1,13 @@
 """One self-contained HTML report of a run: run information (subject, controller, actuator
 assumptions, sign conventions), the actuator-sizing summary (steady cycles first, the
-transitions apart), the meshcat animation and every figure of :data:`biped_pin.figures.FIGURES`.
+transitions apart), the meshcat animation and every figure of
+:data:`biped_pin.outputs.figures.FIGURES`.
 
 Everything is inlined (figures as PNG data, the animation as an ``<iframe srcdoc>`` holding
 the standalone scene), so the file opens from disk with no server and no network. It is
 written atomically: a failed report leaves no partial file behind. The figures are the ones
-:func:`biped_pin.figures.render_figures` drew (passed in by ``biped-pin simulate``, which also
+:func:`biped_pin.outputs.figures.render_figures` drew (passed in by ``biped-pin simulate``, which
+also
 saves them as PNG and SVG): nothing is drawn twice; drawn here, they are rendered in parallel
 with the animation scene.
 """
@@ -21,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin._parallel import Task, run_tasks
 from biped_pin.errors import ConfigError
-from biped_pin.model import BipedModel
-from biped_pin.result import SimulationResult
-from biped_pin.summary import CONVENTIONS, Summary, recorded_subject
+from biped_pin.model.loader import BipedModel
+from biped_pin.outputs._parallel import Task, run_tasks
+from biped_pin.outputs.summary import CONVENTIONS, Summary, recorded_subject
+from biped_pin.sim.result import SimulationResult
 from biped_pin.viz.animation import (
     AnimationInfo,
     AnimationOptions,
@@ -177,7 +179,7 @@ def _meta_table(result: SimulationResult, model: BipedModel) -> str:
 
 
 def _scene_task(result: SimulationResult, fps: float) -> tuple[str, AnimationInfo]:
-    from biped_pin.figures import model_of
+    from biped_pin.outputs.figures import model_of
 
     return build_scene_html(result, model_of(result), AnimationOptions(fps=fps))
 
@@ -191,10 +193,10 @@ def render_report_parts(
     cycle: Any = None,
     parallel: bool = True,
 ) -> tuple[list[Any], tuple[str, AnimationInfo] | None]:
-    """The figures (:func:`biped_pin.figures.render_figures`) and the animation scene
+    """The figures (:func:`biped_pin.outputs.figures.render_figures`) and the animation scene
     (:func:`~biped_pin.viz.animation.build_scene_html`, if ``animation``), built together in
     forked workers where that pays."""
-    from biped_pin.figures import RenderedFigure, render_tasks
+    from biped_pin.outputs.figures import RenderedFigure, render_tasks
 
     figs = render_tasks(result, model, cycle)
     tasks: list[Task] = [task for _, task in figs]
@@ -274,7 +276,7 @@ def write_report(
     ``out_path``, else the whole run). ``fps`` [1/s]: animation rate. ``rendered``,
     ``scene``: figures and animation already built (:func:`render_report_parts`).
     """
-    from biped_pin.figures import write_rendered
+    from biped_pin.outputs.figures import write_rendered
     from biped_pin.viz.results import model_for_result
 
     path = check_writable(out_path)

@@ -1,7 +1,7 @@
 """Saved results and the model they were made with.
 
 A results file is data: the model is rebuilt from the URDF text and joint map it stores
-(``info.model_urdf``, ``info.model_map``; :mod:`biped_pin.model_record`), and its fingerprint
+(``info.model_urdf``, ``info.model_map``; :mod:`biped_pin.model.record`), and its fingerprint
 must match the run's. A path read from a results file (``info.model_source``) is never
 expanded or loaded: a file written before models were stored needs the model named by the
 user (``--urdf``/``--joint-map`` on the command line, ``model=`` in the API), or a shipped
@@ -14,8 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from biped_pin.errors import ConfigError, ModelError, ResultsFileError
-from biped_pin.model import BipedModel
-from biped_pin.result import SimulationResult
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim.result import SimulationResult
 
 __all__ = ["find_results_file", "load_result_with_model", "model_for_result"]
 
@@ -23,8 +23,8 @@ __all__ = ["find_results_file", "load_result_with_model", "model_for_result"]
 def model_for_result(result: SimulationResult) -> BipedModel:
     """The model of ``result``, rebuilt from what it stores (fingerprint checked)."""
     import biped_pin
-    from biped_pin.actuator import actuators_from_dict
-    from biped_pin.model_record import rebuild_model
+    from biped_pin.model.actuator import actuators_from_dict
+    from biped_pin.model.record import rebuild_model
 
     info = result.info
     if info.model_urdf:

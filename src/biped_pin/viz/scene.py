@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from biped_pin.errors import VisualizationError
-from biped_pin.model import BipedModel
+from biped_pin.model.loader import BipedModel
 from biped_pin.viz._deps import require
 
 __all__ = [
@@ -52,7 +52,7 @@ def sagittal_axes(bm: BipedModel) -> np.ndarray:
     else the base y axis; ``right = forward x up``. The shipped biped gives the base axes
     (x right, y forward, z up); talos and romeo walk along their base x.
     """
-    from biped_pin.dynamics import forward_kinematics
+    from biped_pin.dynamics.rigid_body import forward_kinematics
 
     g = np.asarray(bm.model.gravity.linear, dtype=float)
     up = -g / np.linalg.norm(g) if np.linalg.norm(g) > 0 else np.array([0.0, 0.0, 1.0])
@@ -189,7 +189,7 @@ class BipedScene:
     def _rest_geometry(self) -> tuple[np.ndarray, float, float]:
         """Middle of the legs at rest [m] (base frame, in the sagittal plane), the lowest
         foot point's height along the up axis [m], leg length [m]."""
-        from biped_pin.dynamics import forward_kinematics
+        from biped_pin.dynamics.rigid_body import forward_kinematics
 
         pts = forward_kinematics(self.bm, self.bm.q_rest)
         hips = [p["hip"] for p in pts.values() if "hip" in p]
@@ -255,7 +255,7 @@ class BipedScene:
 
     def add_traces(self, qs: np.ndarray, *, name: str = "traces") -> int:
         """Draw each foot's path over the configurations ``qs`` (K, nq) [rad]; return lines."""
-        from biped_pin.dynamics import forward_kinematics
+        from biped_pin.dynamics.rigid_body import forward_kinematics
 
         mg = require("meshcat.geometry")
         paths: dict[str, list[np.ndarray]] = {}

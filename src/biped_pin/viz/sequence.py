@@ -1,6 +1,6 @@
 """Fig. 8, the movement sequence: both legs in the sagittal plane over one gait cycle.
 
-Drawn from forward kinematics (:func:`biped_pin.dynamics.forward_kinematics`) with
+Drawn from forward kinematics (:func:`biped_pin.dynamics.rigid_body.forward_kinematics`) with
 matplotlib (no display needed) in the model's sagittal plane: the horizontal axis is the
 model's forward axis [m], the vertical one its up axis [m], both taken from the model
 (:func:`~biped_pin.viz.scene.sagittal_axes`: the base y and z axes for the shipped biped, the
@@ -20,9 +20,9 @@ import numpy as np
 
 from biped_pin._files import atomic_write_bytes, ensure_output_dir
 from biped_pin.errors import ConfigError
-from biped_pin.figures import fixed_margins
-from biped_pin.model import BipedModel
-from biped_pin.result import SimulationResult
+from biped_pin.model.loader import BipedModel
+from biped_pin.outputs.figures import fixed_margins
+from biped_pin.sim.result import SimulationResult
 from biped_pin.viz._deps import require
 from biped_pin.viz.animation import check_model, sample
 from biped_pin.viz.scene import LEG_COLOURS, sagittal_axes
@@ -36,7 +36,8 @@ def cycle_window(result: SimulationResult, cycle: Any = None) -> tuple[float, fl
     """Start and end [s] of the cycle to draw.
 
     ``cycle``: a ``(start, end)`` pair [s]; or an object with ``cycle_start`` and ``period``
-    [s] (a :class:`~biped_pin.gait.GaitReference`: its first cycle); or ``None``: the middle
+    [s] (a :class:`~biped_pin.gait.normative.GaitReference`: its first cycle); or ``None``: the
+    middle
     steady cycle the run recorded (``result.info.gait``) if it lies inside the run, else the
     whole run.
     """
@@ -65,7 +66,7 @@ def leg_points(
 ) -> dict[str, np.ndarray]:
     """Per side, the (forward, up) coordinates [m] of hip, knee, ankle, toe (those present)
     at pose q [rad]; ``axes``: :func:`~biped_pin.viz.scene.sagittal_axes` of the model."""
-    from biped_pin.dynamics import forward_kinematics
+    from biped_pin.dynamics.rigid_body import forward_kinematics
 
     rows = (sagittal_axes(model) if axes is None else axes)[1:]
     out = {}

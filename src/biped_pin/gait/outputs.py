@@ -11,8 +11,8 @@ import numpy as np
 
 from biped_pin._files import atomic_write_bytes, atomic_write_text, ensure_output_dir
 from biped_pin.errors import TrajectoryError
-from biped_pin.gait import _JOINTS, GaitReference, _positive, gait_reference
-from biped_pin.gait_data import load_gait_table
+from biped_pin.gait.normative import _JOINTS, GaitReference, _positive, gait_reference
+from biped_pin.gait.tables import load_gait_table
 
 __all__ = ["GaitOutputs", "write_gait_outputs"]
 

@@ -37,7 +37,7 @@ import numpy as np
 
 from biped_pin._files import atomic_write_bytes, atomic_write_text
 from biped_pin.errors import ResultsFileError
-from biped_pin.summary import JointSummary, Summary, summarize
+from biped_pin.outputs.summary import JointSummary, Summary, summarize
 
 __all__ = [
     "ARRAY_KEYS",
@@ -65,7 +65,7 @@ ARRAY_KEYS: tuple[str, ...] = (
     "kinetic",
     "potential",
 )
-_FORMAT = "biped_pin.result/1"
+_FORMAT = "biped_pin.sim.result/1"
 
 
 @dataclass(frozen=True)
@@ -73,7 +73,8 @@ class GaitTiming:
     """Where the gait cycles of a run lie [s]: rest -> transition -> ``cycles`` cycles of
     ``period`` from ``cycle_start`` (right heel strike) -> transition -> rest at ``t_end``.
 
-    Recorded from the reference (a :class:`~biped_pin.gait.GaitReference` knows it) so that
+    Recorded from the reference (a :class:`~biped_pin.gait.normative.GaitReference` knows it) so
+    that
     the summary can tell the steady cycles from the artificial transitions.
     """
 
@@ -126,7 +127,7 @@ class RunInfo:
 
     ``model_source`` is the absolute path the model was read from (information only: it is
     never loaded again); ``model_urdf`` (the expanded URDF text) and ``model_map`` (roles,
-    feet, armature, gravity: :func:`biped_pin.model_record.model_record`) rebuild the model.
+    feet, armature, gravity: :func:`biped_pin.model.record.model_record`) rebuild the model.
     """
 
     model_name: str
@@ -258,7 +259,7 @@ class SimulationResult:
     def summary(self, *, mass: float | None = None) -> Summary:
         """The actuator-sizing table: statistics over the steady gait cycles (the headline),
         the transitions from and back to rest apart, and the whole run (see
-        :mod:`biped_pin.summary`). ``mass`` [kg]: the subject's, for N m/kg and W/kg columns
+        :mod:`biped_pin.outputs.summary`). ``mass`` [kg]: the subject's, for N m/kg and W/kg columns
         (default: the one the run info records, if any)."""
         return summarize(self, mass=mass)
 

@@ -1,7 +1,8 @@
 """Where the robot files are: the shipped model folder and joint maps, example-robot-data's
 robots folder, the URDF a joint map names and the mesh files a URDF names.
 
-The lowest layer of the model: :mod:`biped_pin.model` (the loader) and :mod:`biped_pin.robots`
+The lowest layer of the model: :mod:`biped_pin.model.loader` (the loader) and
+:mod:`biped_pin.model.robots`
 (the catalogue of shipped robots, built on the loader) both read it, so neither imports the
 other's internals and the two do not import each other in a circle.
 """
@@ -15,8 +16,8 @@ from importlib import resources
 from pathlib import Path
 
 from biped_pin.errors import JointMapError, ModelError
-from biped_pin.joint_map import JointMap
-from biped_pin.urdf_check import mesh_references
+from biped_pin.model.joint_map import JointMap
+from biped_pin.model.urdf_check import mesh_references
 
 __all__ = [
     "check_meshes",
@@ -32,7 +33,7 @@ __all__ = [
 
 def urdf_dir() -> Path:
     """Folder of the shipped model files (``biped.urdf``, ``biped.urdf.xacro``, params)."""
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]  # the biped_pin package folder
     installed = here / "_urdf"
     return installed if installed.is_dir() else here.parents[1] / "urdf"
 

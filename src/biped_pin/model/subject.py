@@ -37,7 +37,7 @@ def shipped_params() -> dict[str, Any]:
     """The shipped parameter file ``biped_params.yaml`` as a dict (a fresh copy)."""
     import yaml
 
-    from biped_pin.robot_files import urdf_dir
+    from biped_pin.model.robot_files import urdf_dir
 
     with open(urdf_dir() / "biped_params.yaml", encoding="utf-8") as fh:
         return dict(yaml.safe_load(fh))

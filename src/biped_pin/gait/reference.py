@@ -3,7 +3,7 @@
 A reference is callable as ``ref(t) -> (q_des, v_des, a_des)`` with t [s] a scalar (arrays
 of shape (nq,): [rad], [rad/s], [rad/s^2]) or an array of N times (arrays (N, nq)); it may
 have a ``duration`` [s]. Quintic splines and gait references
-(:mod:`biped_pin.trajectory`, :mod:`biped_pin.gait`) follow it.
+(:mod:`biped_pin.gait.trajectory`, :mod:`biped_pin.gait.normative`) follow it.
 """
 
 from __future__ import annotations

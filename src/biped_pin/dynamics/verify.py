@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from biped_pin import dynamics
 from biped_pin.errors import ConfigError, ModelError
-from biped_pin.model import BipedModel
+from biped_pin.model.loader import BipedModel
 
 __all__ = ["Check", "VerifyReport", "verify_model"]
 
@@ -221,7 +221,7 @@ def _sign_check(bm: BipedModel) -> Check:
 
 
 def _closed_form_check(bm: BipedModel, samples: int, seed: int) -> Check:
-    from biped_pin import paper
+    from biped_pin.dynamics import paper
 
     name = "closed form (paper) = Pinocchio"
     try:

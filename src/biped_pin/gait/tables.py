@@ -3,7 +3,7 @@
 51 rows per table, 0..100 % of the cycle in 2 % steps (right heel strike to the next): hip
 flexion +, knee flexion +, ankle dorsiflexion + [deg], and standard deviations where the
 source gives them. Files and attribution: ``biped_pin/data/gait`` and its ``SOURCE.md``;
-:mod:`biped_pin.gait` builds references from them.
+:mod:`biped_pin.gait.normative` builds references from them.
 """
 
 from __future__ import annotations

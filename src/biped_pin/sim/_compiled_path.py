@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin._job import Job, package, raise_if_diverged, run_info
-from biped_pin.control import BoundController, builtin_law
-from biped_pin.model import BipedModel
-from biped_pin.result import RunInfo, SimulationResult
+from biped_pin.control.laws import BoundController, builtin_law
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim._job import Job, package, raise_if_diverged, run_info
+from biped_pin.sim.result import RunInfo, SimulationResult
 
 __all__ = ["jacobians", "prepare_planar", "run_planar", "try_tree"]
 
@@ -151,7 +151,7 @@ def _assemble_tree(
     v: np.ndarray,
     info: RunInfo,
 ) -> SimulationResult:
-    """:func:`biped_pin._pinocchio_path.assemble` (continuous control) with the compiled
+    """:func:`biped_pin.sim._pinocchio_path.assemble` (continuous control) with the compiled
     tree's torque, acceleration, energies [J] and gravity power [W] at the samples."""
 
     from biped_pin.fast import tree

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from biped_pin.model import load_model
-from biped_pin.robot_files import (
+from biped_pin.model.loader import load_model
+from biped_pin.model.robot_files import (
     default_package_dirs,
     example_robot_data_dir,
     list_robots,

@@ -8,7 +8,7 @@ a link has one parent) and the physics of each inertial: a mass in [0, :data:`MA
 a symmetric inertia whose principal moments are >= 0 (within :data:`SINGULAR_RTOL`), at most
 :data:`MAX_MOMENT`, and obey the triangle inequality. Massless moving bodies are refused when
 the model is built (:func:`biped_pin.load_model`), from the inertials returned here.
-:func:`mesh_references` lists the mesh files (:func:`biped_pin.robot_files.check_meshes`
+:func:`mesh_references` lists the mesh files (:func:`biped_pin.model.robot_files.check_meshes`
 finds a missing one without loading any), and :func:`build_pinocchio_model` puts urdfdom's
 messages (printed by C++ on stderr) into the error instead of the terminal.
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from biped_pin.errors import ConfigError
-from biped_pin.result import SimulationResult
+from biped_pin.sim.result import SimulationResult
 
 __all__ = ["LyapunovReport", "lyapunov_certificate"]
 
@@ -52,7 +52,7 @@ def lyapunov_certificate(
 
     ``max_increase`` is the largest step-to-step rise of V [J]; ``nonincreasing`` allows
     ``rtol * V0`` for integration error. ``identity_error`` is max |dV/dt + v'Kv v| [W]
-    (the exact recorded dV/dt, see :mod:`biped_pin.result`); ``derivative_error`` compares the
+    (the exact recorded dV/dt, see :mod:`biped_pin.sim.result`); ``derivative_error`` compares the
     recorded dV/dt with a central difference of V (relative to max |dV/dt|). ``converged``:
     final |e| and |v| below ``error_tol`` [rad], [rad/s].
     """

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from biped_pin.errors import ModelError, ResultsFileError
-from biped_pin.model import BipedModel
+from biped_pin.model.loader import BipedModel
 
 __all__ = ["model_record", "rebuild_model"]
 
@@ -47,7 +47,7 @@ def rebuild_model(
     installed robot packages. Raises :class:`ResultsFileError` if the record is incomplete,
     the model cannot be built, or its fingerprint is not ``fingerprint``.
     """
-    from biped_pin.model import load_model
+    from biped_pin.model.loader import load_model
 
     where = f"the model stored in the results file ({record.get('name', '?')!r})"
     try:

@@ -1,7 +1,7 @@
 """Load a biped: URDF or xacro -> checked Pinocchio model with named leg roles.
 
 ``load_model()`` with no argument loads the shipped biped (``urdf/biped.urdf``). Any other
-URDF works with a joint map (:mod:`biped_pin.joint_map`): the mapped joints are kept, all
+URDF works with a joint map (:mod:`biped_pin.model.joint_map`): the mapped joints are kept, all
 others are locked at their neutral position with :func:`pinocchio.buildReducedModel`.
 """
 
@@ -18,18 +18,18 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from biped_pin.actuator import Actuator
 from biped_pin.errors import ConfigError, JointMapError, ModelError
-from biped_pin.joint_map import ROLES, SIDES, JointMap, load_joint_map
-from biped_pin.robot_files import (
+from biped_pin.model.actuator import Actuator
+from biped_pin.model.joint_map import ROLES, SIDES, JointMap, load_joint_map
+from biped_pin.model.robot_files import (
     default_package_dirs,
     default_urdf_path,
     resolve_map_urdf,
     shipped_joint_map_path,
     urdf_dir,
 )
-from biped_pin.subject import Subject, shipped_params
-from biped_pin.urdf_check import build_pinocchio_model, check_urdf, read_description
+from biped_pin.model.subject import Subject, shipped_params
+from biped_pin.model.urdf_check import build_pinocchio_model, check_urdf, read_description
 
 __all__ = ["BipedModel", "JointRole", "default_urdf_path", "load_model", "urdf_dir"]
 
@@ -267,16 +267,16 @@ def load_model(
 
     Args:
         urdf: robot description; ``None`` loads the shipped biped.
-        joint_map: TOML path, dict or :class:`~biped_pin.joint_map.JointMap`; default: the
+        joint_map: TOML path, dict or :class:`~biped_pin.model.joint_map.JointMap`; default: the
             shipped biped's map (joints named ``right_hip`` ... ``left_ankle``).
         armature: joint armature [kg m^2], scalar or per role; default: the map's value, else
             the shipped parameter file's (0: the shipped biped is a human model, no rotors).
         package_dirs: folders that resolve ``package://`` mesh paths.
         subject: body mass and height the shipped biped is scaled to (Winter 2009 fractions,
-            :mod:`biped_pin.subject`); default: the shipped 75 kg, 1.75 m. Only for the
+            :mod:`biped_pin.model.subject`); default: the shipped 75 kg, 1.75 m. Only for the
             shipped biped (``urdf`` and ``joint_map`` left at their defaults).
         actuator: the motor and gear behind every mapped joint, or a table by role
-            (:class:`~biped_pin.actuator.Actuator`); its J N^2 becomes the joint's armature.
+            (:class:`~biped_pin.model.actuator.Actuator`); its J N^2 becomes the joint's armature.
             Not together with ``armature``.
     """
     jm, path = _resolve_joint_map(Path(urdf) if urdf is not None else None, joint_map)

@@ -246,6 +246,6 @@ def load_joint_map(path: str | Path | Mapping[str, Any] | JointMap) -> JointMap:
         error=JointMapError,
         what="joint map",
         missing="give a TOML file (see biped_pin.list_robots() for the shipped ones)",
-        hint=" (format: the biped_pin.joint_map docstring)",
+        hint=" (format: the biped_pin.model.joint_map docstring)",
     )
     return JointMap.from_dict(data, source=str(path))

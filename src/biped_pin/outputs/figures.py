@@ -1,7 +1,7 @@
 """Result figures (matplotlib, headless Agg): the paper's Fig. 7 per leg, joint moments,
 Lyapunov, Fig. 8; the one list of a run's figures (:data:`FIGURES`) and their rendering.
 
-Conventions, stated on every figure (:data:`biped_pin.summary.CONVENTIONS`): angles are
+Conventions, stated on every figure (:data:`biped_pin.outputs.summary.CONVENTIONS`): angles are
 anatomical angles [deg] (hip flexion +, knee flexion +, ankle dorsiflexion +), converted from
 model joint angles with the result's joint map, so that the curves read like the gait
 literature whatever the robot's joint conventions; joint moments are anatomical too, extensor
@@ -11,7 +11,8 @@ shaded grey: the summary's headline is over the steady cycles between them.
 
 :func:`render_figures` draws each figure once and saves it as PNG and SVG from that one
 drawing (the layout is computed for the PNG and kept for the SVG); the figures are rendered
-in forked worker processes where that pays (:mod:`biped_pin._parallel`). :func:`save_figures`
+in forked worker processes where that pays (:mod:`biped_pin.outputs._parallel`).
+:func:`save_figures`
 writes them, and the run report embeds the same PNGs.
 """
 
@@ -26,10 +27,10 @@ from typing import Any
 import numpy as np
 
 from biped_pin._files import atomic_write_bytes, ensure_output_dir
-from biped_pin._parallel import Task, run_tasks, share
-from biped_pin.joint_map import SIDES
-from biped_pin.result import SimulationResult
-from biped_pin.summary import subject_mass
+from biped_pin.model.joint_map import SIDES
+from biped_pin.outputs._parallel import Task, run_tasks, share
+from biped_pin.outputs.summary import subject_mass
+from biped_pin.sim.result import SimulationResult
 
 __all__ = [
     "FIGURES",
@@ -317,9 +318,9 @@ def _draw_bytes(
 
 def model_of(result: SimulationResult) -> Any:
     """The model of ``result`` in this process: the one shared with
-    :func:`biped_pin._parallel.share` under its fingerprint, else reloaded (fingerprint
+    :func:`biped_pin.outputs._parallel.share` under its fingerprint, else reloaded (fingerprint
     checked, :func:`biped_pin.viz.results.model_for_result`)."""
-    from biped_pin._parallel import shared
+    from biped_pin.outputs._parallel import shared
 
     def load() -> Any:
         from biped_pin.viz.results import model_for_result
@@ -337,9 +338,9 @@ def _figure_task(stem: str, result: SimulationResult, cycle: Any) -> tuple[bytes
 def render_tasks(
     result: SimulationResult, model: Any = None, cycle: Any = None
 ) -> list[tuple[FigureSpec, Task]]:
-    """Each applicable figure with its task (:data:`biped_pin._parallel.Task`) returning its
-    (PNG, SVG) bytes, to run with :func:`biped_pin._parallel.run_tasks` (with other tasks).
-    ``model`` is shared (:func:`biped_pin._parallel.share`) for the tasks."""
+    """Each applicable figure with its task (:data:`biped_pin.outputs._parallel.Task`) returning its
+    (PNG, SVG) bytes, to run with :func:`biped_pin.outputs._parallel.run_tasks` (with other tasks).
+    ``model`` is shared (:func:`biped_pin.outputs._parallel.share`) for the tasks."""
     if model is not None:
         share(model.fingerprint, model)
     return [

@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from biped_pin.errors import StepSizeError
-from biped_pin.model import BipedModel
+from biped_pin.model.loader import BipedModel
 
 __all__ = [
     "ACCURACY_WINDOW",

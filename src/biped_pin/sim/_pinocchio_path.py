@@ -18,11 +18,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from biped_pin._job import Job, package, raise_if_diverged, run_info
-from biped_pin.control import BoundController
+from biped_pin.control.laws import BoundController
 from biped_pin.errors import SimulationError
-from biped_pin.model import BipedModel
-from biped_pin.result import RunInfo, SimulationResult
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim._job import Job, package, raise_if_diverged, run_info
+from biped_pin.sim.result import RunInfo, SimulationResult
 
 __all__ = ["assemble", "run"]
 

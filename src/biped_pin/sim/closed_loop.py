@@ -7,10 +7,11 @@ eq. 28); ``control="zoh"`` samples them every ``control_period`` and holds the t
 digital controller).
 
 :func:`simulate` validates the arguments, runs the RK4 step check
-(:mod:`biped_pin.stability`) and hands one :class:`~biped_pin._job.Job` to an integration
-path: the compiled kernels (:mod:`biped_pin._compiled_path`) when they apply, else Pinocchio
-from Python (:mod:`biped_pin._pinocchio_path`). All paths return the same
-:class:`~biped_pin.result.SimulationResult` and raise the same errors.
+(:mod:`biped_pin.control.stability`) and hands one :class:`~biped_pin.sim._job.Job` to an
+integration
+path: the compiled kernels (:mod:`biped_pin.sim._compiled_path`) when they apply, else Pinocchio
+from Python (:mod:`biped_pin.sim._pinocchio_path`). All paths return the same
+:class:`~biped_pin.sim.result.SimulationResult` and raise the same errors.
 """
 
 from __future__ import annotations
@@ -21,16 +22,16 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin import _compiled_path, _pinocchio_path
 from biped_pin._checks import positive
-from biped_pin._job import Job, Progress
 from biped_pin.choices import CONTROL_MODES, INTEGRATORS, KERNELS, check_choice
-from biped_pin.control import bind_controller
+from biped_pin.control.laws import bind_controller
+from biped_pin.control.stability import check_rk4_step, check_zoh_period
 from biped_pin.errors import ConfigError
-from biped_pin.model import BipedModel
-from biped_pin.reference import as_reference
-from biped_pin.result import SimulationResult
-from biped_pin.stability import check_rk4_step, check_zoh_period
+from biped_pin.gait.reference import as_reference
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim import _compiled_path, _pinocchio_path
+from biped_pin.sim._job import Job, Progress
+from biped_pin.sim.result import SimulationResult
 
 __all__ = ["INTEGRATORS", "KERNELS", "check_run_size", "simulate"]
 
@@ -66,7 +67,7 @@ def simulate(
     Args:
         model: the loaded biped.
         reference: ``ref(t) -> (q, v, a)`` (a gait, a spline) or an array (a set point).
-        controller: :class:`~biped_pin.control.PDGravity`, ``PD``, ``ComputedTorque``, or a
+        controller: :class:`~biped_pin.control.laws.PDGravity`, ``PD``, ``ComputedTorque``, or a
             callable ``tau = f(t, q, v, q_des, v_des, a_des)``.
         duration: simulated time [s]; default: the reference's ``duration``.
         dt: RK4 step and recording period [s] (adaptive integrators record on this grid).
@@ -87,8 +88,8 @@ def simulate(
 
     Every path checks the same rules before it integrates and returns the same result (any
     ``record_every`` with ZOH too: the torque recorded is the one held since the last tick).
-    The compiled kernels run only the laws of :mod:`biped_pin.control` bound to ``model``
-    (:func:`~biped_pin.control.builtin_law`); any other controller takes the Pinocchio path.
+    The compiled kernels run only the laws of :mod:`biped_pin.control.laws` bound to ``model``
+    (:func:`~biped_pin.control.laws.builtin_law`); any other controller takes the Pinocchio path.
 
     Raises:
         ConfigError: a bad argument (unknown integrator, control mode or kernel; dt,

@@ -1,7 +1,7 @@
 """The actuator-sizing summary of a run: steady gait cycles first, the transitions apart.
 
 A gait run is rest -> transition -> N cycles -> transition -> rest
-(:class:`~biped_pin.result.GaitTiming`, recorded from the reference). The transitions are
+(:class:`~biped_pin.sim.result.GaitTiming`, recorded from the reference). The transitions are
 artificial (the quintic fade from rest into the gait and back) and can demand more torque
 than walking itself, so the headline is computed **per steady cycle** and then summarised
 over the cycles: mean, sample standard deviation (ddof = 1; 0 for a single cycle), least
@@ -32,7 +32,7 @@ import numpy as np
 from biped_pin.errors import ConfigError
 
 if TYPE_CHECKING:
-    from biped_pin.result import GaitTiming, SimulationResult
+    from biped_pin.sim.result import GaitTiming, SimulationResult
 
 __all__ = [
     "CONVENTIONS",
@@ -68,7 +68,7 @@ _METRICS: tuple[tuple[str, str, str, str | None, str], ...] = (
     ("net_work", "net W", "J", "J/kg", "{:.2f}"),
     ("positive_work", "pos W", "J", "J/kg", "{:.2f}"),
 )
-# motor side, for joints with an actuator (biped_pin.actuator.Actuator.motor_side)
+# motor side, for joints with an actuator (biped_pin.model.actuator.Actuator.motor_side)
 _MOTOR: tuple[tuple[str, str, str, str | None, str], ...] = (
     ("peak_limb_torque", "peak limb tau", "N m", None, "{:.2f}"),
     ("peak_motor_torque", "peak motor tau", "N m", None, "{:.3f}"),
@@ -76,7 +76,7 @@ _MOTOR: tuple[tuple[str, str, str, str | None, str], ...] = (
 )
 MOTOR_METRICS: tuple[str, ...] = tuple(m[0] for m in _MOTOR)
 """Per steady cycle, for joints with an actuator: peak limb-side torque (tau - J N^2 qdd),
-peak motor torque and motor speed (:meth:`biped_pin.actuator.Actuator.motor_side`)."""
+peak motor torque and motor speed (:meth:`biped_pin.model.actuator.Actuator.motor_side`)."""
 CYCLE_METRICS: tuple[str, ...] = tuple(m[0] for m in _METRICS)
 """Metrics computed per steady cycle and summarised over the cycles (:class:`CycleStats`)."""
 TRANSITION_METRICS: tuple[str, ...] = ("peak_torque", "peak_power", "peak_error_deg")
@@ -420,7 +420,7 @@ def _motor(
     result: SimulationResult, windows: Sequence[tuple[float, float]]
 ) -> tuple[MotorStats, ...]:
     """:class:`MotorStats` of the joints with a recorded actuator, per window."""
-    from biped_pin.actuator import Actuator
+    from biped_pin.model.actuator import Actuator
 
     table = getattr(result.info, "actuator", None) or {}
     out = []

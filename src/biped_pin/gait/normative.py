@@ -9,7 +9,7 @@ The table's 0 % and 100 % rows differ a little (up to 1.8 deg, :attr:`GaitTable.
 both are replaced by their mean before fitting; fit quality uses the unmodified rows.
 
 The reference is rest -> transition -> ``cycles`` cycles -> transition -> rest, one
-:class:`~biped_pin.trajectory.PiecewiseQuintic`. ``transition="ramp"`` (default) fades the
+:class:`~biped_pin.gait.trajectory.PiecewiseQuintic`. ``transition="ramp"`` (default) fades the
 cycle in and out around the rest pose, ``q = rest + s(u) (cycle(t) - rest)`` with the quintic
 smoothstep ``s``, stored as quintic Hermite pieces (exact p, v, a at knots <= 1 % of a cycle
 apart); ``transition="quintic"`` is one quintic from rest to the cycle's state at heel strike,
@@ -28,8 +28,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from biped_pin.errors import JointMapError, TrajectoryError
-from biped_pin.gait_data import STEP_PCT, GaitTable, gait_sources, load_gait_table, read_only
-from biped_pin.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
+from biped_pin.gait.tables import STEP_PCT, GaitTable, gait_sources, load_gait_table, read_only
+from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
 
 __all__ = [
     "FitQuality",

@@ -1,7 +1,8 @@
 """One checked run: its bundle (:class:`Job`), progress bar, run info and result assembly.
 
 Shared by the integration paths of :func:`biped_pin.simulate`: the Pinocchio path
-(:mod:`biped_pin._pinocchio_path`) and the compiled kernels (:mod:`biped_pin._compiled_path`).
+(:mod:`biped_pin.sim._pinocchio_path`) and the compiled kernels
+(:mod:`biped_pin.sim._compiled_path`).
 """
 
 from __future__ import annotations
@@ -14,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin.control import BoundController
+from biped_pin.control.laws import BoundController
 from biped_pin.errors import DivergenceError
-from biped_pin.model import BipedModel
-from biped_pin.result import GaitTiming, RunInfo, SimulationResult
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim.result import GaitTiming, RunInfo, SimulationResult
 
 __all__ = ["Job", "Progress", "package", "raise_if_diverged", "run_info"]
 
@@ -100,7 +101,7 @@ def run_info(
         r.role: {"index": r.index, "joint": r.joint, "sign": r.sign, "offset": r.offset}
         for r in model.roles.values()
     }
-    from biped_pin.model_record import model_record
+    from biped_pin.model.record import model_record
 
     return RunInfo(
         model_name=model.name,

@@ -13,8 +13,8 @@ import numpy as np
 import pinocchio as pin
 
 from biped_pin.errors import ConfigError
-from biped_pin.joint_map import SIDES
-from biped_pin.model import BipedModel
+from biped_pin.model.joint_map import SIDES
+from biped_pin.model.loader import BipedModel
 
 __all__ = [
     "coriolis_matrix",

@@ -17,7 +17,7 @@ import pinocchio as pin
 
 from biped_pin.choices import CONTROLLERS, check_choice
 from biped_pin.errors import ConfigError
-from biped_pin.model import BipedModel
+from biped_pin.model.loader import BipedModel
 
 __all__ = [
     "PD",

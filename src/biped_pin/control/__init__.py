@@ -1,0 +1,44 @@
+"""Control: the joint-space laws, the Lyapunov certificate of eq. 29, the RK4 step check.
+
+The names below are re-exported lazily (:mod:`biped_pin._lazy`); the modules hold the rest.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from biped_pin._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from biped_pin.control.laws import PD as PD
+    from biped_pin.control.laws import BoundController as BoundController
+    from biped_pin.control.laws import ComputedTorque as ComputedTorque
+    from biped_pin.control.laws import Controller as Controller
+    from biped_pin.control.laws import GainLaw as GainLaw
+    from biped_pin.control.laws import PDGravity as PDGravity
+    from biped_pin.control.laws import TorqueLaw as TorqueLaw
+    from biped_pin.control.laws import as_gain_matrix as as_gain_matrix
+    from biped_pin.control.laws import bind_controller as bind_controller
+    from biped_pin.control.laws import builtin_law as builtin_law
+    from biped_pin.control.laws import make_controller as make_controller
+    from biped_pin.control.lyapunov import lyapunov_certificate as lyapunov_certificate
+    from biped_pin.control.stability import check_rk4_step as check_rk4_step
+
+_EXPORTS: dict[str, str] = {
+    "BoundController": "biped_pin.control.laws",
+    "ComputedTorque": "biped_pin.control.laws",
+    "Controller": "biped_pin.control.laws",
+    "GainLaw": "biped_pin.control.laws",
+    "PD": "biped_pin.control.laws",
+    "PDGravity": "biped_pin.control.laws",
+    "TorqueLaw": "biped_pin.control.laws",
+    "as_gain_matrix": "biped_pin.control.laws",
+    "bind_controller": "biped_pin.control.laws",
+    "builtin_law": "biped_pin.control.laws",
+    "check_rk4_step": "biped_pin.control.stability",
+    "lyapunov_certificate": "biped_pin.control.lyapunov",
+    "make_controller": "biped_pin.control.laws",
+}
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
