@@ -25,7 +25,7 @@ __all__ = [
 ]
 
 CONTROLLERS: tuple[str, ...] = ("pd-gravity", "pd", "computed-torque")
-"""Built-in torque laws (:mod:`biped_pin.control`): the paper's PD + gravity (eq. 27), PD,
+"""Built-in torque laws (:mod:`biped_pin.control.laws`): the paper's PD + gravity (eq. 27), PD,
 computed torque."""
 INTEGRATORS: tuple[str, ...] = ("rk4", "rk45", "dop853")
 """Fixed-step RK4 (the paper's) and scipy's adaptive Dormand-Prince pairs."""
@@ -34,7 +34,7 @@ CONTROL_MODES: tuple[str, ...] = ("continuous", "zoh")
 KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled", "compiled-tree")
 """Integration paths of :func:`biped_pin.simulate`."""
 GAIT_FILE_MODES: tuple[str, ...] = ("cycle", "trial")
-"""A user's gait file (:mod:`biped_pin.gait_file`): one mean cycle replayed periodically, or
+"""A user's gait file (:mod:`biped_pin.gait.files`): one mean cycle replayed periodically, or
 the trial followed in time as measured."""
 EXPORT_FORMATS: tuple[str, ...] = ("npz", "sto", "mot", "mat", "csv")
 """Files of a run (:mod:`biped_pin.io.export`): the results archive (always written), an
@@ -43,14 +43,14 @@ OpenSim storage of angles and moments, an OpenSim motion, MATLAB, a time-series 
 
 def gait_sources() -> tuple[str, ...]:
     """Names of the shipped gait tables; the first, ``"opensim"``, is the default."""
-    from biped_pin.gait_data import gait_sources as shipped
+    from biped_pin.gait.tables import gait_sources as shipped
 
     return shipped()
 
 
 def robots() -> tuple[str, ...]:
     """Names of the shipped robots (:func:`biped_pin.load_robot`)."""
-    from biped_pin.robot_files import list_robots
+    from biped_pin.model.robot_files import list_robots
 
     return list_robots()
 

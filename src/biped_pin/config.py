@@ -66,7 +66,6 @@ import numpy as np
 
 from biped_pin._checks import finite, positive
 from biped_pin._toml import read_toml
-from biped_pin.actuator import Actuator
 from biped_pin.choices import (
     CONTROL_MODES,
     CONTROLLERS,
@@ -77,7 +76,8 @@ from biped_pin.choices import (
     check_choice,
 )
 from biped_pin.errors import ConfigError
-from biped_pin.subject import Subject
+from biped_pin.model.actuator import Actuator
+from biped_pin.model.subject import Subject
 
 __all__ = [
     "DEFAULT_BANDWIDTH",
@@ -124,7 +124,7 @@ class SubjectConfig:
     height: float | None = None
 
     def build(self) -> Subject | None:
-        """The :class:`~biped_pin.subject.Subject`, ``None`` when neither key is set."""
+        """The :class:`~biped_pin.model.subject.Subject`, ``None`` when neither key is set."""
         if self.mass is None and self.height is None:
             return None
         shipped = Subject.shipped()
@@ -136,7 +136,8 @@ class SubjectConfig:
 
 @dataclass(frozen=True)
 class ActuatorConfig:
-    """The actuator behind every joint (:class:`~biped_pin.actuator.Actuator`; unset: none)."""
+    """The actuator behind every joint (:class:`~biped_pin.model.actuator.Actuator`; unset:
+    none)."""
 
     gear_ratio: float | None = None
     rotor_inertia: float | None = None
@@ -152,7 +153,7 @@ class ActuatorConfig:
 
 @dataclass(frozen=True)
 class GaitConfig:
-    """The gait reference (see :func:`biped_pin.gait.gait_reference`)."""
+    """The gait reference (see :func:`biped_pin.gait.normative.gait_reference`)."""
 
     source: str = "opensim"
     period: float | str = 1.1
@@ -162,12 +163,12 @@ class GaitConfig:
     phase_shift: float = 0.5
     transition_time: float | None = None
     """[s] of each rest <-> gait transition; ``None``: one period (as gait_reference), for a
-    trial file :data:`biped_pin.gait_trial.TRIAL_TRANSITION_TIME`."""
+    trial file :data:`biped_pin.gait.trial.TRIAL_TRANSITION_TIME`."""
     file: str | None = None
     """A user's gait file (``docs/gait.md``, section 7) used instead of ``source``."""
     file_mode: str = "cycle"
     """``cycle``: the file's (mean) cycle, repeated ``cycles`` times; ``trial``: the file
-    followed in time (:mod:`biped_pin.gait_file`)."""
+    followed in time (:mod:`biped_pin.gait.files`)."""
     heel_strikes: tuple[float, ...] | None = None
     """Right heel strikes [s] cutting a time file into cycles (else its header's, or the
     file is one cycle)."""
@@ -219,7 +220,7 @@ def bandwidth_gains(
     """
     positive("[controller] bandwidth", bandwidth)
     positive("[controller] damping", damping)
-    from biped_pin.dynamics import mass_matrix
+    from biped_pin.dynamics.rigid_body import mass_matrix
 
     inertia = np.diag(mass_matrix(bm, bm.q_rest))
     kp = {r.role: float(inertia[r.index] * bandwidth**2) for r in bm.roles.values()}

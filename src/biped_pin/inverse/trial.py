@@ -41,7 +41,7 @@ from biped_pin.io import (
     read_storage,
 )
 from biped_pin.io.coordinates import OPENSIM_COORDINATES, OPENSIM_SIDE_SUFFIX
-from biped_pin.joint_map import SIDES
+from biped_pin.model.joint_map import SIDES
 
 __all__ = [
     "GAIT2354_HEIGHT",

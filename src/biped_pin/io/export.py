@@ -2,7 +2,7 @@
 
 Formats (:data:`biped_pin.choices.EXPORT_FORMATS`), file ``<stem>.<format>``:
 
-- ``npz``: the results archive (:meth:`~biped_pin.result.SimulationResult.to_npz`).
+- ``npz``: the results archive (:meth:`~biped_pin.sim.result.SimulationResult.to_npz`).
 - ``sto``: OpenSim Storage, ``inDegrees=yes``: per role OpenSim's coordinate ``<coord>``
   [deg] (``hip_flexion_r``, ``knee_angle_r`` negative in flexion, ``ankle_angle_r``;
   :mod:`biped_pin.io.coordinates`), ``<coord>_speed`` [deg/s], ``<coord>_desired`` [deg],
@@ -81,7 +81,7 @@ def anatomical_columns(
     result: Any,
 ) -> tuple[dict[str, np.ndarray], dict[str, tuple[str, str]]]:
     """The CSV's columns (module docstring) and, per column, (unit, sign text)."""
-    from biped_pin.summary import subject_mass
+    from biped_pin.outputs.summary import subject_mass
 
     mass = subject_mass(result.info)
     cols: dict[str, np.ndarray] = {}
@@ -191,7 +191,7 @@ def _mat_value(x: Any) -> Any:
 
 def write_result_mat(result: Any, path: str | Path) -> Path:
     """MATLAB v5 ``.mat`` (module docstring), written atomically."""
-    from biped_pin.result import ARRAY_KEYS
+    from biped_pin.sim.result import ARRAY_KEYS
 
     info = result.info
     data: dict[str, Any] = {"time": result.t}

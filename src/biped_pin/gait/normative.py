@@ -9,7 +9,7 @@ The table's 0 % and 100 % rows differ a little (up to 1.8 deg, :attr:`GaitTable.
 both are replaced by their mean before fitting; fit quality uses the unmodified rows.
 
 The reference is rest -> transition -> ``cycles`` cycles -> transition -> rest, one
-:class:`~biped_pin.trajectory.PiecewiseQuintic`. ``transition="ramp"`` (default) fades the
+:class:`~biped_pin.gait.trajectory.PiecewiseQuintic`. ``transition="ramp"`` (default) fades the
 cycle in and out around the rest pose, ``q = rest + s(u) (cycle(t) - rest)`` with the quintic
 smoothstep ``s``, stored as quintic Hermite pieces (exact p, v, a at knots <= 1 % of a cycle
 apart); ``transition="quintic"`` is one quintic from rest to the cycle's state at heel strike,
@@ -28,8 +28,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from biped_pin.errors import JointMapError, TrajectoryError
-from biped_pin.gait_data import STEP_PCT, GaitTable, gait_sources, load_gait_table, read_only
-from biped_pin.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
+from biped_pin.gait.tables import STEP_PCT, GaitTable, gait_sources, load_gait_table, read_only
+from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
 
 __all__ = [
     "FitQuality",
@@ -210,7 +210,7 @@ class GaitReference(RoleTrajectory):
     transition_time: float
     left_cycle: QuinticSpline | None = None
     source_file: Any = None
-    """The :class:`biped_pin.gait_file.GaitFile` the cycle came from (None: a shipped table)."""
+    """The :class:`biped_pin.gait.files.GaitFile` the cycle came from (None: a shipped table)."""
 
     @property
     def cycle_start(self) -> float:
@@ -301,7 +301,7 @@ def gait_reference(
     """Gait reference for ``model`` (with ``.joint_names`` and ``.roles``) or a role mapping.
 
     ``source``: a shipped table's name or a :class:`GaitTable` (a user's cycle,
-    :mod:`biped_pin.gait_file`); ``left_table``: the left leg's own cycle on the same clock
+    :mod:`biped_pin.gait.files`); ``left_table``: the left leg's own cycle on the same clock
     (then ``phase_shift`` is not used), fitted at the same waypoints.
     ``period`` [s] of a cycle. ``waypoints``: a step [% of the cycle] (dividing 100, a multiple
     of 2), ``"events"`` (heel strike and every curve's extrema, plus fill-ins so that gaps are

@@ -3,11 +3,11 @@ trial followed in time; the fit's error at the file's own samples.
 
 Trial mode (``mode="trial"``): the anatomical angles at knots every ``knot_step`` [s] across
 the file (values of the not-a-knot cubic spline through the samples) are joined by one
-minimum-jerk C4 quintic spline with natural ends (``biped_pin.trajectory``); its pieces become
+minimum-jerk C4 quintic spline with natural ends (``biped_pin.gait.trajectory``); its pieces become
 model coordinates exactly (``q = offset + sign * angle``). The legs start at rest in the
 trial's first pose and end at rest in its last: a quintic from rest to the trial's
 (p, v, a) at its first sample over ``transition_time`` [s], and back at its end. The
-reference's one "cycle" (:class:`~biped_pin.result.GaitTiming`) is the measured window, so the
+reference's one "cycle" (:class:`~biped_pin.sim.result.GaitTiming`) is the measured window, so the
 summary's cycle statistics are those of the trial without the transitions.
 """
 
@@ -21,10 +21,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from biped_pin.errors import DataFileError, TrajectoryError
-from biped_pin.gait import GaitReference, RoleTrajectory, Waypoints, gait_reference, role_table
-from biped_pin.gait_data import read_only
-from biped_pin.gait_file import GaitFile
-from biped_pin.trajectory import QuinticSegment, QuinticSpline, concatenate
+from biped_pin.gait.files import GaitFile
+from biped_pin.gait.normative import (
+    GaitReference,
+    RoleTrajectory,
+    Waypoints,
+    gait_reference,
+    role_table,
+)
+from biped_pin.gait.tables import read_only
+from biped_pin.gait.trajectory import QuinticSegment, QuinticSpline, concatenate
 
 __all__ = [
     "TRIAL_TRANSITION_TIME",
@@ -144,7 +150,8 @@ def file_reference(
     transition_time: float | None = None,
     t0: float = 0.0,
 ) -> GaitReference | TrialReference:
-    """The reference of a gait file: cycle mode through :func:`biped_pin.gait.gait_reference`
+    """The reference of a gait file: cycle mode through
+    :func:`biped_pin.gait.normative.gait_reference`
     (arguments as there), trial mode through :func:`trial_reference` (knots every
     ``waypoints`` % of ``period``; ``cycles`` and ``phase_shift`` unused)."""
     if data.mode == "trial":

@@ -15,9 +15,9 @@ Two modes (:data:`biped_pin.choices.GAIT_FILE_MODES`):
   strikes ``heel_strikes`` [s] (argument, or a ``heel_strikes`` header line): each cycle is
   resampled onto the shipped tables' grid (0, 2, ..., 100 %) by the not-a-knot cubic spline
   through the samples, the cycles are averaged (their sd kept) and the result goes through the
-  same periodic quintic fit as a shipped table (:func:`biped_pin.gait.gait_reference`). The left
-  leg's columns, when given, keep their measured phase; otherwise the left leg is the right one
-  delayed by ``phase_shift``.
+  same periodic quintic fit as a shipped table
+  (:func:`biped_pin.gait.normative.gait_reference`). The left leg's columns, when given, keep
+  their measured phase; otherwise the left leg is the right one delayed by ``phase_shift``.
 - ``"trial"``: the samples are followed in time (:func:`trial_reference`).
 """
 
@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from biped_pin.choices import GAIT_FILE_MODES, check_choice
 from biped_pin.errors import DataFileError
-from biped_pin.gait_data import STEP_PCT, GaitTable, read_only
+from biped_pin.gait.tables import STEP_PCT, GaitTable, read_only
 from biped_pin.io.coordinates import opensim_coordinate
 from biped_pin.io.csv_table import read_csv_table
 from biped_pin.io.storage import StorageTable, read_storage
