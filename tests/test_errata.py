@@ -64,9 +64,9 @@ def torus(n: int = 361) -> np.ndarray:
     return np.stack([np.zeros_like(t2), t2, t3], axis=-1)
 
 
-def fixed_printed_c(th: np.ndarray, dth: np.ndarray, p: bp.LegParams) -> np.ndarray:
+def fixed_printed_c(p: bp.LegParams, th: np.ndarray, dth: np.ndarray) -> np.ndarray:
     """The printed C with E3 (sign) and E4 (missing term) repaired; rows 2-3 as printed."""
-    C = bp.printed_coriolis_matrix(th, dth, p).copy()
+    C = bp.printed_coriolis_matrix(p, th, dth).copy()
     A, D = p.l1 * (p.m2 * p.lc2 + p.m3 * p.l2), p.m3 * p.lc3 * p.l1
     s2, s23 = np.sin(th[..., 1]), np.sin(th[..., 1] + th[..., 2])
     C[..., 0, 0] -= 4 * D * s23 * (dth[..., 1] + dth[..., 2])
@@ -75,7 +75,7 @@ def fixed_printed_c(th: np.ndarray, dth: np.ndarray, p: bp.LegParams) -> np.ndar
 
 
 def mdot(fun: Any, th: np.ndarray, dth: np.ndarray, p: bp.LegParams, h: float = 1e-4) -> np.ndarray:
-    return (fun(th + h * dth, p) - fun(th - h * dth, p)) / (2 * h)
+    return (fun(p, th + h * dth) - fun(p, th - h * dth)) / (2 * h)
 
 
 @functools.cache
@@ -95,11 +95,11 @@ def test_printed_functions_equal_the_independent_transcription(rng: np.random.Ge
         M, C, G = (
             np.array(x, float) for x in lamb_printed()(*th, *dth, *(getattr(p, f) for f in PFIELDS))
         )
-        np.testing.assert_allclose(bp.printed_mass_matrix(th, p), M, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(bp.printed_mass_matrix(p, th), M, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(
-            bp.printed_coriolis_matrix(th, dth, p), C, rtol=1e-12, atol=1e-12
+            bp.printed_coriolis_matrix(p, th, dth), C, rtol=1e-12, atol=1e-12
         )
-        np.testing.assert_allclose(bp.printed_gravity(th, p), G.ravel(), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(bp.printed_gravity(p, th), G.ravel(), rtol=1e-12, atol=1e-12)
 
 
 def test_symbolic_list_of_wrong_m_and_g_entries() -> None:
@@ -128,50 +128,50 @@ def test_symbolic_list_of_wrong_m_and_g_entries() -> None:
 
 def test_e1_m11_uses_lc2_for_lc3() -> None:
     th = torus(73)
-    err = bp.printed_mass_matrix(th, REAL)[..., 0, 0] - bp.mass_matrix(th, REAL)[..., 0, 0]
+    err = bp.printed_mass_matrix(REAL, th)[..., 0, 0] - bp.mass_matrix(REAL, th)[..., 0, 0]
     amp = 2 * REAL.m3 * REAL.l1 * (REAL.lc2 - REAL.lc3)
     np.testing.assert_allclose(err, amp * np.cos(th[..., 1] + th[..., 2]), atol=1e-14)
     assert 0.069 < np.abs(err).max() < 0.070  # [kg m^2]
     p = with_(REAL, lc3=REAL.lc2)  # the typo is invisible when lc2 == lc3
     np.testing.assert_allclose(
-        bp.printed_mass_matrix(th, p)[..., 0, 0], bp.mass_matrix(th, p)[..., 0, 0]
+        bp.printed_mass_matrix(p, th)[..., 0, 0], bp.mass_matrix(p, th)[..., 0, 0]
     )
 
 
 def test_e2_m12_is_dimensionally_wrong() -> None:
     """m12 has m2 lc2 [kg m] where m2 lc2^2 [kg m^2] belongs: the error depends on the unit."""
     th = np.array([0.3, -0.7, 1.4])
-    err = bp.printed_mass_matrix(th, REAL)[0, 1] - bp.mass_matrix(th, REAL)[0, 1]
+    err = bp.printed_mass_matrix(REAL, th)[0, 1] - bp.mass_matrix(REAL, th)[0, 1]
     assert err == pytest.approx(REAL.m2 * REAL.lc2 * (1 - REAL.lc2), rel=1e-12)
     assert err == pytest.approx(0.5275, abs=1e-4)  # [kg m^2] while |true m12| <= 1.05
-    assert np.abs(bp.mass_matrix(torus(91), REAL)[..., 0, 1]).max() < 1.05
+    assert np.abs(bp.mass_matrix(REAL, torus(91))[..., 0, 1]).max() < 1.05
     mm = with_(REAL, **{f: getattr(REAL, f) * 1e3 for f in ("l1", "l2", "l3", "lc1", "lc2", "lc3")})
     mm = with_(mm, **{f: getattr(REAL, f) * 1e6 for f in ("I1", "I2", "I3")}, g=REAL.g * 1e3)
     # lengths in mm: a correct inertia matrix is exactly 1e6 times the SI one; the printed is not
-    np.testing.assert_allclose(bp.mass_matrix(th, mm), 1e6 * bp.mass_matrix(th, REAL), rtol=1e-12)
-    ratio = bp.printed_mass_matrix(th, mm)[0, 1] / bp.printed_mass_matrix(th, REAL)[0, 1]
+    np.testing.assert_allclose(bp.mass_matrix(mm, th), 1e6 * bp.mass_matrix(REAL, th), rtol=1e-12)
+    ratio = bp.printed_mass_matrix(mm, th)[0, 1] / bp.printed_mass_matrix(REAL, th)[0, 1]
     assert abs(ratio / 1e6 - 1) > 0.3
 
 
 def test_printed_mass_matrix_is_not_positive_definite() -> None:
     """Property 1 fails for the printed M: indefinite on most of the configuration torus."""
     th = torus()
-    lam = np.linalg.eigvalsh(bp.printed_mass_matrix(th, REAL))[..., 0]
+    lam = np.linalg.eigvalsh(bp.printed_mass_matrix(REAL, th))[..., 0]
     frac = np.mean(lam <= 0)
     assert 0.83 < frac < 0.85  # 84 % of the (theta2, theta3) torus
     assert lam.min() < -0.30  # [kg m^2]
-    assert np.linalg.eigvalsh(bp.printed_mass_matrix(np.zeros(3), REAL))[0] < -0.27  # hanging leg
+    assert np.linalg.eigvalsh(bp.printed_mass_matrix(REAL, np.zeros(3)))[0] < -0.27  # hanging leg
     rng = np.random.default_rng(1)
     inside = rng.uniform(*LIMITS, size=(20000, 3))
-    assert np.mean(np.linalg.eigvalsh(bp.printed_mass_matrix(inside, REAL))[:, 0] <= 0) > 0.95
-    assert np.linalg.eigvalsh(bp.mass_matrix(th, REAL))[..., 0].min() > 0.008  # truth: SPD
+    assert np.mean(np.linalg.eigvalsh(bp.printed_mass_matrix(REAL, inside))[:, 0] <= 0) > 0.95
+    assert np.linalg.eigvalsh(bp.mass_matrix(REAL, th))[..., 0].min() > 0.008  # truth: SPD
     # the culprit is E2: with m12 repaired the printed M is SPD everywhere, E1 alone keeps SPD
-    Mp = bp.printed_mass_matrix(th, REAL)
-    Mp[..., 0, 1] = Mp[..., 1, 0] = bp.mass_matrix(th, REAL)[..., 0, 1]
+    Mp = bp.printed_mass_matrix(REAL, th)
+    Mp[..., 0, 1] = Mp[..., 1, 0] = bp.mass_matrix(REAL, th)[..., 0, 1]
     assert np.linalg.eigvalsh(Mp)[..., 0].min() > 0.008
     # still indefinite with the shipped armature of 0.05 kg m^2 per joint
     arm = with_(REAL, armature=(0.05, 0.05, 0.05))
-    assert np.mean(np.linalg.eigvalsh(bp.printed_mass_matrix(th, arm))[..., 0] <= 0) > 0.5
+    assert np.mean(np.linalg.eigvalsh(bp.printed_mass_matrix(arm, th))[..., 0] <= 0) > 0.5
 
 
 def test_printed_model_cannot_be_simulated() -> None:
@@ -180,8 +180,8 @@ def test_printed_model_cannot_be_simulated() -> None:
 
     def rhs(t: float, s: np.ndarray) -> np.ndarray:
         q, dq = s[:3], s[3:]
-        f = -bp.printed_coriolis_matrix(q, dq, p) @ dq - bp.printed_gravity(q, p)
-        return np.concatenate([dq, np.linalg.solve(bp.printed_mass_matrix(q, p), f)])
+        f = -bp.printed_coriolis_matrix(p, q, dq) @ dq - bp.printed_gravity(p, q)
+        return np.concatenate([dq, np.linalg.solve(bp.printed_mass_matrix(p, q), f)])
 
     def fast(t: float, s: np.ndarray) -> float:
         return 100.0 - np.abs(s[3:]).max()  # 100 rad/s
@@ -209,9 +209,9 @@ def test_e3_e4_printed_c_gives_wrong_coriolis_vector_symbolically() -> None:
 
 def test_e3_e4_printed_c_numbers(rng: np.random.Generator) -> None:
     th, dth = rng.uniform(-np.pi, np.pi, (5000, 3)), rng.uniform(-5, 5, (5000, 3))
-    h = np.einsum("nij,nj->ni", bp.coriolis_matrix(th, dth, REAL), dth)
-    hp = np.einsum("nij,nj->ni", bp.printed_coriolis_matrix(th, dth, REAL), dth)
-    hf = np.einsum("nij,nj->ni", fixed_printed_c(th, dth, REAL), dth)
+    h = np.einsum("nij,nj->ni", bp.coriolis_matrix(REAL, th, dth), dth)
+    hp = np.einsum("nij,nj->ni", bp.printed_coriolis_matrix(REAL, th, dth), dth)
+    hf = np.einsum("nij,nj->ni", fixed_printed_c(REAL, th, dth), dth)
     rel = np.abs(hp[:, 0] - h[:, 0]) / np.abs(h[:, 0])
     assert np.mean(rel > 1e-3) > 0.99 and np.median(rel) > 0.5
     np.testing.assert_allclose(hp[:, 1:], h[:, 1:], atol=1e-12)
@@ -225,12 +225,12 @@ def test_printed_c_pumps_energy_into_a_free_leg() -> None:
     def run(cmat: Any) -> np.ndarray:
         def rhs(t: float, s: np.ndarray) -> np.ndarray:
             q, dq = s[:3], s[3:]
-            f = -cmat(q, dq, p) @ dq - bp.gravity(q, p)
-            return np.concatenate([dq, np.linalg.solve(bp.mass_matrix(q, p), f)])
+            f = -cmat(p, q, dq) @ dq - bp.gravity(p, q)
+            return np.concatenate([dq, np.linalg.solve(bp.mass_matrix(p, q), f)])
 
         sol = solve_ivp(rhs, (0, 2), [1.0, -0.5, 1.2, 0, 0, 0], "DOP853", rtol=1e-10, atol=1e-12)
         y = sol.y.T
-        E = bp.kinetic_energy(y[:, :3], y[:, 3:], p) + bp.potential_energy(y[:, :3], p)
+        E = bp.kinetic_energy(p, y[:, :3], y[:, 3:]) + bp.potential_energy(p, y[:, :3])
         return E - E[0]
 
     assert np.abs(run(bp.coriolis_matrix)).max() < 1e-6  # [J]
@@ -242,12 +242,12 @@ def test_printed_c_violates_properties_5_6_7(rng: np.random.Generator) -> None:
     after repairing E3/E4; the quadratic form of property 6 holds only once repaired."""
     th, x, y = (rng.uniform(-3, 3, (200, 3)) for _ in range(3))
     for cmat in (bp.printed_coriolis_matrix, fixed_printed_c):
-        cxy = np.einsum("nij,nj->ni", cmat(th, x, REAL), y)
-        cyx = np.einsum("nij,nj->ni", cmat(th, y, REAL), x)
+        cxy = np.einsum("nij,nj->ni", cmat(REAL, th, x), y)
+        cyx = np.einsum("nij,nj->ni", cmat(REAL, th, y), x)
         assert np.median(np.abs(cxy - cyx).max(axis=1)) > 0.1  # property 5 fails
-        N = mdot(bp.printed_mass_matrix, th, x, REAL) - 2 * cmat(th, x, REAL)
+        N = mdot(bp.printed_mass_matrix, th, x, REAL) - 2 * cmat(REAL, th, x)
         if cmat is fixed_printed_c:  # use the true M so that only the C factorization matters
-            N = mdot(bp.mass_matrix, th, x, REAL) - 2 * cmat(th, x, REAL)
+            N = mdot(bp.mass_matrix, th, x, REAL) - 2 * cmat(REAL, th, x)
         assert np.median(np.abs(N + np.swapaxes(N, 1, 2)).max(axis=(1, 2))) > 0.1  # not skew
         quad = np.abs(np.einsum("ni,nij,nj->n", x, N, x))
         if cmat is fixed_printed_c:
@@ -258,15 +258,15 @@ def test_printed_c_violates_properties_5_6_7(rng: np.random.Generator) -> None:
         grad = np.stack(
             [
                 (
-                    bp.kinetic_energy(th + eps * e, x, REAL)
-                    - bp.kinetic_energy(th - eps * e, x, REAL)
+                    bp.kinetic_energy(REAL, th + eps * e, x)
+                    - bp.kinetic_energy(REAL, th - eps * e, x)
                 )
                 / (2 * eps)
                 for e in np.eye(3)
             ],
             axis=-1,
         )
-        ctx = np.einsum("nji,nj->ni", cmat(th, x, REAL), x)  # C^T dq
+        ctx = np.einsum("nji,nj->ni", cmat(REAL, th, x), x)  # C^T dq
         assert np.median(np.abs(ctx - grad).max(axis=1)) > 0.1  # property 7 (corrected) fails
 
 
@@ -279,15 +279,15 @@ def test_property_7_as_printed_has_no_matrix_reading(rng: np.random.Generator) -
         jac = np.stack(
             [
                 (
-                    bp.mass_matrix(th + eps * e, REAL) @ dth
-                    - bp.mass_matrix(th - eps * e, REAL) @ dth
+                    bp.mass_matrix(REAL, th + eps * e) @ dth
+                    - bp.mass_matrix(REAL, th - eps * e) @ dth
                 )
                 / (2 * eps)
                 for e in np.eye(3)
             ],
             axis=-1,
         )
-        C = bp.coriolis_matrix(th, dth, REAL)
+        C = bp.coriolis_matrix(REAL, th, dth)
         assert np.abs(C.T - 0.5 * jac).max() > 1e-2
         grad = 0.5 * jac.T @ dth  # d/dq (1/2 dq^T M dq)
         np.testing.assert_allclose(C.T @ dth, grad, atol=1e-8)
@@ -298,11 +298,11 @@ def test_property_7_as_printed_has_no_matrix_reading(rng: np.random.Generator) -
 
 def test_e6_g1_lacks_the_factor_g() -> None:
     th = np.array([0.35, 0.0, np.pi / 2])
-    gp, gt = bp.printed_gravity(th, REAL), bp.gravity(th, REAL)
+    gp, gt = bp.printed_gravity(REAL, th), bp.gravity(REAL, th)
     assert gp[0] * REAL.g == pytest.approx(gt[0], rel=1e-12)
     np.testing.assert_allclose(gp[1:], gt[1:], rtol=1e-12)
     # printed g1 does not change with g (moon gravity, same hip torque): dimensionally kg m
-    assert bp.printed_gravity(th, with_(REAL, g=1.62))[0] == pytest.approx(gp[0], rel=1e-12)
+    assert bp.printed_gravity(with_(REAL, g=1.62), th)[0] == pytest.approx(gp[0], rel=1e-12)
     assert 14.5 < gt[0] - gp[0] < 14.7  # [N m] missing of 16.2 N m (hip 20 deg, foot forward)
 
 
@@ -313,7 +313,7 @@ def test_e6_printed_g_in_the_controller_leaves_a_hip_offset() -> None:
     qd = np.array([np.deg2rad(20.0), 0.0, np.pi / 2])
 
     def residual(q: np.ndarray) -> np.ndarray:  # M qdd = 0 at rest: tau - g(q) = 0
-        return kp * (qd - q) + bp.printed_gravity(q, REAL) - bp.gravity(q, REAL)
+        return kp * (qd - q) + bp.printed_gravity(REAL, q) - bp.gravity(REAL, q)
 
     qe = fsolve(residual, qd, xtol=1e-13)
     assert np.abs(residual(qe)).max() < 1e-9
@@ -326,22 +326,22 @@ def test_e6_printed_g_in_the_controller_leaves_a_hip_offset() -> None:
 
 def test_printed_model_torque_error_on_a_gait_state() -> None:
     q, dq, ddq = GAIT
-    tau = bp.inverse_dynamics(q, dq, ddq, REAL)
+    tau = bp.inverse_dynamics(REAL, q, dq, ddq)
     taup = (
-        bp.printed_mass_matrix(q, REAL) @ ddq
-        + bp.printed_coriolis_matrix(q, dq, REAL) @ dq
-        + bp.printed_gravity(q, REAL)
+        bp.printed_mass_matrix(REAL, q) @ ddq
+        + bp.printed_coriolis_matrix(REAL, q, dq) @ dq
+        + bp.printed_gravity(REAL, q)
     )
     err = taup - tau
     assert 26.0 < err[0] < 27.0  # [N m], true hip torque -9.2 N m: wrong sign
     assert -12.5 < err[1] < -11.5  # [N m], true knee torque -4.1 N m
     assert abs(err[2]) < 1e-12  # the ankle row is right
     assert tau[0] < 0 < taup[0]
-    m_part = (bp.printed_mass_matrix(q, REAL) - bp.mass_matrix(q, REAL)) @ ddq
+    m_part = (bp.printed_mass_matrix(REAL, q) - bp.mass_matrix(REAL, q)) @ ddq
     assert 27.5 < m_part[0] < 28.5 and -12.5 < m_part[1] < -11.5  # E1 + E2 dominate here
-    c_part = (bp.printed_coriolis_matrix(q, dq, REAL) - bp.coriolis_matrix(q, dq, REAL)) @ dq
+    c_part = (bp.printed_coriolis_matrix(REAL, q, dq) - bp.coriolis_matrix(REAL, q, dq)) @ dq
     assert 0.01 < c_part[0] < 0.03
-    assert -1.5 < bp.printed_gravity(q, REAL)[0] - bp.gravity(q, REAL)[0] < -1.4
+    assert -1.5 < bp.printed_gravity(REAL, q)[0] - bp.gravity(REAL, q)[0] < -1.4
 
 
 # --------------------------------------------------------------------------- eq. 1-4
@@ -365,7 +365,7 @@ def test_dh_matrices_as_printed_are_consistent(rng: np.random.Generator) -> None
              [-c12, s12, 0, -p.l2 * c12 - p.l1 * c1], [0, 0, 0, 1]],
             [[0, 0, 1, L], [s123, c123, 0, y3], [-c123, s123, 0, z3], [0, 0, 0, 1]],
         ]  # fmt: skip
-        for T, Tp in zip(bp.dh_transforms(t, p, L), printed, strict=True):
+        for T, Tp in zip(bp.dh_transforms(p, t, L), printed, strict=True):
             np.testing.assert_allclose(T, Tp, atol=1e-14)
             assert np.linalg.det(np.array(Tp)[:3, :3]) == pytest.approx(1.0)
 
@@ -378,15 +378,15 @@ def _closed_loop(cmat: Any, kp: np.ndarray, kv: np.ndarray, qd: np.ndarray) -> A
 
     def rhs(t: float, s: np.ndarray) -> np.ndarray:
         q, dq = s[:3], s[3:6]
-        tau = kp @ (qd - q) - kv @ dq + bp.gravity(q, p)  # eq. 27 with constant set point
-        ddq = np.linalg.solve(bp.mass_matrix(q, p), tau - cmat(q, dq, p) @ dq - bp.gravity(q, p))
+        tau = kp @ (qd - q) - kv @ dq + bp.gravity(p, q)  # eq. 27 with constant set point
+        ddq = np.linalg.solve(bp.mass_matrix(p, q), tau - cmat(p, q, dq) @ dq - bp.gravity(p, q))
         return np.concatenate([dq, ddq, [dq @ kv @ dq]])
 
     s0 = np.array([0.0, -0.3, 1.2, 4.0, -6.0, 5.0, 0.0])
     sol = solve_ivp(rhs, (0, 1.5), s0, "DOP853", rtol=1e-11, atol=1e-12)
     q, dq = sol.y[:3].T, sol.y[3:6].T
     e = qd - q
-    V = 0.5 * np.einsum("ni,nij,nj->n", dq, bp.mass_matrix(q, p), dq)
+    V = 0.5 * np.einsum("ni,nij,nj->n", dq, bp.mass_matrix(p, q), dq)
     V = V + 0.5 * np.einsum("ni,ij,nj->n", e, kp, e)
     return V - V[0], -sol.y[6]
 
@@ -406,18 +406,18 @@ def test_eq32_strict_inequality_is_false_at_rest() -> None:
     closed loop (28) still accelerates; this is why LaSalle (33) is needed."""
     kp, kv = np.diag([100.0, 80.0, 30.0]), np.diag([10.0, 8.0, 3.0])
     q, dq, qd = np.array([0.1, -0.5, 1.3]), np.zeros(3), np.array([0.35, -1.05, np.pi / 2])
-    M = bp.mass_matrix(q, REAL)
-    ddq = np.linalg.solve(M, kp @ (qd - q) - kv @ dq - bp.coriolis_matrix(q, dq, REAL) @ dq)
+    M = bp.mass_matrix(REAL, q)
+    ddq = np.linalg.solve(M, kp @ (qd - q) - kv @ dq - bp.coriolis_matrix(REAL, q, dq) @ dq)
     vdot = dq @ M @ ddq + 0.5 * dq @ mdot(bp.mass_matrix, q, dq, REAL) @ dq - (qd - q) @ kp @ dq
     assert vdot == 0.0 and np.abs(ddq).max() > 1.0
 
 
 def test_lyapunov_candidate_with_printed_m_is_not_positive_definite() -> None:
     q = np.zeros(3)  # hanging leg at the set point: V = 1/2 dq^T M dq
-    vec = np.linalg.eigh(bp.printed_mass_matrix(q, REAL))[1]
+    vec = np.linalg.eigh(bp.printed_mass_matrix(REAL, q))[1]
     dq = vec[:, 0]
-    assert 0.5 * dq @ bp.printed_mass_matrix(q, REAL) @ dq < -0.13  # [J] V < 0 for |dq| = 1
-    assert 0.5 * dq @ bp.mass_matrix(q, REAL) @ dq > 0
+    assert 0.5 * dq @ bp.printed_mass_matrix(REAL, q) @ dq < -0.13  # [J] V < 0 for |dq| = 1
+    assert 0.5 * dq @ bp.mass_matrix(REAL, q) @ dq > 0
 
 
 def test_derivation_tool_reports_the_errata(capsys: pytest.CaptureFixture[str]) -> None:

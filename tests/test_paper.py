@@ -69,7 +69,7 @@ def fd_mdot(th: np.ndarray, dth: np.ndarray, p: bp.LegParams, h: float = 1e-3) -
     u = dth / speed if speed > 0 else dth
 
     def m(t: float) -> np.ndarray:
-        return bp.mass_matrix(th + t * u, p)
+        return bp.mass_matrix(p, th + t * u)
 
     return speed * (m(-2 * h) - 8 * m(-h) + 8 * m(h) - m(2 * h)) / (12 * h)
 
@@ -82,14 +82,14 @@ def test_closed_form_equals_sympy_derivation(rng: np.random.Generator) -> None:
         p = random_params(rng)
         th, dth = rng.uniform(-np.pi, np.pi, 3), rng.uniform(-6, 6, 3)
         M, C, G, h, K, U, pos = sym_eval(th, dth, p)
-        np.testing.assert_allclose(bp.mass_matrix(th, p), M, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(bp.coriolis_matrix(th, dth, p), C, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(bp.gravity(th, p), G.ravel(), rtol=1e-12, atol=1e-12)
-        Cv = bp.coriolis_matrix(th, dth, p) @ dth  # C dtheta == h straight from the Lagrangian
+        np.testing.assert_allclose(bp.mass_matrix(p, th), M, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(bp.coriolis_matrix(p, th, dth), C, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(bp.gravity(p, th), G.ravel(), rtol=1e-12, atol=1e-12)
+        Cv = bp.coriolis_matrix(p, th, dth) @ dth  # C dtheta == h straight from the Lagrangian
         np.testing.assert_allclose(Cv, h.ravel(), rtol=1e-12, atol=1e-12)
-        assert abs(bp.kinetic_energy(th, dth, p) - K) <= 1e-12 * max(1.0, abs(K))
-        assert abs(bp.potential_energy(th, p) - U) <= 1e-12 * max(1.0, abs(U))
-        fk = bp.forward_kinematics(th, p)
+        assert abs(bp.kinetic_energy(p, th, dth) - K) <= 1e-12 * max(1.0, abs(K))
+        assert abs(bp.potential_energy(p, th) - U) <= 1e-12 * max(1.0, abs(U))
+        fk = bp.forward_kinematics(p, th)
         got = np.stack([fk.com1, fk.com2, fk.com3, fk.knee, fk.ankle, fk.toe])
         np.testing.assert_allclose(got, pos, rtol=1e-12, atol=1e-12)
 
@@ -108,12 +108,12 @@ def test_batched_calls_equal_single_calls(rng: np.random.Generator) -> None:
         (bp.printed_coriolis_matrix, (th, dth)),
         (bp.printed_gravity, (th,)),
     ):
-        batch = fun(*args, p)
+        batch = fun(p, *args)
         for i, j in ((0, 0), (3, 4), (2, 1)):
-            np.testing.assert_allclose(batch[i, j], fun(*(a[i, j] for a in args), p), atol=1e-13)
+            np.testing.assert_allclose(batch[i, j], fun(p, *(a[i, j] for a in args)), atol=1e-13)
     for k in range(4):
         np.testing.assert_allclose(
-            bp.dh_transforms(th, p, 0.1)[k][1, 2], bp.dh_transforms(th[1, 2], p, 0.1)[k]
+            bp.dh_transforms(p, th, 0.1)[k][1, 2], bp.dh_transforms(p, th[1, 2], 0.1)[k]
         )
 
 
@@ -122,15 +122,15 @@ def test_armature_adds_to_the_diagonal_only(rng: np.random.Generator) -> None:
     p0 = bp.LegParams(**{f: getattr(p, f) for f in PFIELDS})
     th, dth = rng.uniform(-3, 3, 3), rng.uniform(-3, 3, 3)
     np.testing.assert_allclose(
-        bp.mass_matrix(th, p) - bp.mass_matrix(th, p0), np.diag(p.armature), atol=1e-14
+        bp.mass_matrix(p, th) - bp.mass_matrix(p0, th), np.diag(p.armature), atol=1e-14
     )
     np.testing.assert_allclose(
-        bp.printed_mass_matrix(th, p) - bp.printed_mass_matrix(th, p0),
+        bp.printed_mass_matrix(p, th) - bp.printed_mass_matrix(p0, th),
         np.diag(p.armature),
         atol=1e-14,
     )
-    np.testing.assert_array_equal(bp.coriolis_matrix(th, dth, p), bp.coriolis_matrix(th, dth, p0))
-    assert bp.kinetic_energy(th, dth, p) - bp.kinetic_energy(th, dth, p0) == pytest.approx(
+    np.testing.assert_array_equal(bp.coriolis_matrix(p, th, dth), bp.coriolis_matrix(p0, th, dth))
+    assert bp.kinetic_energy(p, th, dth) - bp.kinetic_energy(p0, th, dth) == pytest.approx(
         0.5 * np.dot(p.armature, dth**2), abs=1e-13
     )
 
@@ -146,19 +146,19 @@ def test_property_1_2_3_mass_matrix_bounds() -> None:
     rng = np.random.default_rng(7)
     shifted = grid + np.array([rng.uniform(-3, 3), 0, 0])
     np.testing.assert_allclose(
-        bp.mass_matrix(shifted, REAL), bp.mass_matrix(grid, REAL), atol=1e-15
+        bp.mass_matrix(REAL, shifted), bp.mass_matrix(REAL, grid), atol=1e-15
     )
-    M = bp.mass_matrix(grid, REAL)
+    M = bp.mass_matrix(REAL, grid)
     np.testing.assert_array_equal(M, np.swapaxes(M, -1, -2))
     ev = np.linalg.eigvalsh(M)
     lam_m, lam_M = ev[..., 0].min(), ev[..., -1].max()
     assert 0.005 < lam_m <= lam_M < 5.0  # property 1: 0 < lambda_m <= lambda_M < inf
     assert lam_m == pytest.approx(0.00851, rel=1e-3) and lam_M == pytest.approx(3.2166, rel=1e-4)
     # analytic upper bound: lambda_max <= trace at the stretched configuration
-    assert lam_M <= np.trace(bp.mass_matrix(np.zeros(3), REAL))
+    assert lam_M <= np.trace(bp.mass_matrix(REAL, np.zeros(3)))
     x = rng.normal(size=(500, 3))
     th = rng.uniform(-np.pi, np.pi, (500, 3))
-    Mx = bp.mass_matrix(th, REAL)
+    Mx = bp.mass_matrix(REAL, th)
     quad = np.einsum("ni,nij,nj->n", x, Mx, x)
     nx2 = np.sum(x**2, axis=1)
     assert np.all(quad >= lam_m * nx2 * (1 - 1e-6)) and np.all(quad <= lam_M * nx2 * (1 + 1e-6))
@@ -178,20 +178,20 @@ def test_property_4_kinetic_energy_from_finite_difference_velocities(
     for _ in range(10):
         p = random_params(rng)
         th, dth = rng.uniform(-3, 3, 3), rng.uniform(-4, 4, 3)
-        fp, fm = bp.forward_kinematics(th + eps * dth, p), bp.forward_kinematics(th - eps * dth, p)
+        fp, fm = bp.forward_kinematics(p, th + eps * dth), bp.forward_kinematics(p, th - eps * dth)
         omega = np.cumsum(dth)
         K = 0.0
         for i, name in enumerate(("com1", "com2", "com3")):
             v = (getattr(fp, name) - getattr(fm, name)) / (2 * eps)
             K += 0.5 * (p.m1, p.m2, p.m3)[i] * v @ v + 0.5 * (p.I1, p.I2, p.I3)[i] * omega[i] ** 2
-        assert bp.kinetic_energy(th, dth, p) == pytest.approx(K, rel=1e-8)
+        assert bp.kinetic_energy(p, th, dth) == pytest.approx(K, rel=1e-8)
 
 
 def test_property_5_christoffel_symmetry(rng: np.random.Generator) -> None:
     p = random_params(rng)
     th, x, y = (rng.uniform(-3, 3, (50, 3)) for _ in range(3))
-    cxy = np.einsum("nij,nj->ni", bp.coriolis_matrix(th, x, p), y)
-    cyx = np.einsum("nij,nj->ni", bp.coriolis_matrix(th, y, p), x)
+    cxy = np.einsum("nij,nj->ni", bp.coriolis_matrix(p, th, x), y)
+    cyx = np.einsum("nij,nj->ni", bp.coriolis_matrix(p, th, y), x)
     np.testing.assert_allclose(cxy, cyx, rtol=1e-12, atol=1e-12)
 
 
@@ -199,7 +199,7 @@ def test_property_6_mdot_minus_2c_is_skew(rng: np.random.Generator) -> None:
     for _ in range(20):
         p = random_params(rng, armature=True)
         th, dth = rng.uniform(-3, 3, 3), rng.uniform(-5, 5, 3)
-        N = fd_mdot(th, dth, p) - 2 * bp.coriolis_matrix(th, dth, p)
+        N = fd_mdot(th, dth, p) - 2 * bp.coriolis_matrix(p, th, dth)
         tol = 1e-10 * np.abs(N).max()  # finite-difference accuracy, relative to |N|
         np.testing.assert_allclose(N + N.T, 0, atol=tol)
         x = rng.normal(size=3)
@@ -214,12 +214,12 @@ def test_property_7_corrected_form(rng: np.random.Generator) -> None:
         th, dth = rng.uniform(-3, 3, 3), rng.uniform(-5, 5, 3)
         grad = np.array(
             [
-                (bp.kinetic_energy(th + eps * e, dth, p) - bp.kinetic_energy(th - eps * e, dth, p))
+                (bp.kinetic_energy(p, th + eps * e, dth) - bp.kinetic_energy(p, th - eps * e, dth))
                 / (2 * eps)
                 for e in np.eye(3)
             ]
         )  # 1/2 d/dq (dq^T M dq) = dK/dq
-        C = bp.coriolis_matrix(th, dth, p)
+        C = bp.coriolis_matrix(p, th, dth)
         np.testing.assert_allclose(C.T @ dth, grad, atol=1e-7)
         np.testing.assert_allclose(C + C.T, fd_mdot(th, dth, p), atol=1e-7)
 
@@ -248,10 +248,10 @@ def test_any_valid_leg_has_spd_mass_matrix_and_consistent_dynamics(
     lc = [f * ln for f, ln in zip(com, lengths, strict=True)]
     inertia = [m * (k * ln) ** 2 for m, k, ln in zip(masses, gyration, lengths, strict=True)]
     p = bp.LegParams(*lengths, *lc, *masses, *inertia)
-    lam = np.linalg.eigvalsh(bp.mass_matrix(th, p))
+    lam = np.linalg.eigvalsh(bp.mass_matrix(p, th))
     assert lam[0] > 1e-9 * lam[-1]
-    tau = bp.inverse_dynamics(th, dth, dth, p)
-    back = bp.inverse_dynamics(th, dth, bp.forward_dynamics(th, dth, tau, p), p)
+    tau = bp.inverse_dynamics(p, th, dth, dth)
+    back = bp.inverse_dynamics(p, th, dth, bp.forward_dynamics(p, th, dth, tau))
     np.testing.assert_allclose(back, tau, atol=1e-8 * (1 + np.abs(tau).max()))
 
 
@@ -266,12 +266,12 @@ def test_energy_balance_along_forward_dynamics(forced: bool) -> None:
 
     def rhs(t: float, s: np.ndarray) -> np.ndarray:
         u = tau(t)
-        return np.concatenate([s[3:6], bp.forward_dynamics(s[:3], s[3:6], u, p), [s[3:6] @ u]])
+        return np.concatenate([s[3:6], bp.forward_dynamics(p, s[:3], s[3:6], u), [s[3:6] @ u]])
 
     s0 = np.array([0.4, -0.8, 1.2, 2.0, -3.0, 4.0, 0.0])
     sol = solve_ivp(rhs, (0.0, 1.5), s0, method="DOP853", rtol=1e-11, atol=1e-12)
     assert sol.success
-    E = bp.kinetic_energy(sol.y[:3].T, sol.y[3:6].T, p) + bp.potential_energy(sol.y[:3].T, p)
+    E = bp.kinetic_energy(p, sol.y[:3].T, sol.y[3:6].T) + bp.potential_energy(p, sol.y[:3].T)
     assert np.ptp(sol.y[1]) > 0.5  # the leg really moves
     np.testing.assert_allclose(E - E[0], sol.y[6], atol=1e-7)
 
@@ -296,8 +296,8 @@ def test_dh_transforms_match_position_formulas_and_dh_chain(L: float) -> None:
     for _ in range(20):
         p = random_params(rng)
         th = rng.uniform(-np.pi, np.pi, 3)
-        T = bp.dh_transforms(th, p, L)
-        fk = bp.forward_kinematics(th, p)
+        T = bp.dh_transforms(p, th, L)
+        fk = bp.forward_kinematics(p, th)
         for Ti, pt in zip(T, (np.zeros(2), fk.knee, fk.ankle, fk.toe), strict=True):
             np.testing.assert_allclose(Ti[:3, 3], [L, *pt], atol=1e-14)
             R = Ti[:3, :3]
@@ -317,17 +317,17 @@ def test_dh_transforms_match_position_formulas_and_dh_chain(L: float) -> None:
 def test_biped_stacks_both_legs_block_diagonally(rng: np.random.Generator) -> None:
     pr, pl = random_params(rng), random_params(rng)
     q, dq = rng.uniform(-3, 3, 6), rng.uniform(-3, 3, 6)
-    b = bp.biped(q, dq, pr, pl)
-    np.testing.assert_array_equal(b.M[:3, :3], bp.mass_matrix(q[:3], pr))
-    np.testing.assert_array_equal(b.M[3:, 3:], bp.mass_matrix(q[3:], pl))
-    np.testing.assert_array_equal(b.C[3:, 3:], bp.coriolis_matrix(q[3:], dq[3:], pl))
+    b = bp.biped(pr, q, dq, pl)
+    np.testing.assert_array_equal(b.M[:3, :3], bp.mass_matrix(pr, q[:3]))
+    np.testing.assert_array_equal(b.M[3:, 3:], bp.mass_matrix(pl, q[3:]))
+    np.testing.assert_array_equal(b.C[3:, 3:], bp.coriolis_matrix(pl, q[3:], dq[3:]))
     np.testing.assert_array_equal(
-        b.g, np.concatenate([bp.gravity(q[:3], pr), bp.gravity(q[3:], pl)])
+        b.g, np.concatenate([bp.gravity(pr, q[:3]), bp.gravity(pl, q[3:])])
     )
     assert not b.M[:3, 3:].any() and not b.C[3:, :3].any()
-    assert bp.biped(np.zeros((2, 6)), np.zeros(6), pr).M.shape == (2, 6, 6)
+    assert bp.biped(pr, np.zeros((2, 6)), np.zeros(6)).M.shape == (2, 6, 6)
     with pytest.raises(ConfigError, match="shape"):
-        bp.biped(np.zeros(3), np.zeros(3), pr)
+        bp.biped(pr, np.zeros(3), np.zeros(3))
 
 
 @pytest.mark.parametrize(
@@ -355,9 +355,9 @@ def test_legparams_validation_names_the_field(field: str, value: Any, match: str
 
 def test_bad_state_shape_raises_config_error() -> None:
     with pytest.raises(ConfigError, match="theta"):
-        bp.mass_matrix(np.zeros(4), REAL)
+        bp.mass_matrix(REAL, np.zeros(4))
     with pytest.raises(ConfigError, match="dtheta"):
-        bp.coriolis_matrix(np.zeros(3), np.zeros(2), REAL)
+        bp.coriolis_matrix(REAL, np.zeros(3), np.zeros(2))
 
 
 # --------------------------------------------------------------------------- Pinocchio
@@ -425,10 +425,10 @@ def _pin_vs_closed_form(
             ix = [bm.roles[f"{side}_{k}"].index for k in ("hip", "knee", "ankle")]
             th, dth = q[ix], v[ix]
             errs = (
-                M[np.ix_(ix, ix)] - bp.mass_matrix(th, p),
-                C[np.ix_(ix, ix)] - bp.coriolis_matrix(th, dth, p),
-                G[ix] - bp.gravity(th, p),
-                tau[ix] - bp.inverse_dynamics(th, dth, a[ix], p),
+                M[np.ix_(ix, ix)] - bp.mass_matrix(p, th),
+                C[np.ix_(ix, ix)] - bp.coriolis_matrix(p, th, dth),
+                G[ix] - bp.gravity(p, th),
+                tau[ix] - bp.inverse_dynamics(p, th, dth, a[ix]),
             )
             worst = max(worst, *(float(np.abs(e).max()) for e in errs))
     return worst
@@ -493,7 +493,7 @@ def test_biped_helper_matches_pinocchio_on_shipped_model(biped: Any) -> None:
     pr, pl = (bp.LegParams.from_model(biped, s) for s in ("right", "left"))
     rng = np.random.default_rng(5)
     q, v = rng.uniform(-3, 3, 6), rng.uniform(-3, 3, 6)
-    b = bp.biped(q[order], v[order], pr, pl)
+    b = bp.biped(pr, q[order], v[order], pl)
     M = pin.crba(model, data, q)
     M = np.triu(M) + np.triu(M, 1).T
     np.testing.assert_allclose(b.M, M[np.ix_(order, order)], atol=1e-10)
@@ -507,7 +507,7 @@ def test_biped_helper_matches_pinocchio_on_shipped_model(biped: Any) -> None:
 def test_dh_transforms_match_pinocchio_placements(biped: Any) -> None:
     model, data = biped.model, biped.model.createData()
     rng = np.random.default_rng(9)
-    R0 = bp.dh_transforms(np.zeros(3), bp.LegParams.from_model(biped, "right"), 0.0)[0][:3, :3]
+    R0 = bp.dh_transforms(bp.LegParams.from_model(biped, "right"), np.zeros(3), 0.0)[0][:3, :3]
     for _ in range(10):
         q = rng.uniform(-np.pi, np.pi, model.nq)
         pin.framesForwardKinematics(model, data, q)
@@ -518,7 +518,7 @@ def test_dh_transforms_match_pinocchio_placements(biped: Any) -> None:
             th = q[[biped.roles[f"{side}_{k}"].index for k in ("hip", "knee", "ankle")]]
             L = float(data.oMi[jids[0]].translation[0])
             assert (L > 0) == (side == "right") and abs(L) == pytest.approx(0.0955 * 1.75)
-            T = bp.dh_transforms(th, p, L)
+            T = bp.dh_transforms(p, th, L)
             toe = data.oMf[model.getFrameId(f"{side}_mtp")]
             for i, oM in enumerate([data.oMi[j] for j in jids] + [toe]):
                 np.testing.assert_allclose(T[i][:3, 3], oM.translation, atol=1e-12)

@@ -327,7 +327,7 @@ def test_leg_params_are_valid_with_an_spd_mass_matrix_or_a_config_error(
         assert str(exc)
         return
     event("valid")
-    M = paper.mass_matrix(np.array(theta), leg)
+    M = paper.mass_matrix(leg, np.array(theta))
     eig = np.linalg.eigvalsh(M)
     assert np.all(np.isfinite(M)) and np.array_equal(M, M.T)
     assert eig[0] > -1e-12 * eig[-1]  # positive definite up to rounding (inertias 1e-3..1e22)
@@ -340,7 +340,7 @@ def test_leg_params_with_a_huge_integer_is_a_config_error() -> None:
 
 def test_leg_params_with_a_huge_length_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="l1"):
-        paper.mass_matrix(np.zeros(3), paper.LegParams(**{**LEG, "l1": 1e200, "lc1": 0.2}))
+        paper.mass_matrix(paper.LegParams(**{**LEG, "l1": 1e200, "lc1": 0.2}), np.zeros(3))
 
 
 def _robot(mass: str, inertia: dict[str, str]) -> str:

@@ -70,8 +70,8 @@ def _paper_rk4(bm, ref, kp, kv, dt, n, q, v):
         qd, vd, _ = ref(t)
         a = np.zeros_like(q)
         for idx, p in legs.values():
-            tau = kp * (qd[idx] - q[idx]) + kv * (vd[idx] - v[idx]) + paper.gravity(q[idx], p)
-            a[idx] = paper.forward_dynamics(q[idx], v[idx], tau, p)
+            tau = kp * (qd[idx] - q[idx]) + kv * (vd[idx] - v[idx]) + paper.gravity(p, q[idx])
+            a[idx] = paper.forward_dynamics(p, q[idx], v[idx], tau)
         return a
 
     for k in range(n):

@@ -11,9 +11,11 @@ inertia ``I_i`` [kg m^2] about its COM about the joint axis; gravity ``g`` [m/s^
 ``z_ci <= 0`` the height of COM i. Joint ``armature`` [kg m^2] is added to ``M_ii`` everywhere
 (M, K, both dynamics, and the printed M, so comparisons isolate the printed errors); C and g do
 not change. Angles are the model coordinates ``q`` of the shipped URDF (not anatomical angles).
-Every function takes a leading batch axis (``theta`` of shape ``(..., 3)``); the left leg uses
-the same equations (theta4..6, ``x = -L``), :func:`biped` stacks both. ``printed_*`` reproduce
-eq. 9-26 with their typos: see ``docs/paper_errata.md``.
+Every function takes the leg's :class:`LegParams` first, then the state, as
+:mod:`biped_pin.dynamics.rigid_body` takes the model first (``mass_matrix(p, theta)`` beside
+``mass_matrix(bm, q)``), and a leading batch axis (``theta`` of shape ``(..., 3)``); the left
+leg uses the same equations (theta4..6, ``x = -L``), :func:`biped` stacks both. ``printed_*``
+reproduce eq. 9-26 with their typos: see ``docs/paper_errata.md``.
 """
 
 from __future__ import annotations
@@ -259,7 +261,7 @@ def _mat(rows: Sequence[Sequence[Array | float]], like: Array) -> Array:
     return np.stack([np.stack([z + e for e in r], axis=-1) for r in rows], axis=-2)
 
 
-def mass_matrix(theta: ArrayLike, p: LegParams) -> Array:
+def mass_matrix(p: LegParams, theta: ArrayLike) -> Array:
     """Inertia matrix M(theta) [kg m^2], shape (..., 3, 3), armature included."""
     th = _vec3(theta, "theta")
     k0, k1, k2, A, B, D = _coeffs(p)
@@ -272,7 +274,7 @@ def mass_matrix(theta: ArrayLike, p: LegParams) -> Array:
     return _mat([[m11, m12, m13], [m12, m22, m23], [m13, m23, k2]], th) + np.diag(p.armature)
 
 
-def coriolis_matrix(theta: ArrayLike, dtheta: ArrayLike, p: LegParams) -> Array:
+def coriolis_matrix(p: LegParams, theta: ArrayLike, dtheta: ArrayLike) -> Array:
     """Coriolis/centrifugal matrix C(theta, dtheta) [kg m^2/s] from Christoffel symbols.
 
     ``C_kj = sum_i 1/2 (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) dq_i``; ``Mdot - 2 C`` is skew.
@@ -292,7 +294,7 @@ def coriolis_matrix(theta: ArrayLike, dtheta: ArrayLike, p: LegParams) -> Array:
     return _mat(rows, th)
 
 
-def gravity(theta: ArrayLike, p: LegParams) -> Array:
+def gravity(p: LegParams, theta: ArrayLike) -> Array:
     """Gravity torque vector g(theta) = dU/dtheta [N m], shape (..., 3)."""
     th = _vec3(theta, "theta")
     a = np.cumsum(th, axis=-1)
@@ -304,42 +306,42 @@ def gravity(theta: ArrayLike, p: LegParams) -> Array:
 
 
 def inverse_dynamics(
-    theta: ArrayLike, dtheta: ArrayLike, ddtheta: ArrayLike, p: LegParams
+    p: LegParams, theta: ArrayLike, dtheta: ArrayLike, ddtheta: ArrayLike
 ) -> Array:
     """Joint torques tau = M ddtheta + C dtheta + g [N m], shape (..., 3)."""
     dd = _vec3(ddtheta, "ddtheta")
     dth = _vec3(dtheta, "dtheta")
-    M = mass_matrix(theta, p)
-    C = coriolis_matrix(theta, dtheta, p)
+    M = mass_matrix(p, theta)
+    C = coriolis_matrix(p, theta, dtheta)
     return (
         np.einsum("...ij,...j->...i", M, dd)
         + np.einsum("...ij,...j->...i", C, dth)
-        + gravity(theta, p)
+        + gravity(p, theta)
     )
 
 
-def forward_dynamics(theta: ArrayLike, dtheta: ArrayLike, tau: ArrayLike, p: LegParams) -> Array:
+def forward_dynamics(p: LegParams, theta: ArrayLike, dtheta: ArrayLike, tau: ArrayLike) -> Array:
     """Joint accelerations ddtheta = M^-1 (tau - C dtheta - g) [rad/s^2], shape (..., 3)."""
-    bias = inverse_dynamics(theta, dtheta, np.zeros(3), p)
+    bias = inverse_dynamics(p, theta, dtheta, np.zeros(3))
     rhs = _vec3(tau, "tau") - bias
-    M = np.broadcast_to(mass_matrix(theta, p), (*rhs.shape, 3))
+    M = np.broadcast_to(mass_matrix(p, theta), (*rhs.shape, 3))
     return np.asarray(np.linalg.solve(M, rhs[..., None])[..., 0], dtype=float)
 
 
-def kinetic_energy(theta: ArrayLike, dtheta: ArrayLike, p: LegParams) -> Array:
+def kinetic_energy(p: LegParams, theta: ArrayLike, dtheta: ArrayLike) -> Array:
     """Kinetic energy K = 1/2 dtheta^T M dtheta [J] (armature included), shape (...)."""
     dth = _vec3(dtheta, "dtheta")
-    return np.asarray(0.5 * np.einsum("...i,...ij,...j->...", dth, mass_matrix(theta, p), dth))
+    return np.asarray(0.5 * np.einsum("...i,...ij,...j->...", dth, mass_matrix(p, theta), dth))
 
 
-def potential_energy(theta: ArrayLike, p: LegParams) -> Array:
+def potential_energy(p: LegParams, theta: ArrayLike) -> Array:
     """Potential energy U = g sum m_i z_ci [J], zero at the hip (U <= 0 hanging), shape (...)."""
-    pts = forward_kinematics(theta, p)
+    pts = forward_kinematics(p, theta)
     z = p.m1 * pts.com1[..., 1] + p.m2 * pts.com2[..., 1] + p.m3 * pts.com3[..., 1]
     return np.asarray(p.g * z, dtype=float)
 
 
-def forward_kinematics(theta: ArrayLike, p: LegParams) -> LegPoints:
+def forward_kinematics(p: LegParams, theta: ArrayLike) -> LegPoints:
     """Knee, ankle, toe and COM positions (y, z) [m] relative to the hip, in the leg plane."""
     th = _vec3(theta, "theta")
     a = np.cumsum(th, axis=-1)
@@ -354,7 +356,7 @@ def forward_kinematics(theta: ArrayLike, p: LegParams) -> LegPoints:
     return LegPoints(knee, ankle, toe, com1, com2, com3, com)
 
 
-def dh_transforms(theta: ArrayLike, p: LegParams, L: float) -> tuple[Array, Array, Array, Array]:
+def dh_transforms(p: LegParams, theta: ArrayLike, L: float) -> tuple[Array, Array, Array, Array]:
     """Homogeneous transforms BA0..BA3 of eq. 1-4 [m], each (..., 4, 4), leg at x = L.
 
     Frame i's x axis runs along link i, its z axis is the joint axis (base x); BA_i maps
@@ -374,7 +376,7 @@ def dh_transforms(theta: ArrayLike, p: LegParams, L: float) -> tuple[Array, Arra
 
 
 def biped(
-    q: ArrayLike, dq: ArrayLike, right: LegParams, left: LegParams | None = None
+    right: LegParams, q: ArrayLike, dq: ArrayLike, left: LegParams | None = None
 ) -> BipedTerms:
     """Stack both legs block-diagonally; ``q``, ``dq`` (..., 6) = (right theta1..3, left 4..6)."""
     qa, dqa = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
@@ -386,13 +388,13 @@ def biped(
     C = np.zeros((*qa.shape, 6))
     g = np.zeros(qa.shape)
     for sl, par in ((slice(0, 3), right), (slice(3, 6), lp)):
-        M[..., sl, sl] = mass_matrix(qa[..., sl], par)
-        C[..., sl, sl] = coriolis_matrix(qa[..., sl], dqa[..., sl], par)
-        g[..., sl] = gravity(qa[..., sl], par)
+        M[..., sl, sl] = mass_matrix(par, qa[..., sl])
+        C[..., sl, sl] = coriolis_matrix(par, qa[..., sl], dqa[..., sl])
+        g[..., sl] = gravity(par, qa[..., sl])
     return BipedTerms(M, C, g)
 
 
-def printed_mass_matrix(theta: ArrayLike, p: LegParams) -> Array:
+def printed_mass_matrix(p: LegParams, theta: ArrayLike) -> Array:
     """M(theta) of eq. 9-14 exactly as printed (typos kept), armature added [kg m^2]."""
     th = _vec3(theta, "theta")
     l1, l2, lc1, lc2, lc3 = p.l1, p.l2, p.lc1, p.lc2, p.lc3
@@ -414,7 +416,7 @@ def printed_mass_matrix(theta: ArrayLike, p: LegParams) -> Array:
     return _mat([[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]], th) + np.diag(p.armature)
 
 
-def printed_coriolis_matrix(theta: ArrayLike, dtheta: ArrayLike, p: LegParams) -> Array:
+def printed_coriolis_matrix(p: LegParams, theta: ArrayLike, dtheta: ArrayLike) -> Array:
     """C(theta, dtheta) of eq. 15-23 exactly as printed (typos kept) [kg m^2/s]."""
     th, dth = np.broadcast_arrays(_vec3(theta, "theta"), _vec3(dtheta, "dtheta"))
     l1, l2, lc2, lc3, m2, m3 = p.l1, p.l2, p.lc2, p.lc3, p.m2, p.m3
@@ -436,7 +438,7 @@ def printed_coriolis_matrix(theta: ArrayLike, dtheta: ArrayLike, p: LegParams) -
     return _mat([[c11, c12, c13], [c21, c22, c23], [c31, c32, 0.0]], th)
 
 
-def printed_gravity(theta: ArrayLike, p: LegParams) -> Array:
+def printed_gravity(p: LegParams, theta: ArrayLike) -> Array:
     """g(theta) of eq. 24-26 exactly as printed (g1 lacks the factor g); mixed units."""
     th = _vec3(theta, "theta")
     s1, s12, s123 = (np.sin(x) for x in np.moveaxis(np.cumsum(th, axis=-1), -1, 0))

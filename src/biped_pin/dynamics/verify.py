@@ -237,13 +237,13 @@ def _closed_form_check(bm: BipedModel, samples: int, seed: int) -> Check:
             g = dynamics.gravity(bm, q)[idx]
             tau = dynamics.inverse_dynamics(bm, q, v, a)[idx]
             err = max(
-                float(np.abs(M - paper.mass_matrix(q[idx], p)).max()),
-                float(np.abs(C - paper.coriolis_matrix(q[idx], v[idx], p)).max()),
-                float(np.abs(g - paper.gravity(q[idx], p)).max()),
+                float(np.abs(M - paper.mass_matrix(p, q[idx])).max()),
+                float(np.abs(C - paper.coriolis_matrix(p, q[idx], v[idx])).max()),
+                float(np.abs(g - paper.gravity(p, q[idx])).max()),
             )
             # the legs are decoupled: the other leg's motion must not enter this leg's torque
             err = max(
-                err, float(np.abs(tau - paper.inverse_dynamics(q[idx], v[idx], a[idx], p)).max())
+                err, float(np.abs(tau - paper.inverse_dynamics(p, q[idx], v[idx], a[idx])).max())
             )
             worst = max(worst, err)
     return Check(name, worst, 1e-10, "M, C, g, RNEA per leg")

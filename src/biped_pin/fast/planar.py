@@ -142,7 +142,7 @@ def _verify(
         C = np.zeros((6, 6))
         for leg, p in enumerate(legs):
             ix = np.ix_(index[leg], index[leg])
-            C[ix] = coriolis_matrix(q[index[leg]], v[index[leg]], p)
+            C[ix] = coriolis_matrix(p, q[index[leg]], v[index[leg]])
         M_pin = pin.crba(model, data, q)
         M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
         g_pin = np.array(pin.computeGeneralizedGravity(model, data, q))
