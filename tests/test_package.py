@@ -38,22 +38,33 @@ def test_import_is_light() -> None:
 
 
 def test_typed_exports_match_the_lazy_ones_and_the_version_is_the_installed_one() -> None:
-    """The TYPE_CHECKING block names every lazy export (as ``X as X``), each from the module
-    the lazy table gives; __version__ is the installed distribution's; the errors users catch
-    and WorkerLost derive from the one root."""
+    """Every package's TYPE_CHECKING block (``X as X``) is its lazy table: each name resolves at
+    run time to that module's object, and ``__all__``/``dir()`` list exactly those names;
+    __version__ is the installed distribution's; the errors users catch and WorkerLost derive
+    from the one root."""
     import ast
+    import importlib
     import importlib.metadata
     from pathlib import Path
 
-    tree = ast.parse(Path(biped_pin.__file__).read_text("utf-8"))
-    typed = {
-        alias.asname: node.module
-        for node in ast.walk(tree)
-        if isinstance(node, ast.ImportFrom) and node.module and node.module != "__future__"
-        for alias in node.names
-        if alias.asname == alias.name
-    }
-    assert typed == biped_pin._EXPORTS
+    root = Path(biped_pin.__file__).parent
+    packages = [p for p in sorted(root.rglob("__init__.py")) if "lazy_exports" in p.read_text()]
+    assert len(packages) >= 9  # the top level, app, viz and the six layers
+    for init in packages:
+        name = ".".join(("biped_pin", *init.parent.relative_to(root).parts))
+        pkg = importlib.import_module(name)
+        tree = ast.parse(init.read_text("utf-8"))
+        typed = {
+            alias.name: node.module
+            for node in ast.walk(tree)
+            if isinstance(node, ast.ImportFrom) and node.module and node.module != "__future__"
+            for alias in node.names
+            if alias.asname == alias.name
+        }
+        assert typed, name
+        assert sorted(set(pkg.__all__) - {"__version__"}) == sorted(typed) == sorted(dir(pkg))
+        for attr, module in typed.items():
+            assert getattr(pkg, attr) is getattr(importlib.import_module(module), attr)
     assert biped_pin.__version__ == importlib.metadata.version("biped_pin")
     from biped_pin.errors import SweepError, WorkerLost
 

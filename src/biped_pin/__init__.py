@@ -39,28 +39,6 @@ try:
 except PackageNotFoundError:  # run from a source tree that was never installed
     __version__ = "0+unknown"
 
-_EXPORTS: dict[str, str] = {
-    "Actuator": "biped_pin.model.actuator",
-    "BipedError": "biped_pin.errors",
-    "BipedModel": "biped_pin.model.loader",
-    "ComputedTorque": "biped_pin.control.laws",
-    "DivergenceError": "biped_pin.errors",
-    "PD": "biped_pin.control.laws",
-    "PDGravity": "biped_pin.control.laws",
-    "RunConfig": "biped_pin.config",
-    "SetPoint": "biped_pin.gait.reference",
-    "SimulationResult": "biped_pin.sim.result",
-    "StepSizeError": "biped_pin.errors",
-    "Subject": "biped_pin.model.subject",
-    "gait_reference": "biped_pin.gait.normative",
-    "list_robots": "biped_pin.model.robot_files",
-    "load_config": "biped_pin.config",
-    "load_model": "biped_pin.model.loader",
-    "load_robot": "biped_pin.model.robots",
-    "lyapunov_certificate": "biped_pin.control.lyapunov",
-    "simulate": "biped_pin.sim.closed_loop",
-    "verify_model": "biped_pin.dynamics.verify",
-}
 
-__all__ = [*sorted(_EXPORTS), "__version__"]
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__, _names = lazy_exports(__name__, __file__)
+__all__ = [*_names, "__version__"]

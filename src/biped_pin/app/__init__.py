@@ -20,20 +20,21 @@ choice_lists       the lists the drop-downs offer
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from biped_pin._lazy import lazy_exports
 
-_EXPORTS: dict[str, str] = {
-    "BipedApp": "biped_pin.app.ui",
-    "serve_app": "biped_pin.app.server",
-    "AppRun": "biped_pin.app.runner",
-    "run_app": "biped_pin.app.runner",
-    "simulate_form": "biped_pin.app.runner",
-    "FIELDS": "biped_pin.app.form",
-    "Field": "biped_pin.app.form",
-    "form_config": "biped_pin.app.form",
-    "default_values": "biped_pin.app.form",
-    "choice_lists": "biped_pin.app.choices",
-}
+if TYPE_CHECKING:
+    from biped_pin.app.choices import choice_lists as choice_lists
+    from biped_pin.app.form import FIELDS as FIELDS
+    from biped_pin.app.form import Field as Field
+    from biped_pin.app.form import default_values as default_values
+    from biped_pin.app.form import form_config as form_config
+    from biped_pin.app.runner import AppRun as AppRun
+    from biped_pin.app.runner import run_app as run_app
+    from biped_pin.app.runner import simulate_form as simulate_form
+    from biped_pin.app.server import serve_app as serve_app
+    from biped_pin.app.ui import BipedApp as BipedApp
 
-__all__ = sorted(_EXPORTS)
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)

@@ -1,6 +1,7 @@
 """Control: the joint-space laws, the Lyapunov certificate of eq. 29, the RK4 step check.
 
-The names below are re-exported lazily (:mod:`biped_pin._lazy`); the modules hold the rest.
+The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily
+(:mod:`biped_pin._lazy`); the modules hold the rest.
 """
 
 from __future__ import annotations
@@ -24,21 +25,5 @@ if TYPE_CHECKING:
     from biped_pin.control.lyapunov import lyapunov_certificate as lyapunov_certificate
     from biped_pin.control.stability import check_rk4_step as check_rk4_step
 
-_EXPORTS: dict[str, str] = {
-    "BoundController": "biped_pin.control.laws",
-    "ComputedTorque": "biped_pin.control.laws",
-    "Controller": "biped_pin.control.laws",
-    "GainLaw": "biped_pin.control.laws",
-    "PD": "biped_pin.control.laws",
-    "PDGravity": "biped_pin.control.laws",
-    "TorqueLaw": "biped_pin.control.laws",
-    "as_gain_matrix": "biped_pin.control.laws",
-    "bind_controller": "biped_pin.control.laws",
-    "builtin_law": "biped_pin.control.laws",
-    "check_rk4_step": "biped_pin.control.stability",
-    "lyapunov_certificate": "biped_pin.control.lyapunov",
-    "make_controller": "biped_pin.control.laws",
-}
 
-__all__ = sorted(_EXPORTS)
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)

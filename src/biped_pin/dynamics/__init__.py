@@ -1,7 +1,8 @@
 """Rigid-body dynamics: Pinocchio's terms (:mod:`.rigid_body`), the paper's closed form
 (:mod:`.paper`) and the model check against it (:mod:`.verify`).
 
-The names below are re-exported lazily (:mod:`biped_pin._lazy`); the modules hold the rest.
+The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily
+(:mod:`biped_pin._lazy`); the modules hold the rest.
 """
 
 from __future__ import annotations
@@ -24,20 +25,5 @@ if TYPE_CHECKING:
     from biped_pin.dynamics.rigid_body import total_energy as total_energy
     from biped_pin.dynamics.verify import verify_model as verify_model
 
-_EXPORTS: dict[str, str] = {
-    "coriolis_matrix": "biped_pin.dynamics.rigid_body",
-    "forward_dynamics": "biped_pin.dynamics.rigid_body",
-    "forward_kinematics": "biped_pin.dynamics.rigid_body",
-    "gravity": "biped_pin.dynamics.rigid_body",
-    "inverse_dynamics": "biped_pin.dynamics.rigid_body",
-    "kinetic_energy": "biped_pin.dynamics.rigid_body",
-    "mass_matrix": "biped_pin.dynamics.rigid_body",
-    "mass_matrix_derivative": "biped_pin.dynamics.rigid_body",
-    "nonlinear_effects": "biped_pin.dynamics.rigid_body",
-    "potential_energy": "biped_pin.dynamics.rigid_body",
-    "total_energy": "biped_pin.dynamics.rigid_body",
-    "verify_model": "biped_pin.dynamics.verify",
-}
 
-__all__ = sorted(_EXPORTS)
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)

@@ -1,6 +1,7 @@
 """Desired motions: quintic trajectories, normative gait references and their tables.
 
-The names below are re-exported lazily (:mod:`biped_pin._lazy`); the modules hold the rest.
+The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily
+(:mod:`biped_pin._lazy`); the modules hold the rest.
 """
 
 from __future__ import annotations
@@ -21,18 +22,5 @@ if TYPE_CHECKING:
     from biped_pin.gait.reference import SetPoint as SetPoint
     from biped_pin.gait.reference import as_reference as as_reference
 
-_EXPORTS: dict[str, str] = {
-    "FitQuality": "biped_pin.gait.normative",
-    "GaitReference": "biped_pin.gait.normative",
-    "GaitTable": "biped_pin.gait.normative",
-    "SetPoint": "biped_pin.gait.reference",
-    "as_reference": "biped_pin.gait.reference",
-    "check_cycles": "biped_pin.gait.normative",
-    "fit_quality": "biped_pin.gait.normative",
-    "gait_reference": "biped_pin.gait.normative",
-    "gait_sources": "biped_pin.gait.normative",
-    "load_gait_table": "biped_pin.gait.normative",
-}
 
-__all__ = sorted(_EXPORTS)
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)

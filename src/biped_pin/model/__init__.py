@@ -1,6 +1,7 @@
 """Load a biped: URDF or xacro, joint maps, URDF checks, robots, the subject and the actuator.
 
-The names below are re-exported lazily (:mod:`biped_pin._lazy`); the modules hold the rest.
+The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily
+(:mod:`biped_pin._lazy`); the modules hold the rest.
 """
 
 from __future__ import annotations
@@ -22,19 +23,5 @@ if TYPE_CHECKING:
     from biped_pin.model.robots import load_robot as load_robot
     from biped_pin.model.subject import Subject as Subject
 
-_EXPORTS: dict[str, str] = {
-    "Actuator": "biped_pin.model.actuator",
-    "BipedModel": "biped_pin.model.loader",
-    "JointMap": "biped_pin.model.joint_map",
-    "JointRole": "biped_pin.model.loader",
-    "Subject": "biped_pin.model.subject",
-    "default_urdf_path": "biped_pin.model.loader",
-    "list_robots": "biped_pin.model.robots",
-    "load_joint_map": "biped_pin.model.joint_map",
-    "load_model": "biped_pin.model.loader",
-    "load_robot": "biped_pin.model.robots",
-    "urdf_dir": "biped_pin.model.loader",
-}
 
-__all__ = sorted(_EXPORTS)
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)

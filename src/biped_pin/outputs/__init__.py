@@ -1,6 +1,7 @@
 """Outputs of a run: the actuator-sizing summary and the figures.
 
-The names below are re-exported lazily (:mod:`biped_pin._lazy`); the modules hold the rest.
+The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily
+(:mod:`biped_pin._lazy`); the modules hold the rest.
 """
 
 from __future__ import annotations
@@ -15,12 +16,5 @@ if TYPE_CHECKING:
     from biped_pin.outputs.summary import Summary as Summary
     from biped_pin.outputs.summary import summarize as summarize
 
-_EXPORTS: dict[str, str] = {
-    "FIGURES": "biped_pin.outputs.figures",
-    "Summary": "biped_pin.outputs.summary",
-    "save_figures": "biped_pin.outputs.figures",
-    "summarize": "biped_pin.outputs.summary",
-}
 
-__all__ = sorted(_EXPORTS)
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)

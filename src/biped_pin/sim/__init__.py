@@ -1,6 +1,7 @@
 """Simulation: the closed loop integrated in time (:func:`simulate`) and its result.
 
-The names below are re-exported lazily (:mod:`biped_pin._lazy`); the modules hold the rest.
+The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily
+(:mod:`biped_pin._lazy`); the modules hold the rest.
 """
 
 from __future__ import annotations
@@ -15,12 +16,5 @@ if TYPE_CHECKING:
     from biped_pin.sim.result import RunInfo as RunInfo
     from biped_pin.sim.result import SimulationResult as SimulationResult
 
-_EXPORTS: dict[str, str] = {
-    "RunInfo": "biped_pin.sim.result",
-    "SimulationResult": "biped_pin.sim.result",
-    "check_run_size": "biped_pin.sim.closed_loop",
-    "simulate": "biped_pin.sim.closed_loop",
-}
 
-__all__ = sorted(_EXPORTS)
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)

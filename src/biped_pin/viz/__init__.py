@@ -23,26 +23,27 @@ load_result_with_model     a saved result and the model it was made with (finger
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from biped_pin._lazy import lazy_exports
 
-_EXPORTS: dict[str, str] = {
-    "AnimationInfo": "biped_pin.viz.animation",
-    "AnimationOptions": "biped_pin.viz.animation",
-    "build_pose_html": "biped_pin.viz.animation",
-    "build_scene_html": "biped_pin.viz.animation",
-    "notebook_iframe": "biped_pin.viz.animation",
-    "export_animation_html": "biped_pin.viz.animation",
-    "MeshcatServer": "biped_pin.viz.server",
-    "server_processes": "biped_pin.viz.server",
-    "Player": "biped_pin.viz.player",
-    "cycle_window": "biped_pin.viz.sequence",
-    "plot_frame_strip": "biped_pin.viz.sequence",
-    "plot_sequence": "biped_pin.viz.sequence",
-    "save_sequence": "biped_pin.viz.sequence",
-    "write_report": "biped_pin.viz.report",
-    "load_result_with_model": "biped_pin.viz.results",
-    "model_for_result": "biped_pin.viz.results",
-}
+if TYPE_CHECKING:
+    from biped_pin.viz.animation import AnimationInfo as AnimationInfo
+    from biped_pin.viz.animation import AnimationOptions as AnimationOptions
+    from biped_pin.viz.animation import build_pose_html as build_pose_html
+    from biped_pin.viz.animation import build_scene_html as build_scene_html
+    from biped_pin.viz.animation import export_animation_html as export_animation_html
+    from biped_pin.viz.animation import notebook_iframe as notebook_iframe
+    from biped_pin.viz.player import Player as Player
+    from biped_pin.viz.report import write_report as write_report
+    from biped_pin.viz.results import load_result_with_model as load_result_with_model
+    from biped_pin.viz.results import model_for_result as model_for_result
+    from biped_pin.viz.sequence import cycle_window as cycle_window
+    from biped_pin.viz.sequence import plot_frame_strip as plot_frame_strip
+    from biped_pin.viz.sequence import plot_sequence as plot_sequence
+    from biped_pin.viz.sequence import save_sequence as save_sequence
+    from biped_pin.viz.server import MeshcatServer as MeshcatServer
+    from biped_pin.viz.server import server_processes as server_processes
 
-__all__ = sorted(_EXPORTS)
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)
