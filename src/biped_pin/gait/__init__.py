@@ -1,7 +1,8 @@
 """Desired motions: quintic trajectories, normative gait references and their tables, a
 user's gait file (:mod:`~biped_pin.gait.files`, :mod:`~biped_pin.gait.trial`).
 
-The names below are re-exported lazily (:mod:`biped_pin._lazy`); the modules hold the rest.
+The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily
+(:mod:`biped_pin._lazy`); the modules hold the rest.
 """
 
 from __future__ import annotations
@@ -26,22 +27,5 @@ if TYPE_CHECKING:
     from biped_pin.gait.trial import TrialReference as TrialReference
     from biped_pin.gait.trial import file_reference as file_reference
 
-_EXPORTS: dict[str, str] = {
-    "FitQuality": "biped_pin.gait.normative",
-    "GaitFile": "biped_pin.gait.files",
-    "GaitReference": "biped_pin.gait.normative",
-    "GaitTable": "biped_pin.gait.normative",
-    "SetPoint": "biped_pin.gait.reference",
-    "TrialReference": "biped_pin.gait.trial",
-    "as_reference": "biped_pin.gait.reference",
-    "check_cycles": "biped_pin.gait.normative",
-    "file_reference": "biped_pin.gait.trial",
-    "fit_quality": "biped_pin.gait.normative",
-    "gait_reference": "biped_pin.gait.normative",
-    "gait_sources": "biped_pin.gait.normative",
-    "load_gait_table": "biped_pin.gait.normative",
-    "read_gait_file": "biped_pin.gait.files",
-}
 
-__all__ = sorted(_EXPORTS)
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)
