@@ -23,19 +23,25 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from biped_pin._files import atomic_write_bytes, ensure_output_dir
 from biped_pin._parallel import Task, run_tasks, share
-from biped_pin.joint_map import SIDES
+from biped_pin.figure_data import (
+    ANGLES,
+    MOMENTS,
+    TimePlot,
+    lyapunov_plot,
+    roles_on,
+    torque_plot,
+    tracking_plot,
+)
 from biped_pin.result import SimulationResult
-from biped_pin.summary import subject_mass
 
 __all__ = [
     "FIGURES",
     "LYAPUNOV_NOTE",
     "FigureSpec",
     "RenderedFigure",
+    "draw_time_plot",
     "figure_specs",
     "fixed_margins",
     "model_of",
@@ -48,10 +54,6 @@ __all__ = [
     "write_rendered",
 ]
 
-_COLOURS = {"hip": "tab:blue", "knee": "tab:green", "ankle": "tab:red"}
-_KINDS = ("hip", "knee", "ankle")
-_ANGLES = "anatomical: flexion +, ankle dorsiflexion +"
-_MOMENTS = "anatomical: extensor +, ankle plantarflexor +"
 _DPI = 120
 
 
@@ -91,86 +93,52 @@ def fixed_margins(
     )
 
 
-def _roles(result: SimulationResult, side: str) -> list[str]:
-    return [f"{side}_{k}" for k in _KINDS if f"{side}_{k}" in result.info.roles]
-
-
-def _shade_transitions(ax: Any, result: SimulationResult) -> None:
-    """Grey bands over the transitions from rest into the gait and back (if known)."""
-    g = result.info.gait
-    if g is None or len(result.t) == 0:
-        return
-    t0, t1 = float(result.t[0]), float(result.t[-1])
-    for a, b in ((t0, min(g.cycle_start, t1)), (max(g.cycle_end, t0), t1)):
-        if b > a:
+def draw_time_plot(plot: TimePlot) -> Any:
+    """A matplotlib Figure of a :class:`~biped_pin.figure_data.TimePlot`: one axis per panel
+    (shared time axis), ``label [unit]`` (and the panel's sign note) on each y axis, the
+    transitions shaded grey, [unit/kg] on the right axis of a panel with ``per_kg``."""
+    fig = _figure(*plot.size)
+    axes = fig.subplots(len(plot.panels), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, panel in zip(axes, plot.panels, strict=True):
+        for s in panel.series:
+            ax.plot(plot.t, s.y, "--" if s.dashed else "-", color=s.colour, lw=s.width,
+                    alpha=s.alpha, label=s.label)  # fmt: skip
+        note = f"\n({panel.note})" if panel.note else ""
+        ax.set_ylabel(f"{panel.label} [{panel.unit}]{note}", fontsize=9)
+        if panel.per_kg:
+            m = panel.per_kg
+            per_kg = ax.secondary_yaxis(
+                "right", functions=(lambda x, m=m: x / m, lambda x, m=m: x * m)
+            )
+            per_kg.set_ylabel(f"[{panel.unit}/kg]", fontsize=9)
+        if panel.zero_line:
+            ax.axhline(0.0, color="0.5", lw=0.8)
+        if panel.legend == "outside":
+            ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
+        else:
+            ax.legend(fontsize=8, loc=panel.legend, ncol=3 if panel.per_kg is not None else 1)
+        ax.grid(True, alpha=0.3)
+        for a, b in plot.shaded:
             ax.axvspan(a, b, color="0.5", alpha=0.12, lw=0)
+    axes[-1].set_xlabel("time [s]")
+    # y given: no automatic title placement (it measured every axis' extent on each drawing)
+    axes[0].set_title(plot.title, fontsize=plot.title_size, y=1.0)
+    left, right, bottom, top, hspace = plot.margins
+    fixed_margins(fig, left=left, right=right, bottom=bottom, top=top, hspace=hspace)
+    return fig
 
 
 def plot_tracking(result: SimulationResult, side: str = "right") -> Any:
     """Fig. 7 for one leg: desired vs actual anatomical angle [deg] (top) and the error
     desired - actual [deg] (bottom); transitions shaded."""
-    actual, desired = result.anatomical("q"), result.anatomical("q_des")
-    fig = _figure(9.5, 6)
-    ax_pos, ax_err = fig.subplots(2, 1, sharex=True)
-    for role in _roles(result, side):
-        kind = role.split("_", 1)[1]
-        c = _COLOURS[kind]
-        ax_pos.plot(
-            result.t, np.degrees(desired[role]), "--", color=c, lw=1.2, label=f"{kind} desired"
-        )
-        ax_pos.plot(
-            result.t,
-            np.degrees(actual[role]),
-            "-",
-            color=c,
-            lw=1.6,
-            alpha=0.8,
-            label=f"{kind} actual",
-        )
-        # anatomical error = sign * (q_des - q): same sign as the plotted angle difference
-        ax_err.plot(result.t, np.degrees(desired[role] - actual[role]), color=c, label=kind)
-    ax_pos.set_ylabel(f"angle [deg]\n({_ANGLES})", fontsize=9)
-    ax_pos.set_title(
-        f"{side.capitalize()} leg: position ({result.info.controller}, "
-        f"{result.info.integrator}, dt = {result.info.dt:g} s); grey: transitions"
-    )
-    ax_pos.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
-    ax_err.set_ylabel("error desired - actual [deg]", fontsize=9)
-    ax_err.set_xlabel("time [s]")
-    ax_err.axhline(0.0, color="0.5", lw=0.8)
-    ax_err.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
-    for ax in (ax_pos, ax_err):
-        ax.grid(True, alpha=0.3)
-        _shade_transitions(ax, result)
-    fixed_margins(fig, left=0.95, right=1.45, bottom=0.5, top=0.35, hspace=0.15)
-    return fig
+    return draw_time_plot(tracking_plot(result, side))
 
 
 def plot_torques(result: SimulationResult, *, mass: float | None = None) -> Any:
     """Joint moments of both legs [N m], anatomical (extensor +, ankle plantarflexor +), one
     panel per side; [N m/kg] on the right axis with the subject's ``mass`` [kg] (default:
     the one the run records); transitions shaded; effort limits not drawn."""
-    mass = subject_mass(result.info) if mass is None else mass
-    moments = result.anatomical_moments()
-    fig = _figure(8, 5.5)
-    axes = fig.subplots(2, 1, sharex=True)
-    for ax, side in zip(axes, SIDES, strict=True):
-        for role in _roles(result, side):
-            kind = role.split("_", 1)[1]
-            ax.plot(result.t, moments[role], color=_COLOURS[kind], label=kind)
-        ax.set_ylabel(f"{side} moment [N m]", fontsize=9)
-        if mass:
-            per_kg = ax.secondary_yaxis("right", functions=(lambda x: x / mass, lambda x: x * mass))
-            per_kg.set_ylabel("[N m/kg]", fontsize=9)
-        ax.axhline(0.0, color="0.5", lw=0.8)
-        ax.grid(True, alpha=0.3)
-        ax.legend(ncol=3, fontsize=8, loc="upper right")
-        _shade_transitions(ax, result)
-    axes[-1].set_xlabel("time [s]")
-    who = f", subject {mass:g} kg" if mass else ""
-    axes[0].set_title(f"Joint moments ({_MOMENTS}){who}; grey: transitions", fontsize=10)
-    fixed_margins(fig, left=0.75, right=0.75 if mass else 0.2, bottom=0.5, top=0.3, hspace=0.15)
-    return fig
+    return draw_time_plot(torque_plot(result, mass=mass))
 
 
 LYAPUNOV_NOTE = (
@@ -183,27 +151,7 @@ LYAPUNOV_NOTE = (
 
 def plot_lyapunov(result: SimulationResult) -> Any:
     """V = 1/2 v'Mv + 1/2 e'Kp e [J] (eq. 29) and dV/dt [W] against time."""
-    fig = _figure(8, 5)
-    ax_v, ax_d = fig.subplots(2, 1, sharex=True)
-    ax_v.plot(result.t, result.V, color="tab:purple", label="V")
-    ax_v.plot(result.t, result.kinetic, color="tab:gray", lw=1, label="kinetic 1/2 v'Mv")
-    ax_v.set_ylabel("V [J]")
-    ax_v.set_title("Lyapunov function (eq. 29)")
-    ax_v.legend(fontsize=8, loc="upper right")
-    ax_d.plot(result.t, result.Vdot, color="tab:purple", label="dV/dt")
-    if result.info.kv is not None:
-        kv = np.asarray(result.info.kv)
-        bound = -np.einsum("ni,ij,nj->n", result.v, kv, result.v)
-        ax_d.plot(
-            result.t, bound, "--", color="tab:orange", lw=1, label="-v'Kv v (set point value)"
-        )
-    ax_d.set_ylabel("dV/dt [W]")
-    ax_d.set_xlabel("time [s]")
-    ax_d.legend(fontsize=8, loc="lower right")
-    for ax in (ax_v, ax_d):
-        ax.grid(True, alpha=0.3)
-    fixed_margins(fig, left=0.8, right=0.2, bottom=0.5, top=0.3, hspace=0.15)
-    return fig
+    return draw_time_plot(lyapunov_plot(result))
 
 
 # -- the figure list -----------------------------------------------------------------------
@@ -214,7 +162,10 @@ Draw = Callable[[SimulationResult, Any, Any], Any]
 @dataclass(frozen=True)
 class FigureSpec:
     """One figure of a run: file ``stem``, report ``title`` and ``caption``, and how to draw
-    it, ``draw(result, model, cycle) -> Figure`` (``model``: only if ``needs_model``)."""
+    it, ``draw(result, model, cycle) -> Figure`` (``model``: only if ``needs_model``).
+    ``plot(result) -> TimePlot``: the figure as data (:mod:`biped_pin.figure_data`), which
+    ``draw`` renders with matplotlib and the report plots in the browser (interactive);
+    a figure without it is shown in the report as its PNG."""
 
     stem: str
     title: str
@@ -222,6 +173,15 @@ class FigureSpec:
     draw: Draw
     needs_model: bool = False
     side: str | None = None  # drawn only when the result has roles on this side
+    plot: Callable[[SimulationResult], TimePlot] | None = None
+
+
+def _time_figure(
+    stem: str, title: str, caption: str, plot: Callable[[SimulationResult], TimePlot], **kw: Any
+) -> FigureSpec:
+    """A figure that is a :class:`TimePlot`: drawn from the same data in both places."""
+    return FigureSpec(stem, title, caption, lambda r, _m, _c: draw_time_plot(plot(r)), plot=plot,
+                      **kw)  # fmt: skip
 
 
 def _sequence(result: SimulationResult, model: Any, cycle: Any) -> Any:
@@ -237,11 +197,11 @@ def _strip(result: SimulationResult, model: Any, cycle: Any) -> Any:
 
 
 def _tracking(side: str) -> FigureSpec:
-    return FigureSpec(
+    return _time_figure(
         f"fig7_{side}",
         f"Fig. 7: tracking, {side} leg",
-        f"Desired (dashed) and actual anatomical angles ({_ANGLES}) and the error.",
-        lambda r, _m, _c: plot_tracking(r, side),
+        f"Desired (dashed) and actual anatomical angles ({ANGLES}) and the error.",
+        lambda r: tracking_plot(r, side),
         side=side,
     )
 
@@ -249,17 +209,17 @@ def _tracking(side: str) -> FigureSpec:
 FIGURES: tuple[FigureSpec, ...] = (
     _tracking("right"),
     _tracking("left"),
-    FigureSpec(
+    _time_figure(
         "torques",
         "Joint moments",
-        f"Joint moments, {_MOMENTS}, as gait labs report them [N m].",
-        lambda r, _m, _c: plot_torques(r),
+        f"Joint moments, {MOMENTS}, as gait labs report them [N m].",
+        lambda r: torque_plot(r),
     ),
-    FigureSpec(
+    _time_figure(
         "lyapunov",
         "Lyapunov function (eq. 29) and its derivative",
         LYAPUNOV_NOTE,
-        lambda r, _m, _c: plot_lyapunov(r),
+        lyapunov_plot,
     ),
     FigureSpec(
         "fig8_sequence",
@@ -294,7 +254,7 @@ def figure_specs(result: SimulationResult, model: Any = None) -> list[FigureSpec
     return [
         f
         for f in FIGURES
-        if (f.side is None or _roles(result, f.side)) and (model is not None or not f.needs_model)
+        if (f.side is None or roles_on(result, f.side)) and (model is not None or not f.needs_model)
     ]
 
 

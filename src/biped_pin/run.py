@@ -126,8 +126,9 @@ def write_outputs(
     """Write results.npz, summary.csv, summary.json, config.json, the figures (every entry
     of :data:`biped_pin.figures.FIGURES`, PNG and SVG) and, with ``report``, report.html.
 
-    Each figure is drawn once: the files and the report share the drawing; figures and the
-    report's animation scene are built in parallel where that pays
+    Each figure is drawn once (PNG and SVG from one drawing); the report plots the time
+    figures from the data in the browser and shows the PNG of the others (Fig. 8); figures
+    and the report's animation scene are built in parallel where that pays
     (:mod:`biped_pin._parallel`). ``model``: the run's (default: reloaded from the result; Fig. 8
     and the report need it). The report is skipped when the visualisation extras are not
     installed.
@@ -152,7 +153,9 @@ def write_outputs(
 
     bm = model if model is not None else model_for_result(result)
     if report:
-        rendered, scene = report_mod.render_report_parts(result, bm, parallel=parallel)
+        rendered, scene = report_mod.render_report_parts(
+            result, bm, parallel=parallel, all_figures=figures
+        )
     else:
         rendered = render_figures(result, bm, parallel=parallel)
         scene = None

@@ -2,12 +2,13 @@
 assumptions, sign conventions), the actuator-sizing summary (steady cycles first, the
 transitions apart), the meshcat animation and every figure of :data:`biped_pin.figures.FIGURES`.
 
-Everything is inlined (figures as PNG data, the animation as an ``<iframe srcdoc>`` holding
-the standalone scene), so the file opens from disk with no server and no network. It is
-written atomically: a failed report leaves no partial file behind. The figures are the ones
-:func:`biped_pin.figures.render_figures` drew (passed in by ``biped-pin simulate``, which also
-saves them as PNG and SVG): nothing is drawn twice; drawn here, they are rendered in parallel
-with the animation scene.
+Everything is inlined, so the file opens from disk with no server and no network: the
+animation as an ``<iframe srcdoc>`` holding the standalone scene, the time plots as data drawn
+in the browser (:mod:`biped_pin.viz.plotter`: zoom, hover values with units, a time cursor
+that follows the animation, click to seek), play / pause and a time slider above them; a
+figure that is not a time plot (Fig. 8) as the PNG :func:`biped_pin.figures.render_figures`
+drew (passed in by ``biped-pin simulate``, which also saves it: nothing is drawn twice). The
+file is written atomically: a failed report leaves no partial file behind.
 """
 
 from __future__ import annotations
@@ -35,20 +36,27 @@ from biped_pin.viz.animation import (
     legend_text,
     write_text,
 )
+from biped_pin.viz.plotter import PlotRun, controls_html, plot_host, plot_script, plots_data, stride
 
 __all__ = [
+    "REPORT_STYLE",
     "cycle_from_run_folder",
+    "meta_table",
     "render_report_parts",
     "report_html",
+    "summary_tables",
     "write_report",
 ]
 
-_STYLE = """body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1150px;color:#222}
+REPORT_STYLE = """body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1150px;
+color:#222}
 h1{font-size:1.5em}h2{font-size:1.15em;margin-top:1.6em;border-bottom:1px solid #ddd}
 table{border-collapse:collapse;font-size:.9em}td,th{padding:3px 9px;border-bottom:1px solid #eee}
 td.n{text-align:right;font-variant-numeric:tabular-nums}th{text-align:left;background:#f5f5f5}
 img{max-width:100%}iframe{width:100%;height:560px;border:1px solid #ccc}
-.meta td:first-child{color:#666}p.note{color:#555;font-size:.9em}"""
+.meta td:first-child{color:#666}p.note{color:#555;font-size:.9em}
+p.ptitle{font-size:.9em;margin:.2em 0}"""
+"""The report's style sheet (also the comparison page's)."""
 
 
 def cycle_from_run_folder(
@@ -87,7 +95,8 @@ def _table(cells: list[list[str]]) -> str:
     return f'<table class="summary"><tr>{head}</tr>{"".join(body)}</table>'
 
 
-def _summary_tables(summary: Summary) -> list[str]:
+def summary_tables(summary: Summary) -> list[str]:
+    """The summary's HTML: steady cycles (mean +- sd), transitions apart, the actuators."""
     if not summary.cycles:
         return [
             "<p>No gait cycles recorded: statistics over the whole run.</p>",
@@ -155,7 +164,8 @@ def _actuator(result: SimulationResult, model: BipedModel) -> str:
     )
 
 
-def _meta_table(result: SimulationResult, model: BipedModel) -> str:
+def meta_table(result: SimulationResult, model: BipedModel) -> str:
+    """The run information table: model, subject, controller and gains, actuator, signs."""
     i = result.info
     items = [
         ("model", f"{i.model_name} ({i.model_source})"),
@@ -190,13 +200,19 @@ def render_report_parts(
     fps: float = 30,
     cycle: Any = None,
     parallel: bool = True,
+    all_figures: bool = False,
 ) -> tuple[list[Any], tuple[str, AnimationInfo] | None]:
-    """The figures (:func:`biped_pin.figures.render_figures`) and the animation scene
-    (:func:`~biped_pin.viz.animation.build_scene_html`, if ``animation``), built together in
-    forked workers where that pays."""
+    """The figures the report shows as images (those without a ``plot``: Fig. 8; with
+    ``all_figures`` every figure, for the files too; :func:`biped_pin.figures.render_figures`)
+    and the animation scene (:func:`~biped_pin.viz.animation.build_scene_html`, if
+    ``animation``), built together in forked workers where that pays."""
     from biped_pin.figures import RenderedFigure, render_tasks
 
-    figs = render_tasks(result, model, cycle)
+    figs = [
+        (spec, task)
+        for spec, task in render_tasks(result, model, cycle)
+        if all_figures or spec.plot is None
+    ]
     tasks: list[Task] = [task for _, task in figs]
     if animation:
         AnimationOptions(fps=fps)  # checks fps here, not in a worker
@@ -205,6 +221,21 @@ def render_report_parts(
     scene = done.pop(0) if animation else None
     pairs = zip(figs, done, strict=True)
     return [RenderedFigure(spec, png, svg) for (spec, _), (png, svg) in pairs], scene
+
+
+def _plot_note(result: SimulationResult) -> str:
+    k = stride(len(result.t))
+    n = len(result.t)
+    dt = result.duration / max(1, n - 1)
+    every = (
+        f"1 of every {k} recorded samples ({k * dt * 1e3:.3g} ms apart)"
+        if k > 1
+        else ("every recorded sample")
+    )
+    return (
+        f"Plots: {every}; wheel or drag on a plot zooms the time axis, double-click resets, "
+        "hover shows the values, a click moves the animation there."
+    )
 
 
 def report_html(
@@ -219,37 +250,49 @@ def report_html(
 ) -> str:
     """The report as one HTML string (see the module docstring). ``rendered``, ``scene``:
     figures and animation already built (:func:`render_report_parts`)."""
+    from biped_pin.figures import figure_specs
+
     check_model(result, model)
-    if rendered is None or (animation and scene is None):
+    specs = figure_specs(result, model)
+    images = {f.spec.stem: f for f in rendered or ()}
+    if any(s.plot is None and s.stem not in images for s in specs) or (animation and scene is None):
         rendered, scene = render_report_parts(
             result, model, animation=animation, fps=fps, cycle=cycle
         )
+        images = {f.spec.stem: f for f in rendered}
     parts = [
         "<!DOCTYPE html><html><head><meta charset='utf-8'>",
-        f"<title>biped_pin run: {html.escape(model.name)}</title><style>{_STYLE}</style>",
+        f"<title>biped_pin run: {html.escape(model.name)}</title><style>{REPORT_STYLE}</style>",
         "</head><body>",
         f"<h1>biped_pin run report: {html.escape(model.name)}</h1>",
-        _meta_table(result, model),
+        meta_table(result, model),
         "<h2>Actuator sizing summary</h2>",
-        *_summary_tables(result.summary()),
+        *summary_tables(result.summary()),
         f'<p class="note">Signs and units: {html.escape(CONVENTIONS)}.</p>',
     ]
     if animation and scene is not None:
         page, info = scene
         parts += [
             "<h2>Animation</h2>",
-            f"<p>{html.escape(info.describe())}; "
-            f"{legend_text(ghost=True)}. Open Controls &rarr; Animations to play, pause and "
-            "scrub.</p>",
+            f"<p>{html.escape(info.describe())}; {legend_text(ghost=True)}. It loops; the "
+            "buttons below (and every plot) drive it.</p>",
             f'<iframe id="animation" srcdoc="{html.escape(page, quote=True)}"></iframe>',
         ]
-    for fig in rendered:
+    parts.append(controls_html(_plot_note(result)))
+    plots = []
+    for spec in specs:
         parts += [
-            f"<h2>{html.escape(fig.spec.title)}</h2>",
-            f'<p class="note">{html.escape(fig.spec.caption)}</p>',
-            _img(fig.png),
+            f"<h2>{html.escape(spec.title)}</h2>",
+            f'<p class="note">{html.escape(spec.caption)}</p>',
         ]
-    parts.append("</body></html>")
+        if spec.plot is not None:
+            tp = spec.plot(result)
+            parts += [f'<p class="ptitle">{html.escape(tp.title)}</p>', plot_host(spec.stem)]
+            plots.append((spec.stem, tp.title, [tp]))
+        else:
+            parts.append(_img(images[spec.stem].png))
+    runs = [PlotRun(model.name, result)]
+    parts += [plot_script(plots_data(runs, plots)), "</body></html>"]
     return "\n".join(parts)
 
 
@@ -284,7 +327,10 @@ def write_report(
     if cycle is None and result.info.gait is None:
         cycle = cycle_from_run_folder(path.parent, result)
     if rendered is None or (animation and scene is None):
-        rendered, scene = render_report_parts(result, bm, animation=animation, fps=fps, cycle=cycle)
+        every = figures_dir is not None
+        rendered, scene = render_report_parts(
+            result, bm, animation=animation, fps=fps, cycle=cycle, all_figures=every
+        )
     text = report_html(result, bm, animation=animation, fps=fps, rendered=rendered, scene=scene)
     if figures_dir is not None:
         write_rendered(rendered, figures_dir)
