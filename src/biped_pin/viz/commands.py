@@ -1,7 +1,8 @@
 """``biped-pin animate`` and ``biped-pin report``: visualise saved results.
 
 ``biped-pin animate RESULTS.npz -o FILE.html`` writes the standalone animation;
-``biped-pin report RESULTS_DIR -o FILE.html`` the self-contained run report. Both rebuild the
+``biped-pin report RESULTS_DIR -o FILE.html`` the self-contained run report, and
+``biped-pin report RUN_A RUN_B ... -o compare.html`` a page comparing the runs. They rebuild the
 model from the URDF text and joint map the results file stores and check its fingerprint; a
 model path read from the file is never loaded (``--urdf``/``--joint-map``/``--robot`` name the
 model of an older file that does not store it). Heavy modules are imported inside
@@ -57,13 +58,46 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_name(source: Any, taken: set[str]) -> str:
+    """A run's name in a comparison: its folder's name (the file's stem if two share one)."""
+    name = source.parent.name or source.stem
+    if name in taken:
+        name = f"{name}/{source.stem}"
+    k, base = 2, name
+    while name in taken:
+        name, k = f"{base} ({k})", k + 1
+    taken.add(name)
+    return name
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from biped_pin.errors import ConfigError
+    from biped_pin.viz.compare import write_compare
+    from biped_pin.viz.results import find_results_file, load_result_with_model
+
+    if args.figures_dir is not None or args.no_animation:
+        raise ConfigError("--figures-dir and --no-animation apply to the report of one run; "
+                          "a comparison has no animation and writes no figure files")  # fmt: skip
+    sources = [find_results_file(r) for r in args.results]  # all checked before any work
+    given, taken = _given_model(args), set[str]()
+    runs = []
+    for source in sources:
+        result, model = load_result_with_model(source, given)
+        runs.append((_run_name(source, taken), result, model))
+    path = write_compare(runs, args.output)
+    print(f"wrote {path} ({len(runs)} runs: {', '.join(n for n, _, _ in runs)})")
+    return 0
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from biped_pin.viz.animation import check_writable
     from biped_pin.viz.report import cycle_from_run_folder, write_report
     from biped_pin.viz.results import find_results_file, load_result_with_model
 
     check_writable(args.output)
-    source = find_results_file(args.results)
+    if len(args.results) > 1:
+        return _cmd_compare(args)
+    source = find_results_file(args.results[0])
     result, model = load_result_with_model(source, _given_model(args))
     cycle = cycle_from_run_folder(source.parent, result)
     path = write_report(
@@ -100,9 +134,15 @@ def register(subparsers: Any) -> None:
     anim.set_defaults(func=_cmd_animate)
 
     rep = subparsers.add_parser(
-        "report", help="self-contained HTML run report (animation, Fig. 7, Fig. 8, summary)"
+        "report",
+        help="self-contained HTML run report (animation, interactive plots, Fig. 8, summary); "
+        "with several runs, one page comparing them",
     )
-    rep.add_argument("results", help="run folder (with results.npz) or a results file")
+    rep.add_argument(
+        "results",
+        nargs="+",
+        help="run folder (with results.npz) or a results file; several: a comparison page",
+    )
     rep.add_argument("-o", "--output", required=True, help="HTML file to write")
     rep.add_argument("--fps", type=_fps, default=30.0, help="animation frames per second")
     rep.add_argument("--no-animation", action="store_true", help="leave the animation out")

@@ -17,6 +17,7 @@ import base64
 import html
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib.resources import files
 from typing import Any
@@ -69,11 +70,12 @@ def _dash(dashed: bool) -> str:
 
 
 def plots_data(
-    runs: list[PlotRun], plots: list[tuple[str, str, list[TimePlot | None]]]
+    runs: Sequence[PlotRun], plots: Sequence[tuple[str, str, Sequence[TimePlot | None]]]
 ) -> dict[str, Any]:
     """The page's data: each plot ``(id, title, one TimePlot per run or None)``. With one
-    run the curves keep their colours and dashes; with several, each run has one colour and
-    the curves of a panel differ by dash, labelled ``run: curve``."""
+    run the curves keep their colours and dashes; with several, each run has one colour, the
+    joints (or quantities) of a panel differ by dash, a reference curve (dashed in a single
+    run: the desired angle) is thin and light, and each curve is labelled ``run: curve``."""
     many = len(runs) > 1
     ks = [stride(len(r.result.t)) for r in runs]
     out_runs = [
@@ -95,14 +97,18 @@ def plots_data(
                 own = run.colour if many and run.colour else None
                 if tp is None or j >= len(tp.panels):
                     continue
-                for n, s in enumerate(tp.panels[j].series):
+                kinds: list[str] = []
+                for s in tp.panels[j].series:
+                    kind = s.label.split(" ", 1)[0]  # "hip", "knee", "V", ...
+                    kinds += [] if kind in kinds else [kind]
+                    n = kinds.index(kind)
                     series.append(
                         {
                             "label": f"{run.name}: {s.label}" if many else s.label,
                             "colour": own or s.colour,
                             "dash": _DASHES[n % len(_DASHES)] if many else _dash(s.dashed),
-                            "width": s.width,
-                            "alpha": s.alpha,
+                            "width": 1.0 if many and s.dashed else s.width,
+                            "alpha": 0.45 if many and s.dashed else s.alpha,
                             "run": r,
                             "y": _b64(s.y, ks[r]),
                         }
@@ -145,7 +151,8 @@ pointer-events:none;background:rgba(255,255,255,.94);border:1px solid #aaa;paddi
 font:12px system-ui,sans-serif;white-space:nowrap;z-index:5}.legend{font-size:.82em}
 .legend .item{display:inline-block;margin-right:1em;cursor:pointer}.legend .off{opacity:.35}
 #controls{position:sticky;top:0;z-index:20;background:#fafafa;border:1px solid #ddd;
-padding:5px 9px;margin:.6em 0}#controls input{width:60%;vertical-align:middle}#controls .note{font-size:.78em;color:#666}
+padding:5px 9px;margin:.6em 0}#controls input{width:60%;vertical-align:middle}
+#controls .note{font-size:.78em;color:#666}
 #readout{font-variant-numeric:tabular-nums}.ylabel,.xlabel{font-size:12px;fill:#333}
 .xtick,.ytick{font-size:11px;fill:#444}"""
 

@@ -44,6 +44,7 @@ __all__ = [
     "meta_table",
     "render_report_parts",
     "report_html",
+    "run_settings",
     "summary_tables",
     "write_report",
 ]
@@ -164,10 +165,11 @@ def _actuator(result: SimulationResult, model: BipedModel) -> str:
     )
 
 
-def meta_table(result: SimulationResult, model: BipedModel) -> str:
-    """The run information table: model, subject, controller and gains, actuator, signs."""
+def run_settings(result: SimulationResult, model: BipedModel) -> list[tuple[str, str]]:
+    """The run information as (name, text) rows: model, subject, controller and gains,
+    actuator, integrator, signs, simulated time, status, wall time."""
     i = result.info
-    items = [
+    return [
         ("model", f"{i.model_name} ({i.model_source})"),
         ("fingerprint", i.model_fingerprint),
         ("subject", _subject(result)),
@@ -182,7 +184,14 @@ def meta_table(result: SimulationResult, model: BipedModel) -> str:
         ("status", i.status + (f": {i.message}" if i.message else "")),
         ("wall time", f"{i.wall_time:.2f} s"),
     ]
-    rows = "".join(f"<tr><td>{k}</td><td>{html.escape(str(v))}</td></tr>" for k, v in items)
+
+
+def meta_table(result: SimulationResult, model: BipedModel) -> str:
+    """The run information table (:func:`run_settings`)."""
+    rows = "".join(
+        f"<tr><td>{k}</td><td>{html.escape(str(v))}</td></tr>"
+        for k, v in run_settings(result, model)
+    )
     return f'<table class="meta">{rows}</table>'
 
 
