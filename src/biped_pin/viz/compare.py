@@ -36,6 +36,7 @@ MAX_RUNS = len(RUN_COLOURS)
 _SAME_FOR_ALL = ("signs and units",)
 _NOT_SETTINGS = ("fingerprint", "status", "wall time", "signs and units")
 
+_KEY = "Colour: the run; dash: the joint; thin and light: the desired angle."
 _CSS = """.runs{display:flex;gap:1.2em;flex-wrap:wrap;align-items:flex-start}
 .runs>div{flex:1 1 320px;overflow-x:auto}.diff td{font-weight:600}
 .swatch{display:inline-block;width:.9em;height:.9em;margin-right:.35em;vertical-align:-1px}"""
@@ -138,7 +139,7 @@ def compare_html(runs: Sequence[tuple[str, SimulationResult, BipedModel]]) -> st
         title = spec.title  # a run's own title names its controller: not the comparison's
         parts += [
             f"<h2>{html.escape(spec.title)}</h2>",
-            f'<p class="note">{html.escape(spec.caption)} Colour: the run; dash: the joint; thin and light: the desired angle.</p>',
+            f'<p class="note">{html.escape(spec.caption)} {_KEY}</p>',
             plot_host(spec.stem),
         ]
         plots.append((spec.stem, title, per_run))
