@@ -49,10 +49,65 @@ def test_each_figure_is_drawn_once_for_files_and_report(gait_run, biped, tmp_pat
     assert sorted(calls) == sorted(stems)  # once each, for the files and the report
     html = (out / "report.html").read_text()
     embedded = re.findall(r'src="data:image/png;base64,([^"]+)"', html)
-    assert len(embedded) == len(stems)
-    for stem, data in zip(stems, embedded, strict=True):  # the report's PNG is the file's
+    images = [f.stem for f in figures.FIGURES if f.plot is None]  # Fig. 8: not a time plot
+    assert images == ["fig8_sequence", "fig8_strip"] and len(embedded) == len(images)
+    for stem, data in zip(images, embedded, strict=True):  # the report's PNG is the file's
         assert base64.b64decode(data) == (out / f"{stem}.png").read_bytes()
+    for stem in stems:
         assert b"<svg" in (out / f"{stem}.svg").read_bytes()[:400]
+    # the time figures are data in the page: one host each, drawn by the browser
+    data = _page_data(html)
+    assert [p["id"] for p in data["plots"]] == [f.stem for f in figures.FIGURES if f.plot]
+    # no figure drawn only for the report: without the files, only Fig. 8 is drawn
+    calls.clear()
+    write_outputs(gait_run, tmp_path / "r2", config=cfg, figures=False, report=True,
+                  model=biped, parallel=False)  # fmt: skip
+    assert sorted(calls) == images
+
+
+def _page_data(html: str) -> dict[str, Any]:
+    import json
+
+    return json.loads(html.split("window.BIPED_DATA = ", 1)[1].split(";</script>", 1)[0])
+
+
+def _f32(b64: str) -> np.ndarray:
+    return np.frombuffer(base64.b64decode(b64), dtype="<f4")
+
+
+def test_report_curves_are_the_runs_samples(gait_run, biped) -> None:
+    """The page's torque curves are -sign * tau of the run (float32), its angles the
+    anatomical degrees, on the run's own time samples; a long run is plotted at every k-th."""
+    from biped_pin.viz.plotter import MAX_POINTS
+    from biped_pin.viz.report import report_html
+
+    data = _page_data(report_html(gait_run, biped, animation=False))
+    t = _f32(data["runs"][0]["t"])
+    n = len(gait_run.t)
+    k = -(-n // MAX_POINTS)
+    np.testing.assert_array_equal(t, gait_run.t[::k].astype(np.float32))
+    torques = next(p for p in data["plots"] if p["id"] == "torques")
+    right = torques["panels"][0]
+    assert right["unit"] == "N m" and right["per_kg"] == 75.0
+    curves = {s["label"]: _f32(s["y"]) for s in right["series"]}
+    tau = gait_run.tau[::k]
+    np.testing.assert_allclose(curves["knee"], tau[:, gait_run.index("right_knee")], rtol=1e-6)
+    np.testing.assert_allclose(curves["hip"], -tau[:, gait_run.index("right_hip")], rtol=1e-6)
+    fig7 = next(p for p in data["plots"] if p["id"] == "fig7_right")
+    assert fig7["panels"][0]["unit"] == "deg" and "flexion +" in fig7["panels"][0]["note"]
+    q = gait_run.q[::k, gait_run.index("right_hip")]  # the shipped hip: sign +1
+    actual = {s["label"]: _f32(s["y"]) for s in fig7["panels"][0]["series"]}["hip actual"]
+    np.testing.assert_allclose(actual, np.degrees(q), rtol=1e-6, atol=1e-5)
+    assert fig7["shaded"] and fig7["shaded"][0][0] == pytest.approx(gait_run.t[0])
+
+
+def test_a_long_run_is_plotted_at_every_kth_sample() -> None:
+    from biped_pin.viz.plotter import MAX_POINTS, stride
+
+    sizes = (1, MAX_POINTS, MAX_POINTS + 1, 10 * MAX_POINTS + 1)
+    assert [stride(n) for n in sizes] == [1, 1, 2, 11]
+    for n in (MAX_POINTS + 1, 5501, 123_457):
+        assert len(range(0, n, stride(n))) <= MAX_POINTS
 
 
 def test_parallel_rendering_gives_the_serial_bytes(gait_run, biped) -> None:

@@ -71,6 +71,36 @@ def test_import_is_light_and_needs_no_display() -> None:
     assert out.stdout.strip() == "[]"
 
 
+def test_a_scene_does_not_import_ipython_and_meshcat_html_still_works() -> None:
+    """meshcat imports IPython.display only for its notebook helpers: the stand-in keeps
+    IPython out of a scene's build, and meshcat's HTML is IPython's when called."""
+    code = (
+        "import sys; from biped_pin.viz._deps import require; require('meshcat.animation'); "
+        "print('IPython' in sys.modules, 'IPython.display' in sys.modules); "
+        "import meshcat.visualizer as v; h = v.HTML('<b>x</b>'); "
+        "print(type(h).__module__, h.data, 'IPython.display' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "False", "IPython.core.display", "<b>x</b>", "True"]
+
+
+def test_simulate_does_not_import_the_other_commands_packages() -> None:
+    """The CLI builds only its own commands for ``simulate`` (the sweep, inverse, app and
+    viewer packages cost about 1 s of imports); every command is still listed in --help."""
+    code = (
+        "import sys; from biped_pin.cli import _parser_for; p = _parser_for(['--debug', "
+        "'simulate', '--out', 'x']); a = p.parse_args(['simulate', '--out', 'x']); "
+        "print(a.command, sorted(m for m in ('biped_pin.inverse', 'biped_pin.batch', "
+        "'biped_pin.app', 'biped_pin.viz.commands', 'scipy.signal') if m in sys.modules)); "
+        "print(_parser_for(['report', 'a', 'b', '-o', 'c']).format_help().count('report'))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    first, second = out.stdout.splitlines()
+    assert first == "simulate []" and int(second) >= 1
+
+
 def test_missing_optional_dependency_names_the_extra() -> None:
     from biped_pin.errors import MissingDependencyError
     from biped_pin.viz._deps import require
@@ -217,8 +247,13 @@ def test_report_is_one_self_contained_file(run, biped, tmp_path) -> None:
 
     out = write_report(run, tmp_path / "report.html", figures_dir=tmp_path / "figs", fps=15)
     text = out.read_text()
-    assert text.count('<img alt="" src="data:image/png;base64,') == 6
+    # Fig. 8 as PNG, the four time figures as data drawn in the browser
+    assert text.count('<img alt="" src="data:image/png;base64,') == 2
+    assert [f.stem for f in FIGURES if f.plot is None] == ["fig8_sequence", "fig8_strip"]
+    for f in FIGURES:
+        assert (f'<div class="host" id="host-{f.stem}">' in text) == (f.plot is not None)
     assert text.count('<iframe id="animation" srcdoc="') == 1
+    assert '<button id="play"' in text and '<input id="time" type="range"' in text
     for joint in biped.joint_names:
         assert f'<td class="s">{joint}</td>' in text
     assert "peak tau [N m]" in text and "pos W [J]" in text and "whole run" in text
@@ -275,7 +310,9 @@ def test_register_adds_subcommands_with_handlers() -> None:
     args = parser.parse_args(["animate", "r.npz", "-o", "a.html", "--no-ghost"])
     assert callable(args.func) and args.no_ghost and args.fps == 30.0
     args = parser.parse_args(["report", "run", "-o", "r.html", "--no-animation"])
-    assert callable(args.func) and args.no_animation
+    assert callable(args.func) and args.no_animation and args.results == ["run"]
+    args = parser.parse_args(["report", "a", "b", "c", "-o", "compare.html"])
+    assert args.results == ["a", "b", "c"]
     with pytest.raises(SystemExit):
         parser.parse_args(["animate", "r.npz", "-o", "a.html", "--fps", "0"])
 

@@ -146,8 +146,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0 if report.passed else 1
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``biped-pin`` with every subcommand."""
+def build_parser(*, plugins: bool = True) -> argparse.ArgumentParser:
+    """The argument parser of ``biped-pin`` with every subcommand (``plugins=False``: only
+    the commands defined here, without importing the packages that add the others)."""
     parser = _Parser(prog="biped-pin", description=__doc__)
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -209,10 +210,14 @@ def build_parser() -> argparse.ArgumentParser:
     check.set_defaults(func=_cmd_check)
 
     for module in (
-        "biped_pin.viz.commands",
-        "biped_pin.batch.commands",
-        "biped_pin.inverse.commands",
-        "biped_pin.app.commands",
+        ()
+        if not plugins
+        else (
+            "biped_pin.viz.commands",
+            "biped_pin.batch.commands",
+            "biped_pin.inverse.commands",
+            "biped_pin.app.commands",
+        )
     ):
         _register(module, sub)
     return parser
@@ -230,9 +235,19 @@ def _register(module: str, sub: Any) -> None:
     mod.register(sub)
 
 
+def _parser_for(argv: Sequence[str]) -> argparse.ArgumentParser:
+    """The parser without the other packages' commands when ``argv`` names one defined here
+    (``simulate`` does not import the sweep, inverse, app and viewer packages: about 1 s of
+    CPU, mostly scipy.signal), else the full one (help, errors and the other commands)."""
+    command = next((a for a in argv if not a.startswith("-")), None)
+    core = build_parser(plugins=False)
+    sub = next(a for a in core._actions if isinstance(a, argparse._SubParsersAction))
+    return core if command in sub.choices else build_parser()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
-    parser = build_parser()
+    parser = _parser_for(sys.argv[1:] if argv is None else argv)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # a usage error (already printed, one line) or --help
