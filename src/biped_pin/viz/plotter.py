@@ -154,7 +154,7 @@ font:12px system-ui,sans-serif;white-space:nowrap;z-index:5}.legend{font-size:.8
 padding:5px 9px;margin:.6em 0}#controls input{width:60%;vertical-align:middle}
 #controls .note{font-size:.78em;color:#666}
 #readout{font-variant-numeric:tabular-nums}.ylabel,.xlabel{font-size:12px;fill:#333}
-.xtick,.ytick{font-size:11px;fill:#444}"""
+.xtick,.ytick{font-size:11px;fill:#444}.guide,.cursor,.brush{pointer-events:none}"""
 
 
 def plot_script(data: dict[str, Any]) -> str:

@@ -312,5 +312,5 @@
     requestAnimationFrame(tick);
   }
   requestAnimationFrame(tick);
-  window.bipedReport = {plots: plots, source: source, ready: function () { return !frame || !!animator(); }};
+  window.bipedReport = {plots: plots, source: source, ready: function () { return !frame || looped; }};
 })();
