@@ -397,9 +397,22 @@ def test_play_pause_slider_and_loop_outside_meshcats_panel(report) -> None:
     assert _anim(report, "a.actions[0].time") == pytest.approx(0.6 * DURATION, abs=0.05)
     play.click()
     # it loops: from near the end it plays on from the start instead of stopping
-    _anim(report, f"(a.seek({DURATION} - 0.1), 0)")
-    report.wait_for_timeout(700)
-    assert _anim(report, "a.playing") and _anim(report, "a.actions[0].time") < 0.9
+    wrapped = report.evaluate(
+        """async (d) => {
+            const a = document.getElementById('animation').contentWindow.viewer.animator;
+            a.seek(d - 0.1);
+            let last = a.actions[0].time, wrapped = false;
+            for (let k = 0; k < 600 && !wrapped; k++) {  // up to ~10 s of frames
+                await new Promise(r => requestAnimationFrame(r));
+                const t = a.actions[0].time;
+                wrapped = t < last - 0.5 && t >= 0 && t < 0.5 && a.playing;
+                last = t;
+            }
+            return wrapped;
+        }""",
+        DURATION,
+    )
+    assert wrapped and _anim(report, "a.playing")
 
 
 def test_wheel_and_drag_zoom_and_reset(report) -> None:

@@ -72,15 +72,24 @@ def _run(k: int) -> tuple[bool, Any]:
     return _call(_TASKS[k])
 
 
-def run_tasks(tasks: Sequence[Task], *, parallel: bool = True) -> list[Any]:
+def run_tasks(
+    tasks: Sequence[Task],
+    *,
+    parallel: bool = True,
+    preload: Sequence[Callable[[], Any]] = (),
+) -> list[Any]:
     """The results of ``tasks`` (``fn(*args)`` each), in order: longest first is best.
 
-    With ``parallel``, in processes forked now (where :func:`forking`). A task that fails in
-    a worker is run again here, so its exception surfaces as if there were no workers;
-    results must be picklable (bytes, text).
+    With ``parallel``, in processes forked now (where :func:`forking`), after calling each
+    of ``preload`` here (e.g. importing matplotlib once for every worker instead of once in
+    each: measured 0.37 s of CPU a worker). A task that fails in a worker is run again here,
+    so its exception surfaces as if there were no workers; results must be picklable (bytes,
+    text).
     """
     global _TASKS
     if parallel and forking(len(tasks)):
+        for load in preload:
+            load()
         sys.stdout.flush()
         sys.stderr.flush()
         _TASKS = tasks

@@ -48,6 +48,7 @@ __all__ = [
     "plot_lyapunov",
     "plot_torques",
     "plot_tracking",
+    "preload",
     "render_figures",
     "render_tasks",
     "save_figures",
@@ -275,6 +276,14 @@ def _draw_bytes(
     return png.getvalue(), svg.getvalue()
 
 
+def preload() -> None:
+    """Import matplotlib's Figure and its PNG and SVG backends (a parent process does it once
+    before forking renderers: :func:`biped_pin._parallel.run_tasks`)."""
+    import matplotlib.backends.backend_agg
+    import matplotlib.backends.backend_svg
+    import matplotlib.figure  # noqa: F401
+
+
 def model_of(result: SimulationResult) -> Any:
     """The model of ``result`` in this process: the one shared with
     :func:`biped_pin._parallel.share` under its fingerprint, else reloaded (fingerprint
@@ -320,7 +329,7 @@ def render_figures(
     :func:`biped_pin.viz.sequence.cycle_window`).
     """
     tasks = render_tasks(result, model, cycle)
-    done = run_tasks([task for _, task in tasks], parallel=parallel)
+    done = run_tasks([task for _, task in tasks], parallel=parallel, preload=(preload,))
     pairs = zip(tasks, done, strict=True)
     return [RenderedFigure(spec, png, svg) for (spec, _), (png, svg) in pairs]
 

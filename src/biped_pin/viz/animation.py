@@ -42,6 +42,7 @@ __all__ = [
     "frame_times",
     "legend_text",
     "notebook_iframe",
+    "preload",
     "record_animation",
     "sample",
 ]
@@ -224,6 +225,13 @@ def record_animation(
         requested_fps=float(options.fps),
     )
     return anim, info
+
+
+def preload() -> None:
+    """Import meshcat's scene and animation modules (once in a parent process before it
+    forks the scene's builder: :func:`biped_pin._parallel.run_tasks`)."""
+    require("meshcat.animation")
+    require("meshcat.geometry")
 
 
 def build_scene_html(

@@ -215,7 +215,9 @@ def render_report_parts(
     ``all_figures`` every figure, for the files too; :func:`biped_pin.figures.render_figures`)
     and the animation scene (:func:`~biped_pin.viz.animation.build_scene_html`, if
     ``animation``), built together in forked workers where that pays."""
+    from biped_pin import figures
     from biped_pin.figures import RenderedFigure, render_tasks
+    from biped_pin.viz import animation as anim
 
     figs = [
         (spec, task)
@@ -226,7 +228,8 @@ def render_report_parts(
     if animation:
         AnimationOptions(fps=fps)  # checks fps here, not in a worker
         tasks.insert(0, (_scene_task, (result, fps)))  # the longest task first
-    done = run_tasks(tasks, parallel=parallel)
+    loads = ([figures.preload] if figs else []) + ([anim.preload] if animation else [])
+    done = run_tasks(tasks, parallel=parallel, preload=loads)
     scene = done.pop(0) if animation else None
     pairs = zip(figs, done, strict=True)
     return [RenderedFigure(spec, png, svg) for (spec, _), (png, svg) in pairs], scene
