@@ -12,7 +12,9 @@ run. Target 4 fits wall time against duration and batch size and measures peak m
 Target 5 times ``biped-pin simulate --out DIR`` (every output) as a user runs it: fresh
 processes after a warm-up (``--end-to-end``: this target alone). Target 6 times the first
 ``biped-pin simulate --no-report --no-figures`` with an empty numba cache folder and the
-second one with the cache it wrote (``--first-run``: this target alone).
+second one with the cache it wrote, and (6c) adds a run with every output and an empty
+matplotlib cache to that compilation: the first run end to end (``--first-run``: this target
+alone).
 Agreement: compiled vs Pinocchio path (all arrays), and biped_pin vs MuJoCo final states in
 the same controller discretisation.
 """
@@ -452,8 +454,28 @@ def _first_run() -> list[tuple[str, float, float, bool]]:
     ]  # fmt: skip
 
 
+def _first_run_outputs(compile_s: float) -> tuple[str, float, float, bool]:
+    """Target 6's outputs share: ``biped-pin simulate --out DIR`` with every output in a fresh
+    process with the numba cache warm but an empty matplotlib cache folder (matplotlib builds
+    its font list on its first import after an install), plus the compilation ``compile_s``
+    [s] of row 6a: the first run end to end after ``pip install .``, estimated."""
+    cmd = [sys.executable, "-m", "biped_pin.cli", "simulate", "--quiet", "--out"]
+    with tempfile.TemporaryDirectory() as mpl, tempfile.TemporaryDirectory() as out:
+        env = {**os.environ, "MPLCONFIGDIR": mpl}
+        subprocess.run([*cmd, f"{out}/warm-up"], capture_output=True, check=True)  # numba cache
+        t0 = time.perf_counter()
+        subprocess.run([*cmd, f"{out}/first"], env=env, capture_output=True, check=True)
+        wall = time.perf_counter() - t0
+    total = compile_s + wall
+    name = (f"6c first run end to end, every output: compilation (6a) + `simulate --out DIR` "
+            f"with an empty matplotlib cache ({wall:.1f} s) [s]")  # fmt: skip
+    return name, total, 10.0, total <= 10.0
+
+
 def _print_first_run() -> None:
-    for name, value, bound, ok in _first_run():
+    rows = _first_run()
+    rows.append(_first_run_outputs(rows[0][1]))
+    for name, value, bound, ok in rows:
         print(f"| {name} | {value:.2f} | <= {bound:g} | {'PASS' if ok else 'FAIL'} |")
 
 
