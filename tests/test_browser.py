@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 import biped_pin
-from biped_pin.control import PDGravity
-from biped_pin.result import SimulationResult
-from biped_pin.simulation import simulate
+from biped_pin.control.laws import PDGravity
+from biped_pin.sim.closed_loop import simulate
+from biped_pin.sim.result import SimulationResult
 from conftest import GEARED
 
 FPS = 30.0
@@ -310,7 +310,7 @@ def _cursor_time(pg: Any, plot: str) -> float:
 
 
 def test_report_plots_exist_with_every_curve_and_no_network(report, run, log) -> None:
-    from biped_pin.figures import figure_specs
+    from biped_pin.outputs.figures import figure_specs
 
     result, bm = run
     specs = [s for s in figure_specs(result, bm) if s.plot is not None]

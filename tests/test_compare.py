@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import biped_pin
-from biped_pin.control import PDGravity
+from biped_pin.control.laws import PDGravity
 from biped_pin.errors import ConfigError
-from biped_pin.simulation import simulate
+from biped_pin.sim.closed_loop import simulate
 
 
 def _swing(bm: biped_pin.BipedModel, duration: float) -> Any:

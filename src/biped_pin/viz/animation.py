@@ -23,8 +23,8 @@ import numpy as np
 
 from biped_pin._files import atomic_write_text
 from biped_pin.errors import ConfigError, ResultsFileError, VisualizationError
-from biped_pin.model import BipedModel
-from biped_pin.result import SimulationResult
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim.result import SimulationResult
 from biped_pin.viz._deps import require
 from biped_pin.viz.scene import LEG_COLOUR_NAMES, LEG_COLOURS, BipedScene, SceneStyle
 
@@ -229,7 +229,7 @@ def record_animation(
 
 def preload() -> None:
     """Import meshcat's scene and animation modules (once in a parent process before it
-    forks the scene's builder: :func:`biped_pin._parallel.run_tasks`)."""
+    forks the scene's builder: :func:`biped_pin.outputs._parallel.run_tasks`)."""
     require("meshcat.animation")
     require("meshcat.geometry")
 

@@ -15,9 +15,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from biped_pin.errors import ConfigError
-from biped_pin.model import BipedModel
-from biped_pin.result import SimulationResult
-from biped_pin.summary import CONVENTIONS
+from biped_pin.model.loader import BipedModel
+from biped_pin.outputs.summary import CONVENTIONS
+from biped_pin.sim.result import SimulationResult
 from biped_pin.viz.animation import check_model, check_writable, write_text
 from biped_pin.viz.plotter import (
     RUN_COLOURS,
@@ -100,7 +100,7 @@ def _legend_line(names: list[str], rows: list[list[str]], runs: list[PlotRun]) -
 
 def compare_html(runs: Sequence[tuple[str, SimulationResult, BipedModel]]) -> str:
     """The comparison page of ``runs`` ((name, result, model) each) as one HTML string."""
-    from biped_pin.figures import FIGURES, figure_specs
+    from biped_pin.outputs.figures import FIGURES, figure_specs
 
     _check(runs)
     plot_runs = [PlotRun(name, result, RUN_COLOURS[k]) for k, (name, result, _) in enumerate(runs)]

@@ -1,5 +1,6 @@
-"""The report's interactive plots: the runs' :class:`~biped_pin.figure_data.TimePlot` s as data
-in the page, drawn in the browser by a small hand-written SVG plotter (``report.js``, inlined).
+"""The report's interactive plots: the runs'
+:class:`~biped_pin.outputs.figure_data.TimePlot` s as data in the page, drawn in the browser
+by a small hand-written SVG plotter (``report.js``, inlined).
 
 Why hand-written: the report must stay one offline file; plotly.js (about 3.5 MB minified) or
 Bokeh's scripts would double it and are not dependencies of the package, and uPlot is not
@@ -24,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin.figure_data import TimePlot
-from biped_pin.result import SimulationResult
+from biped_pin.outputs.figure_data import TimePlot
+from biped_pin.sim.result import SimulationResult
 
 __all__ = [
     "MAX_POINTS",

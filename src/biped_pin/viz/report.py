@@ -1,12 +1,13 @@
 """One self-contained HTML report of a run: run information (subject, controller, actuator
 assumptions, sign conventions), the actuator-sizing summary (steady cycles first, the
-transitions apart), the meshcat animation and every figure of :data:`biped_pin.figures.FIGURES`.
+transitions apart), the meshcat animation and every figure of
+:data:`biped_pin.outputs.figures.FIGURES`.
 
 Everything is inlined, so the file opens from disk with no server and no network: the
 animation as an ``<iframe srcdoc>`` holding the standalone scene, the time plots as data drawn
 in the browser (:mod:`biped_pin.viz.plotter`: zoom, hover values with units, a time cursor
 that follows the animation, click to seek), play / pause and a time slider above them; a
-figure that is not a time plot (Fig. 8) as the PNG :func:`biped_pin.figures.render_figures`
+figure that is not a time plot (Fig. 8) as the PNG :func:`biped_pin.outputs.figures.render_figures`
 drew (passed in by ``biped-pin simulate``, which also saves it: nothing is drawn twice). The
 file is written atomically: a failed report leaves no partial file behind.
 """
@@ -22,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin._parallel import Task, run_tasks
 from biped_pin.errors import ConfigError
-from biped_pin.model import BipedModel
-from biped_pin.result import SimulationResult
-from biped_pin.summary import CONVENTIONS, Summary, recorded_subject
+from biped_pin.model.loader import BipedModel
+from biped_pin.outputs._parallel import Task, run_tasks
+from biped_pin.outputs.summary import CONVENTIONS, Summary, recorded_subject
+from biped_pin.sim.result import SimulationResult
 from biped_pin.viz.animation import (
     AnimationInfo,
     AnimationOptions,
@@ -196,7 +197,7 @@ def meta_table(result: SimulationResult, model: BipedModel) -> str:
 
 
 def _scene_task(result: SimulationResult, fps: float) -> tuple[str, AnimationInfo]:
-    from biped_pin.figures import model_of
+    from biped_pin.outputs.figures import model_of
 
     return build_scene_html(result, model_of(result), AnimationOptions(fps=fps))
 
@@ -212,11 +213,12 @@ def render_report_parts(
     all_figures: bool = False,
 ) -> tuple[list[Any], tuple[str, AnimationInfo] | None]:
     """The figures the report shows as images (those without a ``plot``: Fig. 8; with
-    ``all_figures`` every figure, for the files too; :func:`biped_pin.figures.render_figures`)
+    ``all_figures`` every figure, for the files too;
+    :func:`biped_pin.outputs.figures.render_figures`)
     and the animation scene (:func:`~biped_pin.viz.animation.build_scene_html`, if
     ``animation``), built together in forked workers where that pays."""
-    from biped_pin import figures
-    from biped_pin.figures import RenderedFigure, render_tasks
+    from biped_pin.outputs import figures
+    from biped_pin.outputs.figures import RenderedFigure, render_tasks
     from biped_pin.viz import animation as anim
 
     figs = [
@@ -262,7 +264,7 @@ def report_html(
 ) -> str:
     """The report as one HTML string (see the module docstring). ``rendered``, ``scene``:
     figures and animation already built (:func:`render_report_parts`)."""
-    from biped_pin.figures import figure_specs
+    from biped_pin.outputs.figures import figure_specs
 
     check_model(result, model)
     specs = figure_specs(result, model)
@@ -329,7 +331,7 @@ def write_report(
     ``out_path``, else the whole run). ``fps`` [1/s]: animation rate. ``rendered``,
     ``scene``: figures and animation already built (:func:`render_report_parts`).
     """
-    from biped_pin.figures import write_rendered
+    from biped_pin.outputs.figures import write_rendered
     from biped_pin.viz.results import model_for_result
 
     path = check_writable(out_path)

@@ -1,10 +1,10 @@
 """The time plots of a run as data: one description per figure, drawn by matplotlib for the
-PNG/SVG files (:mod:`biped_pin.figures`) and by the report's browser plotter
+PNG/SVG files (:mod:`biped_pin.outputs.figures`) and by the report's browser plotter
 (:mod:`biped_pin.viz.plotter`), so that the curves, labels, colours and units are written once.
 
 A :class:`TimePlot` is a title, the time axis [s], the transitions to shade and one or more
 :class:`Panel` s sharing that axis; a panel is a y label, its unit and its :class:`Series`.
-Conventions (:data:`biped_pin.summary.CONVENTIONS`): angles anatomical, flexion + (ankle
+Conventions (:data:`biped_pin.outputs.summary.CONVENTIONS`): angles anatomical, flexion + (ankle
 dorsiflexion +) [deg]; moments anatomical, extensor + (ankle plantarflexor +) [N m].
 """
 
@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from biped_pin.joint_map import SIDES
-from biped_pin.result import SimulationResult
-from biped_pin.summary import subject_mass
+from biped_pin.model.joint_map import SIDES
+from biped_pin.outputs.summary import subject_mass
+from biped_pin.sim.result import SimulationResult
 
 __all__ = [
     "ANGLES",
