@@ -16,7 +16,8 @@ export_animation_html      the same, written atomically to a file
 plot_sequence              Fig. 8: stroboscopic sagittal view over one gait cycle
 plot_frame_strip           Fig. 8 as a strip of poses, one panel each
 save_sequence              the sequence as PNG and SVG
-write_report               one self-contained HTML report of a run
+write_report               one offline HTML report of a run (interactive plots, animation)
+write_compare              several runs side by side in one offline HTML page
 load_result_with_model     a saved result and the model it was made with (fingerprint check)
 =========================  ==============================================================
 """
@@ -34,6 +35,7 @@ if TYPE_CHECKING:
     from biped_pin.viz.animation import build_scene_html as build_scene_html
     from biped_pin.viz.animation import export_animation_html as export_animation_html
     from biped_pin.viz.animation import notebook_iframe as notebook_iframe
+    from biped_pin.viz.compare import write_compare as write_compare
     from biped_pin.viz.player import Player as Player
     from biped_pin.viz.report import write_report as write_report
     from biped_pin.viz.results import load_result_with_model as load_result_with_model
