@@ -6,7 +6,7 @@ Why hand-written: the report must stay one offline file; plotly.js (about 3.5 MB
 Bokeh's scripts would double it and are not dependencies of the package, and uPlot is not
 packaged for Python. The plotter needs only what the report does: stacked panels over one
 time axis, zoom (wheel, drag, reset), hover values with units, a time cursor linked to the
-meshcat animation, click to seek, legend entries that hide a curve; about 330 lines of script.
+meshcat animation, click to seek, legend entries that hide a curve; about 320 lines of script.
 
 The data are float32 (7 significant digits) in base64; a run with more than :data:`MAX_POINTS`
 samples is plotted at every k-th sample (stated in the page), the tables keep every sample.
