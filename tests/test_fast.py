@@ -15,7 +15,7 @@ from biped_pin.control.laws import PD, ComputedTorque, PDGravity
 from biped_pin.errors import ConfigError, DivergenceError, ModelError
 from biped_pin.fast import planar_biped, simulate_batch, try_planar_biped
 from biped_pin.gait.reference import SetPoint
-from biped_pin.gait.trajectory import QuinticSpline
+from biped_pin.gait.spline import QuinticSpline
 from biped_pin.sim.closed_loop import simulate
 from biped_pin.sim.result import ARRAY_KEYS
 

@@ -35,7 +35,7 @@ from biped_pin.errors import (
     TrajectoryError,
 )
 from biped_pin.gait.normative import gait_reference
-from biped_pin.gait.trajectory import QuinticSpline
+from biped_pin.gait.spline import QuinticSpline
 from biped_pin.model.joint_map import ROLES, JointMap
 from biped_pin.model.loader import default_urdf_path
 from biped_pin.model.urdf_check import check_urdf

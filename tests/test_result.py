@@ -65,7 +65,7 @@ def test_npz_roundtrip_and_errors(result, biped, tmp_path) -> None:
     with pytest.raises(ResultsFileError, match="does not exist"):
         SimulationResult.from_npz(tmp_path / "none.npz")
     pickled = tmp_path / "p.npz"
-    np.savez(pickled, format=np.array(["biped_pin.sim.result/1", {"a": 1}], dtype=object))
+    np.savez(pickled, format=np.array(["biped_pin.result/1", {"a": 1}], dtype=object))
     with pytest.raises(ResultsFileError):
         SimulationResult.from_npz(pickled)
 

@@ -31,7 +31,7 @@ from biped_pin.cli import main
 from biped_pin.config import RunConfig, load_config
 from biped_pin.control.laws import PDGravity
 from biped_pin.gait import outputs as gait_outputs
-from biped_pin.gait import trajectory
+from biped_pin.gait import spline, trajectory
 from biped_pin.model import urdf_check
 from biped_pin.model.loader import default_urdf_path
 from biped_pin.sim.closed_loop import simulate
@@ -173,7 +173,7 @@ def _gait(**kwargs: Any) -> Provoke:
 
 
 def _spline(*args: Any, **kwargs: Any) -> Provoke:
-    return lambda c: trajectory.QuinticSpline(*args, **kwargs)
+    return lambda c: spline.QuinticSpline(*args, **kwargs)
 
 
 def _npz_variant(c: Ctx, name: str, **changes: Any) -> Path:
@@ -603,7 +603,7 @@ CASES: tuple[Case, ...] = (
                                                info=np.array([{"a": 1}], dtype=object))),
           cli_needs="biped_pin.viz.commands"),
     _case("results-wrong-format", RS, "format 'other/1'", E.ResultsFileError,
-          ("has format 'other/1', expected 'biped_pin.sim.result/1'",),
+          ("has format 'other/1', expected 'biped_pin.result/1'",),
           _results_case(lambda c: _npz_variant(c, "f.npz", format=np.array("other/1"))),
           cli_needs="biped_pin.viz.commands"),
     _case("results-missing-array", RS, "no array q", E.ResultsFileError,

@@ -12,7 +12,8 @@ from numpy.polynomial import polynomial as npoly
 from scipy.interpolate import make_interp_spline
 
 from biped_pin.errors import TrajectoryError
-from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
+from biped_pin.gait.spline import QuinticSpline
+from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment, concatenate
 
 HYP = settings(max_examples=40, deadline=None)
 

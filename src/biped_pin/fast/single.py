@@ -23,7 +23,8 @@ from biped_pin.fast import structs
 from biped_pin.fast.planar import PlanarBiped, try_planar_biped
 from biped_pin.fast.structs import Curve, Law, Legs
 from biped_pin.gait.reference import SetPoint
-from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline
+from biped_pin.gait.spline import QuinticSpline
+from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment
 from biped_pin.model.loader import BipedModel
 
 __all__ = [

@@ -28,8 +28,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from biped_pin.errors import JointMapError, TrajectoryError
+from biped_pin.gait.spline import QuinticSpline
 from biped_pin.gait.tables import STEP_PCT, GaitTable, gait_sources, load_gait_table, read_only
-from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment, QuinticSpline, concatenate
+from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment, concatenate
 
 __all__ = [
     "FitQuality",

@@ -29,8 +29,9 @@ from biped_pin.gait.normative import (
     gait_reference,
     role_table,
 )
+from biped_pin.gait.spline import QuinticSpline
 from biped_pin.gait.tables import read_only
-from biped_pin.gait.trajectory import QuinticSegment, QuinticSpline, concatenate
+from biped_pin.gait.trajectory import QuinticSegment, concatenate
 
 __all__ = [
     "TRIAL_TRANSITION_TIME",
