@@ -15,6 +15,7 @@ from biped_pin.errors import ConfigError
 __all__ = [
     "CONTROLLERS",
     "CONTROL_MODES",
+    "FEEDFORWARDS",
     "INTEGRATORS",
     "KERNELS",
     "check_choice",
@@ -25,6 +26,9 @@ __all__ = [
 CONTROLLERS: tuple[str, ...] = ("pd-gravity", "pd", "computed-torque")
 """Built-in torque laws (:mod:`biped_pin.control`): the paper's PD + gravity (eq. 27), PD,
 computed torque."""
+FEEDFORWARDS: tuple[str, ...] = ("none", "stance")
+"""Feedforward terms a built-in law adds (:mod:`biped_pin.control`): none, or the stance loads
+-J_legs^T F of the measured ground reaction (runs with foot contact)."""
 INTEGRATORS: tuple[str, ...] = ("rk4", "rk45", "dop853")
 """Fixed-step RK4 (the paper's) and scipy's adaptive Dormand-Prince pairs."""
 CONTROL_MODES: tuple[str, ...] = ("continuous", "zoh")

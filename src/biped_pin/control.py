@@ -15,7 +15,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import pinocchio as pin
 
-from biped_pin.choices import CONTROLLERS, check_choice
+from biped_pin.choices import CONTROLLERS, FEEDFORWARDS, check_choice
 from biped_pin.errors import ConfigError
 from biped_pin.model import BipedModel
 
@@ -31,6 +31,7 @@ __all__ = [
     "bind_controller",
     "builtin_law",
     "make_controller",
+    "stance_feedforward",
 ]
 
 TorqueLaw = Callable[
@@ -140,12 +141,18 @@ class GainLaw(BoundController):
     ``kv`` and ``bm`` alone. :meth:`__call__` evaluates it with Pinocchio; the compiled kernels
     (:mod:`biped_pin.fast`) evaluate it from the same fields (:func:`builtin_law`), so both
     compute one law. ``kind``: ``"pd-gravity"``, ``"pd"`` or ``"computed-torque"``; the gains
-    are checked and expanded by :func:`as_gain_matrix` (read-only copies)."""
+    are checked and expanded by :func:`as_gain_matrix` (read-only copies).
+
+    ``feedforward`` (:data:`~biped_pin.choices.FEEDFORWARDS`): ``"none"``, or ``"stance"``: the
+    integration adds :func:`stance_feedforward` of the ground reaction to the law's torque (a
+    run with foot contact only; the law itself is unchanged)."""
 
     law: TorqueLaw = field(init=False, repr=False)
     bm: BipedModel | None = field(default=None, repr=False)
+    feedforward: str = "none"
 
     def __post_init__(self) -> None:
+        check_choice("feedforward", self.feedforward, FEEDFORWARDS)
         make = _LAWS.get(self.kind)
         if make is None or self.bm is None:
             raise ConfigError(
@@ -186,6 +193,20 @@ def _computed_torque(kp: np.ndarray, kv: np.ndarray, bm: BipedModel) -> TorqueLa
     return law
 
 
+def stance_feedforward(contact_legs: np.ndarray) -> np.ndarray:
+    """The stance-load feedforward [N m] on the leg joints: ``-contact_legs``.
+
+    ``contact_legs`` [N m] is the ground reaction's generalised force on the leg joints,
+    sum_i J_i^T F_i over the contact points (bm order), as insole or force-plate sensors
+    measure it. Adding its negative to a law's torque balances the stance loads the way the
+    inverse dynamics of walking does (moment = g - J^T F + inertia): the legs then track as if
+    unloaded while the ground carries the body through the actuators. It changes no gain and
+    no reference; the contact force depends on the state, so the loop is no longer the one
+    eq. 29 certifies (neither is any loop with contact).
+    """
+    return -np.asarray(contact_legs, dtype=float)
+
+
 _LAWS: dict[str, Callable[[np.ndarray, np.ndarray, BipedModel], TorqueLaw]] = dict(
     zip(CONTROLLERS, (_pd_gravity, _pd, _computed_torque), strict=True)
 )
@@ -202,8 +223,12 @@ def builtin_law(bound: BoundController, bm: BipedModel) -> GainLaw | None:
 
 @dataclass(frozen=True)
 class _Gains:
+    """Gains Kp [N m/rad], Kv [N m s/rad] (:func:`as_gain_matrix`) and the ``feedforward``
+    of :class:`GainLaw` (``"none"`` or ``"stance"``)."""
+
     kp: Any
     kv: Any
+    feedforward: str = "none"
 
 
 @dataclass(frozen=True)
@@ -211,7 +236,7 @@ class PDGravity(_Gains):
     """The paper's eq. 27: tau = Kp e + Kv de/dt + g(q), e = q_des - q [N m]."""
 
     def bind(self, bm: BipedModel) -> BoundController:
-        return GainLaw("pd-gravity", self.kp, self.kv, bm)
+        return GainLaw("pd-gravity", self.kp, self.kv, bm, feedforward=self.feedforward)
 
 
 @dataclass(frozen=True)
@@ -219,7 +244,7 @@ class PD(_Gains):
     """Plain PD: tau = Kp e + Kv de/dt [N m]; leaves a steady-state sag under gravity."""
 
     def bind(self, bm: BipedModel) -> BoundController:
-        return GainLaw("pd", self.kp, self.kv, bm)
+        return GainLaw("pd", self.kp, self.kv, bm, feedforward=self.feedforward)
 
 
 @dataclass(frozen=True)
@@ -230,7 +255,7 @@ class ComputedTorque(_Gains):
     """
 
     def bind(self, bm: BipedModel) -> BoundController:
-        return GainLaw("computed-torque", self.kp, self.kv, bm)
+        return GainLaw("computed-torque", self.kp, self.kv, bm, feedforward=self.feedforward)
 
 
 _CONTROLLERS: dict[str, type[_Gains]] = dict(
@@ -238,10 +263,13 @@ _CONTROLLERS: dict[str, type[_Gains]] = dict(
 )
 
 
-def make_controller(name: str, kp: Any, kv: Any) -> PDGravity | PD | ComputedTorque:
-    """Controller by name: ``"pd-gravity"`` (the paper's), ``"pd"``, ``"computed-torque"``."""
+def make_controller(
+    name: str, kp: Any, kv: Any, feedforward: str = "none"
+) -> PDGravity | PD | ComputedTorque:
+    """Controller by name: ``"pd-gravity"`` (the paper's), ``"pd"``, ``"computed-torque"``;
+    ``feedforward`` ``"none"`` or ``"stance"`` (:class:`GainLaw`)."""
     cls = _CONTROLLERS[check_choice("controller", name, CONTROLLERS)]
-    return cls(kp, kv)  # type: ignore[return-value]
+    return cls(kp, kv, check_choice("feedforward", feedforward, FEEDFORWARDS))  # type: ignore[return-value]
 
 
 def bind_controller(controller: Any, bm: BipedModel) -> BoundController:

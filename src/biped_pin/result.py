@@ -17,6 +17,12 @@ Vdot        (N,)      W           its time derivative v^T (tau - g) + e^T Kp de/
 kinetic     (N,)      J           1/2 v^T M v (armature included)
 potential   (N,)      J           gravitational potential energy
 ==========  ========  ==========  ===========================================================
+
+A run with an environment (``simulate(..., environment=...)``) also has ``environment``, an
+:class:`~biped_pin.environment_record.EnvironmentRecord` (root motion, ground reaction per
+foot, support, work); its ``kinetic`` and ``potential`` are the whole body's (root and HAT
+included), and ``V``/``Vdot`` are NaN: the Lyapunov function of eq. 29 certifies the legs
+alone, not the loop with contact, support or resistance (``info.notes`` says so).
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from biped_pin._files import atomic_write_bytes, atomic_write_text
+from biped_pin.environment_record import RECORD_KEYS, EnvironmentRecord
 from biped_pin.errors import ResultsFileError
 from biped_pin.summary import JointSummary, Summary, summarize
 
@@ -152,6 +159,13 @@ class RunInfo:
     gait: GaitTiming | None = None
     subject: dict[str, float] | None = None  # mass [kg], height [m] of the shipped biped
     actuator: dict[str, dict[str, float]] | None = None  # by role: Actuator.to_dict()
+    environment: dict[str, Any] | None = None  # Environment.to_dict() + scenario; None: fixed
+    notes: tuple[str, ...] = ()  # assumptions a reader must see (e.g. no Lyapunov certificate)
+
+    @property
+    def lyapunov_applies(self) -> bool:
+        """Whether eq. 29's certificate can hold: no environment acted on the legs."""
+        return self.environment is None
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), sort_keys=True)
@@ -165,6 +179,7 @@ class RunInfo:
         data = {k: v for k, v in data.items() if k in names}
         data["joint_names"] = tuple(data["joint_names"])
         data["saturation_counts"] = tuple(data.get("saturation_counts", ()))
+        data["notes"] = tuple(data.get("notes", ()))
         if isinstance(data.get("gait"), dict):
             data["gait"] = GaitTiming(**data["gait"])
         return cls(**data)
@@ -189,9 +204,14 @@ class SimulationResult:
     kinetic: np.ndarray
     potential: np.ndarray
     info: RunInfo
+    environment: EnvironmentRecord | None = None
 
     def __post_init__(self) -> None:
         n = len(self.t)
+        if self.environment is not None and len(self.environment) != n:
+            raise ResultsFileError(
+                f"environment record has {len(self.environment)} samples, t has {n}"
+            )
         for key in ARRAY_KEYS:
             arr = np.array(getattr(self, key), dtype=float)
             if arr.shape[:1] != (n,):
@@ -216,6 +236,7 @@ class SimulationResult:
             arr.setflags(write=False)
             object.__setattr__(self, key, arr)
         object.__setattr__(self, "info", info)
+        object.__setattr__(self, "environment", None)
         return self
 
     @property
@@ -268,6 +289,8 @@ class SimulationResult:
         """Write every array and the run info to ``path`` atomically (no pickle)."""
         buf = io.BytesIO()
         arrays = {k: getattr(self, k) for k in ARRAY_KEYS}
+        if self.environment is not None:
+            arrays.update(self.environment.arrays())
         np.savez_compressed(
             buf, format=np.array(_FORMAT), info=np.array(self.info.to_json()), **arrays
         )
@@ -308,7 +331,13 @@ class SimulationResult:
                         )
                     info_text = str(npz["info"])
                     arrays = {k: npz[k] for k in ARRAY_KEYS}
+                    env_arrays = {
+                        f"env_{k}": npz[f"env_{k}"] for k in RECORD_KEYS if f"env_{k}" in npz
+                    }
             info = RunInfo.from_json(info_text)
+            record = None
+            if info.environment is not None:
+                record = EnvironmentRecord.from_arrays(info.environment["record"], env_arrays)
         except ResultsFileError as exc:
             if name in str(exc):
                 raise
@@ -356,7 +385,7 @@ class SimulationResult:
                 )
         _check_time(arrays["t"], name)
         try:
-            return cls(**arrays, info=info)
+            return cls(**arrays, info=info, environment=record)
         except ResultsFileError as exc:
             raise ResultsFileError(
                 f"{name!r}: {exc}; the file is corrupt, re-run the simulation"
@@ -373,6 +402,10 @@ class SimulationResult:
         for key in ("V", "Vdot", "kinetic", "potential"):
             cols.append(key)
             data.append(getattr(self, key)[:, None])
+        if self.environment is not None:
+            env_cols, env_data = self.environment.csv_columns()
+            cols += env_cols
+            data += env_data
         table = np.hstack(data)
         buf = io.StringIO()
         buf.write(",".join(cols) + "\n")

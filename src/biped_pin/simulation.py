@@ -21,11 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin import _compiled_path, _pinocchio_path
+from biped_pin import _compiled_path, _environment_path, _pinocchio_path
 from biped_pin._checks import positive
+from biped_pin._environment_path import CONTACT_DT
 from biped_pin._job import Job, Progress
 from biped_pin.choices import CONTROL_MODES, INTEGRATORS, KERNELS, check_choice
 from biped_pin.control import bind_controller
+from biped_pin.environment import Environment, build_scenario, environment_forces
 from biped_pin.errors import ConfigError
 from biped_pin.model import BipedModel
 from biped_pin.reference import as_reference
@@ -46,7 +48,7 @@ def simulate(
     controller: Any,
     *,
     duration: float | None = None,
-    dt: float = 1e-3,
+    dt: float | None = None,
     integrator: str = "rk4",
     control: str = "continuous",
     control_period: float | None = None,
@@ -60,6 +62,7 @@ def simulate(
     max_velocity: float = 1e3,
     progress: bool = False,
     kernel: str = "auto",
+    environment: Environment | None = None,
 ) -> SimulationResult:
     """Integrate the closed loop and record every ``record_every``-th step of size ``dt``.
 
@@ -69,7 +72,9 @@ def simulate(
         controller: :class:`~biped_pin.control.PDGravity`, ``PD``, ``ComputedTorque``, or a
             callable ``tau = f(t, q, v, q_des, v_des, a_des)``.
         duration: simulated time [s]; default: the reference's ``duration``.
-        dt: RK4 step and recording period [s] (adaptive integrators record on this grid).
+        dt: RK4 step and recording period [s] (adaptive integrators record on this grid);
+            default 1 ms, :data:`~biped_pin._environment_path.CONTACT_DT` = 0.5 ms for a run
+            with foot contact (docs/environment.md, "Step size").
         integrator: ``"rk4"``, ``"rk45"`` or ``"dop853"``.
         control: ``"continuous"`` or ``"zoh"`` (torque held over ``control_period`` [s]).
         q0, v0: initial state [rad], [rad/s]; default: the reference at t = 0.
@@ -84,6 +89,19 @@ def simulate(
             apply), ``"compiled-tree"`` (:mod:`biped_pin.fast.tree`, a compiled ABA over any
             fixed-base revolute tree, PD(+g), continuous control) or ``"auto"`` (the planar
             kernel, else the tree kernel, else Pinocchio).
+        environment: an :class:`~biped_pin.environment.Environment` (pelvis mode, contact,
+            belt, body-weight support, guidance, resistance). ``None`` (or one with a fixed
+            pelvis and no force at all) is the paper's run, bit for bit. Otherwise the biped
+            runs in the scenario of ``environment.pelvis``: the root coordinates are passive,
+            start level and at rest at the height where the vertical forces balance
+            (:func:`~biped_pin._environment_path.initial_root`); reference, controller, q0, v0,
+            saturation and the result's joint arrays are the legs' (``model``'s joints); the
+            controller's gravity term is the legs' g(q) (the fixed-base model's: exact for
+            ``treadmill``, at zero tilt for ``planar``); a law with ``feedforward="stance"``
+            adds the stance loads -J_legs^T F. RK4 with continuous control on the Pinocchio
+            path; the result has ``environment`` (:mod:`biped_pin.environment_record`), its
+            ``kinetic``/``potential`` are the whole body's and ``V``/``Vdot`` NaN (eq. 29
+            does not certify a loop with contact; ``info.notes``).
 
     Every path checks the same rules before it integrates and returns the same result (any
     ``record_every`` with ZOH too: the torque recorded is the one held since the last tick).
@@ -106,6 +124,14 @@ def simulate(
     """
     check_choice("integrator", integrator, INTEGRATORS)
     check_choice("control", control, CONTROL_MODES)
+    if environment is not None and not isinstance(environment, Environment):
+        raise ConfigError(
+            f"environment = {environment!r} must be a biped_pin.environment.Environment or None"
+        )
+    if environment is not None and environment.is_empty:
+        environment = None  # a fixed pelvis without any force: the paper's run
+    if dt is None:
+        dt = CONTACT_DT if environment is not None and environment.contact is not None else 1e-3
     dt = positive("dt", dt)
     ref = as_reference(reference, model.nq)
     if duration is None:
@@ -138,6 +164,15 @@ def simulate(
     job = Job(model=model, ref=ref, bound=bound, limit=limit, q0=q, v0=v, dt=dt,
               n_steps=n_steps, hold=hold, record_every=record_every, max_velocity=max_velocity,
               integrator=integrator, control=control, bar=bar)  # fmt: skip
+    stance = getattr(bound, "feedforward", "none") == "stance"
+    if environment is not None:
+        return _simulate_environment(job, environment, kernel, check_step, stance)
+    if stance:
+        raise ConfigError(
+            "feedforward='stance' adds the ground reaction's loads, but this run has no "
+            "environment with foot contact; pass environment=Environment(pelvis='treadmill') "
+            "or use feedforward='none'"
+        )
     prep, reason = None, ""
     if kernel in ("auto", "compiled"):
         prep, reason = _compiled_path.prepare_planar(job)
@@ -164,6 +199,36 @@ def simulate(
                 "'pinocchio'"
             )
     return _pinocchio_path.run(job, rtol, atol)
+
+
+def _simulate_environment(
+    job: Job, env: Environment, kernel: str, check_step: bool, stance: bool
+) -> SimulationResult:
+    """Check and run ``job`` in the scenario of ``env`` (:mod:`biped_pin._environment_path`)."""
+    if job.integrator != "rk4" or job.control != "continuous":
+        raise ConfigError(
+            f"a run with an environment integrates with rk4 and continuous control; got "
+            f"integrator={job.integrator!r}, control={job.control!r}"
+        )
+    if kernel not in ("auto", "pinocchio"):
+        raise ConfigError(
+            f"kernel={kernel!r} does not run environments yet; use kernel='auto' or 'pinocchio'"
+        )
+    if stance and env.contact is None:
+        raise ConfigError(
+            "feedforward='stance' needs foot contact, but the environment has contact=None; "
+            "give it a contact law or use feedforward='none'"
+        )
+    scn = build_scenario(job.model, env.pelvis)  # type: ignore[arg-type]
+    environment_forces(scn, env, scn.q_from_legs(job.q0), np.zeros(scn.nv))  # checks env
+    erun = _environment_path.EnvironmentRun(
+        scn, env, _environment_path.initial_root(scn, env, job.q0), stance
+    )
+    note = f"dt = {job.dt:g} s, not checked"
+    if check_step:
+        dt_max = _environment_path.check_environment_step(erun, job)
+        note = f"dt = {job.dt:g} s, largest stable RK4 step {dt_max:.3g} s (linearised)"
+    return _environment_path.run(job, erun, note)
 
 
 def check_run_size(duration: float, dt: float, record_every: int = 1) -> None:

@@ -47,6 +47,7 @@ __all__ = [
     "FOOT_GROUND",
     "ContactLaw",
     "contact_forces",
+    "hertz_energy",
     "hertz_stiffness",
     "hollars_friction",
     "hunt_crossley",
@@ -64,6 +65,15 @@ def hunt_crossley(
         return 0.0
     f = stiffness * depth**exponent * (1.0 + 1.5 * dissipation * depth_rate)
     return f if f > 0.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def hertz_energy(depth: float, stiffness: float, exponent: float) -> float:
+    """Elastic energy [J] stored at penetration ``depth`` [m]: k d^(n+1) / (n+1), the
+    potential of the elastic part k d^n of :func:`hunt_crossley` (0 without contact)."""
+    if depth <= 0.0:
+        return 0.0
+    return stiffness * depth ** (exponent + 1.0) / (exponent + 1.0)
 
 
 @njit(cache=True, error_model="numpy")

@@ -18,7 +18,8 @@ actuator torques, term by term, with the ground reaction of each foot for record
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -33,7 +34,7 @@ from biped_pin.environment.resistance import (
     riener_edrich,
     stretch_reflex,
 )
-from biped_pin.environment.scenario import Scenario
+from biped_pin.environment.scenario import PELVIS_MODES, Scenario
 from biped_pin.errors import ConfigError
 from biped_pin.joint_map import SIDES
 
@@ -88,11 +89,15 @@ class GuidanceSpring:
 class Environment:
     """What the biped interacts with; every term optional (``None``: absent).
 
+    ``pelvis``: the scenario :func:`biped_pin.simulate` builds (``"fixed"``, ``"treadmill"``,
+    ``"planar"``; :func:`~biped_pin.environment.scenario.build_scenario`); the functions that
+    take a :class:`~biped_pin.environment.scenario.Scenario` act on that scenario's pelvis.
     ``belt_speed`` [m/s]: the treadmill's speed (the belt surface moves along -y); 0: the
     belt stopped; :func:`~biped_pin.environment.belt.gait_belt_speed` gives the gait's
     stride length / period.
     """
 
+    pelvis: str = "fixed"
     contact: ContactLaw | None = FOOT_GROUND
     belt_speed: float = 0.0
     support: BodyWeightSupport | None = None
@@ -102,7 +107,30 @@ class Environment:
     spasticity: Spasticity | None = None
 
     def __post_init__(self) -> None:
+        if self.pelvis not in PELVIS_MODES:
+            raise ConfigError(
+                f"pelvis mode {self.pelvis!r} unknown; use one of {list(PELVIS_MODES)}"
+            )
         object.__setattr__(self, "belt_speed", finite("belt speed", self.belt_speed))
+
+    @property
+    def is_empty(self) -> bool:
+        """A fixed pelvis and no force at all: the paper's run (simulate treats it as none)."""
+        terms = (self.contact, self.support, self.guidance, self.passive, self.friction,
+                 self.spasticity)  # fmt: skip
+        return self.pelvis == "fixed" and all(x is None for x in terms)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every setting as plain JSON values (None: absent), for the run info."""
+        return {f.name: _plain(getattr(self, f.name)) for f in fields(self)}
+
+
+def _plain(value: Any) -> Any:
+    if is_dataclass(value) and not isinstance(value, type):
+        return {k: _plain(v) for k, v in asdict(value).items()}
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    return value
 
 
 @dataclass(frozen=True)
