@@ -5,6 +5,10 @@ non-increasing, dV/dt = -v'Kv v (eq. 31, via the skew symmetry of Mdot - 2C), an
 LaSalle's invariance principle e and v tend to 0. :func:`lyapunov_certificate` measures
 each of these on any result; for a tracking reference it reports the same numbers, which
 then need not satisfy the set-point bounds.
+
+A run with an environment (contact, support, resistance: ``result.info.lyapunov_applies`` is
+False) is outside the argument: those forces are not part of V. Its report is marked
+(``applies`` False, NaN measures, ``certified`` False, ``note`` saying why), never certified.
 """
 
 from __future__ import annotations
@@ -33,12 +37,15 @@ class LyapunovReport:
     final_error: float
     final_velocity: float
     converged: bool
+    applies: bool = True
+    note: str = ""
 
     @property
     def certified(self) -> bool:
         """All of the paper's claims hold on this run (set point, V down, identity, LaSalle)."""
         return (
-            self.set_point
+            self.applies
+            and self.set_point
             and self.nonincreasing
             and self.converged
             and (self.identity_error <= 1e-6 * max(1.0, self.V0))
@@ -63,6 +70,15 @@ def lyapunov_certificate(
         )
     if len(result.t) < 3:
         raise ConfigError("result has fewer than 3 samples; simulate longer")
+    if not result.info.lyapunov_applies:
+        nan = float("nan")
+        note = next((n for n in result.info.notes if "Lyapunov" in n), "")
+        return LyapunovReport(
+            set_point=False, V0=nan, V_end=nan, max_increase=nan, nonincreasing=False,
+            identity_error=nan, derivative_error=nan, final_error=nan, final_velocity=nan,
+            converged=False, applies=False,
+            note=note or "an environment acts on the legs: eq. 29 does not certify this run",
+        )  # fmt: skip
     kv = np.asarray(result.info.kv)
     V, Vdot, t = result.V, result.Vdot, result.t
     set_point = bool(
