@@ -219,7 +219,7 @@ def _simulate_environment(
             "feedforward='stance' needs foot contact, but the environment has contact=None; "
             "give it a contact law or use feedforward='none'"
         )
-    scn = build_scenario(job.model, env.pelvis)  # type: ignore[arg-type]
+    scn = build_scenario(job.model, env.pelvis, points=env.foot_points)  # type: ignore[arg-type]
     environment_forces(scn, env, scn.q_from_legs(job.q0), np.zeros(scn.nv))  # checks env
     erun = _environment_path.EnvironmentRun(
         scn, env, _environment_path.initial_root(scn, env, job.q0), stance

@@ -10,7 +10,8 @@ actuator torques, term by term, with the ground reaction of each foot for record
 - support: a vertical force at the mid-hip, a fraction of body weight, constant or a spring
   (F = max(s W + k (z_ref - z), 0): exactly s W at the reference height, a harness never
   pushes down);
-- guidance (``planar``): a horizontal spring-damper at the mid-hip, F_y = -k y - d y_dot;
+- guidance (``planar``): a horizontal spring-damper at the mid-hip, F_y = -k y - d y_dot,
+  and optionally a torsional one holding the pelvis level, M = -k_t tilt - d_t tilt_dot;
 - resistance: the laws of :mod:`biped_pin.environment.resistance` mapped onto q
   (tau_q = sign * M_anatomical, as q = offset + sign * anatomical).
 """
@@ -34,7 +35,12 @@ from biped_pin.environment.resistance import (
     riener_edrich,
     stretch_reflex,
 )
-from biped_pin.environment.scenario import PELVIS_MODES, Scenario
+from biped_pin.environment.scenario import (
+    FOOT_POINTS,
+    PELVIS_MODES,
+    Scenario,
+    check_foot_points,
+)
 from biped_pin.errors import ConfigError
 from biped_pin.joint_map import SIDES
 
@@ -75,13 +81,18 @@ class BodyWeightSupport:
 
 @dataclass(frozen=True)
 class GuidanceSpring:
-    """Horizontal guidance of the pelvis (``planar``): ``stiffness`` [N/m], ``damping`` [N s/m]."""
+    """Guidance of the pelvis (``planar``): horizontal ``stiffness`` [N/m], ``damping``
+    [N s/m] at the mid-hip; ``tilt_stiffness`` [N m/rad], ``tilt_damping`` [N m s/rad] about
+    the pelvis pitch (0: pitch free). A gait trainer's pelvis module holds the pelvis level
+    and lets it surge a little: no default values, they are the device's."""
 
     stiffness: float
     damping: float = 0.0
+    tilt_stiffness: float = 0.0
+    tilt_damping: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("stiffness", "damping"):
+        for name in ("stiffness", "damping", "tilt_stiffness", "tilt_damping"):
             object.__setattr__(self, name, non_negative(f"guidance {name}", getattr(self, name)))
 
 
@@ -94,7 +105,8 @@ class Environment:
     take a :class:`~biped_pin.environment.scenario.Scenario` act on that scenario's pelvis.
     ``belt_speed`` [m/s]: the treadmill's speed (the belt surface moves along -y); 0: the
     belt stopped; :func:`~biped_pin.environment.belt.gait_belt_speed` gives the gait's
-    stride length / period.
+    stride length / period. ``foot_points``: the sole contact points of each foot
+    (:data:`~biped_pin.environment.scenario.FOOT_POINTS`; heel and mtp at least).
     """
 
     pelvis: str = "fixed"
@@ -105,6 +117,7 @@ class Environment:
     passive: PassiveMoments | None = None
     friction: JointFriction | None = None
     spasticity: Spasticity | None = None
+    foot_points: tuple[str, ...] = FOOT_POINTS
 
     def __post_init__(self) -> None:
         if self.pelvis not in PELVIS_MODES:
@@ -112,6 +125,7 @@ class Environment:
                 f"pelvis mode {self.pelvis!r} unknown; use one of {list(PELVIS_MODES)}"
             )
         object.__setattr__(self, "belt_speed", finite("belt speed", self.belt_speed))
+        object.__setattr__(self, "foot_points", check_foot_points(self.foot_points))
 
     @property
     def is_empty(self) -> bool:
@@ -222,6 +236,8 @@ def environment_forces(
     if env.guidance is not None:
         iy = scn.index("pelvis_y")
         tau_s[iy] += -env.guidance.stiffness * q[iy] - env.guidance.damping * v[iy]
+        it = scn.index("pelvis_tilt")
+        tau_s[it] += -env.guidance.tilt_stiffness * q[it] - env.guidance.tilt_damping * v[it]
     return EnvironmentForces(
         contact=tau_c,
         support=tau_s,

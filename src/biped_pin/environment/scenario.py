@@ -41,10 +41,12 @@ from biped_pin.model import BipedModel
 from biped_pin.subject import shipped_params
 
 __all__ = [
+    "FOOT_POINTS",
     "PELVIS_MODES",
     "ContactPoint",
     "Scenario",
     "build_scenario",
+    "check_foot_points",
     "foot_contact_points",
 ]
 
@@ -75,14 +77,35 @@ class ContactPoint:
         return f"{self.side}_{self.kind}_contact"
 
 
-def foot_contact_points(bm: BipedModel) -> tuple[ContactPoint, ...]:
-    """The foot contact points of ``bm`` (module docstring), right foot first."""
+FOOT_POINTS: tuple[str, ...] = ("heel", "mtp", "toe")
+"""Kinds of sole contact points of a foot with sole frames (all by default)."""
+
+
+def check_foot_points(kinds: tuple[str, ...]) -> tuple[str, ...]:
+    """``kinds`` as a tuple if they are sole points of :data:`FOOT_POINTS` with heel and mtp,
+    else ConfigError naming them."""
+    kinds = tuple(kinds)
+    unknown = sorted(set(kinds) - set(FOOT_POINTS))
+    if unknown or not {"heel", "mtp"} <= set(kinds):
+        raise ConfigError(
+            f"foot contact points {list(kinds)}: need 'heel' and 'mtp', optionally 'toe' "
+            f"(of {list(FOOT_POINTS)}); unknown {unknown}"
+        )
+    return kinds
+
+
+def foot_contact_points(
+    bm: BipedModel, kinds: tuple[str, ...] = FOOT_POINTS
+) -> tuple[ContactPoint, ...]:
+    """The foot contact points of ``bm`` (module docstring), right foot first; ``kinds``:
+    which sole points of :data:`FOOT_POINTS` (heel and mtp at least; a point foot has one)."""
+    kinds = check_foot_points(kinds)
     model = bm.model
     points: list[ContactPoint] = []
     for side in SIDES:
         if model.existFrame(f"{side}_heel") and model.existFrame(f"{side}_mtp"):
-            for kind in ("heel", "mtp", "toe"):
-                if model.existFrame(f"{side}_{kind}"):
+            for kind in FOOT_POINTS:
+                if kind in kinds and model.existFrame(f"{side}_{kind}"):
                     points.append(ContactPoint(side, kind, f"{side}_{kind}"))
             continue
         foot = bm.feet.get(side)
@@ -207,6 +230,7 @@ def build_scenario(
     height: float | None = None,
     ground_z: float | None = None,
     stance: np.ndarray | None = None,
+    points: tuple[str, ...] = FOOT_POINTS,
 ) -> Scenario:
     """The biped ``bm`` in a pelvis mode (module docstring), with its foot contact frames.
 
@@ -214,6 +238,7 @@ def build_scenario(
     legs with Winter's proportions; module docstring). ``ground_z`` [m]: the belt's
     height in the world frame; default: the lowest contact point at the ``stance`` pose
     (default ``bm.q_rest``) with the root coordinates zero, so that the feet just touch.
+    ``points``: the sole points of :func:`foot_contact_points` (default heel, mtp, toe).
     """
     if pelvis not in PELVIS_MODES:
         raise ConfigError(f"pelvis mode {pelvis!r} unknown; use one of {list(PELVIS_MODES)}")
@@ -228,7 +253,7 @@ def build_scenario(
         else:
             model = _treadmill_model(bm, mass, tall)
         hat = HAT_MASS_FRACTION * mass
-    contacts = foot_contact_points(bm)
+    contacts = foot_contact_points(bm, tuple(points))
     frames = []
     for cp in contacts:
         parent = model.frames[model.getFrameId(cp.frame)]

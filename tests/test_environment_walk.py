@@ -1,0 +1,132 @@
+"""Walking on the treadmill at 0 % support: the shipped normal gait (OpenSim table, 1.1 s).
+
+Setting: pelvis ``treadmill`` (held horizontally and in pitch, free vertically), belt at the
+gait's stride / period (1.15 m/s), heel and metatarsal-head contact points (the rigid Winter
+foot has no toe joint: a rigid toe point props the trailing leg up by up to 4 cm at heel
+strike, where a real forefoot flexes at the MTP joint), PD + gravity at the default bandwidth
+gains with the stance feedforward -J^T F.
+
+Truths: the momentum balance over each steady cycle (impulse of the vertical ground force =
+body weight x period, no support); the heel meets the belt when the gait table says (right heel
+strike at 0 % of each cycle) and stance lasts about 60 % of the cycle (Perry 1992: 60-62 %);
+the vertical force has the two humps of walking (loading and push-off above body weight, the
+mid-stance trough below); the ankle plantarflexor moment peaks in late stance; the per-kg
+stance moments against the Schwartz 2008 band (mean +- 2 SD) - the fraction inside is printed.
+
+Measured (3 cycles, dt 0.5 ms): fractions of 0-60 % of the cycle inside the band, hip 0.13,
+knee 0.16, ankle 0.26 (both legs, every cycle). What keeps them low is the setting, not the
+contact law: with the pelvis held horizontally the legs replay overground kinematics against a
+belt of constant speed; the stance foot's backward speed relative to the hip runs from 1.5 m/s
+(loading) through 1.1 (mid-stance) to 1.5 (push-off) against the belt's 1.15, so the foot
+slips by up to 0.35 m/s and the friction (mu 0.8) gives horizontal forces up to 1.6 body
+weights instead of the +-0.2 of walking; the hip and knee moments follow that force. The
+floors asserted below guard these numbers; they are not a claim of normal kinetics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import biped_pin
+from biped_pin.config import bandwidth_gains
+from biped_pin.control import PDGravity
+from biped_pin.environment import Environment, gait_belt_speed
+from biped_pin.gait import gait_reference
+from biped_pin.inverse.normative import load_moment_power_band
+
+PERIOD = 1.1
+CYCLES = 3
+
+
+@pytest.fixture(scope="module")
+def walk():
+    bm = biped_pin.load_model()
+    ref = gait_reference(bm, period=PERIOD, cycles=CYCLES)
+    kp, kv = bandwidth_gains(bm)
+    env = Environment(
+        pelvis="treadmill",
+        belt_speed=gait_belt_speed(bm, PERIOD),
+        foot_points=("heel", "mtp"),
+    )
+    return biped_pin.simulate(bm, ref, PDGravity(kp, kv, feedforward="stance"), environment=env)
+
+
+def _cycles(r):
+    g = r.info.gait
+    return [g.cycle(k) for k in range(g.cycles)]
+
+
+def _trapezoid(t, y, a, b):
+    sel = (t >= a - 1e-12) & (t <= b + 1e-12)
+    return float(np.trapezoid(y[sel], t[sel]))
+
+
+def test_vertical_impulse_over_each_cycle_is_body_weight_times_period(walk):
+    rec = walk.environment
+    up = rec.vertical_total + rec.support
+    errors = []
+    for a, b in _cycles(walk):
+        impulse = _trapezoid(walk.t, up, a, b)
+        errors.append(impulse / (rec.body_weight * (b - a)) - 1.0)
+    print("impulse / (W T) - 1 per cycle:", np.round(errors, 5))
+    assert np.abs(errors).max() < 0.01
+
+
+def test_gait_events_from_the_ground_force_match_the_gait_table(walk):
+    events = walk.environment.events(walk.t)
+    right = events["right"]
+    starts = np.array([a for a, _ in _cycles(walk)])
+    strikes = np.array(right.heel_strikes)
+    nearest = np.array([strikes[np.argmin(np.abs(strikes - s))] for s in starts])
+    assert np.abs(nearest - starts).max() < 0.02 * PERIOD
+    stance = [s for s in right.stance_percent if s > 0]
+    print("right stance % per cycle:", np.round(stance, 1))
+    assert all(50.0 < s < 66.0 for s in stance)
+    # the left foot strikes half a cycle later
+    left = np.array(events["left"].heel_strikes)
+    half = starts + 0.5 * PERIOD
+    assert np.abs([left[np.argmin(np.abs(left - h))] - h for h in half]).max() < 0.02 * PERIOD
+
+
+def test_vertical_force_has_two_humps_and_ankle_peaks_in_late_stance(walk):
+    rec = walk.environment
+    _, fz, _ = rec.foot("right")
+    ankle = walk.anatomical_moments()["right_ankle"]
+    for a, b in _cycles(walk):
+        pct = 100.0 * (walk.t - a) / (b - a)
+        early = (pct >= 0) & (pct < 25)
+        mid = (pct >= 15) & (pct < 40)
+        late = (pct >= 35) & (pct < 60)
+        first, trough, second = fz[early].max(), fz[mid].min(), fz[late].max()
+        w = rec.body_weight
+        print(f"Fz/W hump {first / w:.2f}, trough {trough / w:.2f}, hump {second / w:.2f}")
+        assert first > w and second > w and trough < 0.9 * w
+        stance = (pct >= 0) & (pct < 62)
+        peak_pct = pct[stance][np.argmax(ankle[stance])]
+        assert 40.0 < peak_pct < 60.0  # plantarflexor peak in late stance (normal: ~48 %)
+
+
+def test_stance_moments_against_schwartz_2008_band(walk):
+    band = load_moment_power_band()
+    mass = 75.0
+    moments = walk.anatomical_moments()
+    pct = band.cycle_pct
+    stance = pct <= 60.0
+    inside: dict[str, list[float]] = {"hip": [], "knee": [], "ankle": []}
+    for side, shift in (("right", 0.0), ("left", 0.5)):
+        for a, _ in _cycles(walk):
+            start = a + shift * PERIOD
+            if start + PERIOD > walk.t[-1]:
+                continue
+            ts = start + pct / 100.0 * PERIOD
+            for joint in inside:
+                m = np.interp(ts, walk.t, moments[f"{side}_{joint}"]) / mass
+                mean, sd = band.moment[joint]
+                ok = np.abs(m - mean) <= 2.0 * sd
+                inside[joint].append(float(ok[stance].mean()))
+    fraction = {j: float(np.mean(v)) for j, v in inside.items()}
+    print("fraction of stance inside Schwartz 2008 +- 2 SD:", fraction)
+    assert fraction["ankle"] > 0.2
+    assert fraction["knee"] > 0.1
+    assert fraction["hip"] > 0.08
