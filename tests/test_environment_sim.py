@@ -260,3 +260,22 @@ def test_initial_pelvis_height_is_the_static_balance(bm):
     z0 = rec.root("pelvis_z")[0]
     assert -0.02 < z0 < 0.0
     assert math.isfinite(z0)
+
+
+def test_pelvis_tilt_guidance_and_foot_points(bm):
+    from biped_pin.environment import GuidanceSpring, environment_forces
+
+    scn = build_scenario(bm, "planar", points=("heel", "mtp"))
+    assert [c.kind for c in scn.contacts] == ["heel", "mtp"] * 2
+    env = Environment(
+        pelvis="planar", contact=None, guidance=GuidanceSpring(100.0, 10.0, 2e3, 50.0)
+    )
+    q = scn.q_from_legs(bm.q_rest, (0.02, 0.0, 0.05))
+    v = np.zeros(scn.nv)
+    v[scn.index("pelvis_tilt")] = 0.2
+    v[scn.index("pelvis_y")] = -0.1
+    f = environment_forces(scn, env, q, v)
+    assert f.support[scn.index("pelvis_tilt")] == pytest.approx(-2e3 * 0.05 - 50.0 * 0.2, rel=1e-14)
+    assert f.support[scn.index("pelvis_y")] == pytest.approx(-100.0 * 0.02 + 10.0 * 0.1, rel=1e-14)
+    with pytest.raises(ConfigError, match="heel"):
+        Environment(foot_points=("toe",))
