@@ -208,6 +208,9 @@ def test_result_file_round_trip_keeps_the_environment_record(bm, tmp_path):
     assert back.info.environment == r.info.environment
     assert back.info.notes == r.info.notes
     assert not lyapunov_certificate(back).certified
+    text = back.summary().to_text()
+    assert "pelvis treadmill" in text and "body-weight support: 30 % (constant)" in text
+    assert "Lyapunov certificate of eq. 29 does not hold" in text
     path = r.to_csv(tmp_path / "r.csv")
     with open(path) as fh:
         rows = list(csv.reader(fh))

@@ -72,8 +72,9 @@ class EnvironmentRun:
 
 def _rates(run: EnvironmentRun, job: Job, t: float, q: np.ndarray, v: np.ndarray,
            env: Environment | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                    EnvironmentForces]:  # fmt: skip
-    """(a, powers of WORK_TERMS, actuator torque on the legs, environment forces) at a state."""
+                                                    EnvironmentForces, np.ndarray]:  # fmt: skip
+    """(a, powers of WORK_TERMS, actuator torque on the legs, environment forces, the torque
+    before saturation) at a state."""
     scn = run.scenario
     legs = scn.leg_indices
     f = environment_forces(scn, run.environment if env is None else env, q, v, t)
@@ -82,13 +83,14 @@ def _rates(run: EnvironmentRun, job: Job, t: float, q: np.ndarray, v: np.ndarray
     tau_legs = np.asarray(job.bound(t, ql, vl, qd, vd, ad), dtype=float)
     if run.stance:
         tau_legs = tau_legs + stance_feedforward(f.contact[legs])
+    raw = tau_legs
     if job.limit is not None:
         tau_legs = np.clip(tau_legs, -job.limit, job.limit)
     tau = f.total.copy()
     tau[legs] += tau_legs
     a = np.asarray(pin.aba(scn.model, scn.data, q, v, tau))
     powers = np.array([tau_legs @ vl, f.support @ v, f.resistance @ v, f.contact @ v])
-    return a, powers, tau_legs, f
+    return a, powers, tau_legs, f, raw
 
 
 def initial_root(scn: Scenario, env: Environment, q_legs: np.ndarray) -> tuple[float, ...]:
@@ -205,13 +207,13 @@ def run(job: Job, erun: EnvironmentRun, step_note: str) -> SimulationResult:
     names.update(zip((int(i) for i in scn.leg_indices), scn.bm.joint_names, strict=True))
     for k in range(job.n_steps):
         t = k * dt
-        a1, p1, _, _ = _rates(erun, job, t, q, v)
+        a1, p1, *_ = _rates(erun, job, t, q, v)
         q2, v2 = q + half * v, v + half * a1
-        a2, p2, _, _ = _rates(erun, job, t + half, q2, v2)
+        a2, p2, *_ = _rates(erun, job, t + half, q2, v2)
         q3, v3 = q + half * v2, v + half * a2
-        a3, p3, _, _ = _rates(erun, job, t + half, q3, v3)
+        a3, p3, *_ = _rates(erun, job, t + half, q3, v3)
         q4, v4 = q + dt * v3, v + dt * a3
-        a4, p4, _, _ = _rates(erun, job, t + dt, q4, v4)
+        a4, p4, *_ = _rates(erun, job, t + dt, q4, v4)
         q = q + (dt / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
         v = v + (dt / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         work = work + (dt / 6.0) * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
@@ -266,11 +268,10 @@ def _assemble(
     law = erun.environment.contact
     stiff = np.array([law.stiffness_of(c.kind) for c in scn.contacts]) if law else None
     for i in range(N):
-        a, _, tau[i], f = _rates(erun, job, float(t[i]), q[i], v[i])
+        a, _, tau[i], f, raw = _rates(erun, job, float(t[i]), q[i], v[i])
         acc[i] = a[legs]
         if job.limit is not None:
-            raw = tau[i]  # clipped already; count samples at the limit
-            sat += np.abs(raw) >= job.limit
+            sat += np.abs(raw) > job.limit
         M = pin.crba(model, data, q[i])
         M = np.triu(M) + np.triu(M, 1).T
         kin[i] = 0.5 * v[i] @ M @ v[i]

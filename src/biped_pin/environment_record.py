@@ -45,7 +45,7 @@ from biped_pin.errors import ResultsFileError
 if TYPE_CHECKING:
     from biped_pin.inverse.events import FootEvents
 
-__all__ = ["RECORD_KEYS", "WORK_TERMS", "EnvironmentRecord"]
+__all__ = ["RECORD_KEYS", "WORK_TERMS", "EnvironmentRecord", "describe_environment"]
 
 WORK_TERMS: tuple[str, ...] = ("actuator", "support", "resistance", "contact")
 """Columns of :attr:`EnvironmentRecord.work`."""
@@ -187,3 +187,35 @@ class EnvironmentRecord:
         cols += [f"work:{w} [J]" for w in WORK_TERMS]
         data.append(self.work)
         return cols, data
+
+
+def describe_environment(setting: dict[str, Any] | None) -> tuple[str, ...]:
+    """The assumptions of an environment run that change its torques, one line each, from
+    ``RunInfo.environment`` (empty for the paper's run)."""
+    if not setting:
+        return ()
+    scn = setting.get("scenario", {})
+    nan = float("nan")
+    body, hat = scn.get("body_mass", nan), scn.get("hat_mass", nan)
+    lines = [
+        f"environment: pelvis {setting.get('pelvis')}, body {body:.4g} kg (HAT {hat:.4g} kg on "
+        f"the pelvis), belt {setting.get('belt_speed', 0.0):.3g} m/s, feedforward "
+        f"{scn.get('feedforward', 'none')}"
+    ]
+    contact = setting.get("contact")
+    if contact:
+        points = "+".join(setting.get("foot_points", ()))
+        lines.append(
+            f"contact: {points} per foot, Hunt-Crossley c = {contact['dissipation']:g} s/m, "
+            f"mu = {contact['mu_dynamic']:g}, v_t = {contact['transition_velocity']:g} m/s"
+        )
+    support = setting.get("support")
+    if support:
+        kind = "spring" if support["stiffness"] > 0 else "constant"
+        lines.append(f"body-weight support: {100 * support['fraction']:g} % ({kind})")
+    for key in ("guidance", "passive", "friction", "spasticity"):
+        if setting.get(key):
+            lines.append(f"{key}: {setting[key]}")
+    if scn.get("step"):
+        lines.append(f"step: {scn['step']}")
+    return tuple(lines)

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from biped_pin._files import atomic_write_bytes, atomic_write_text
-from biped_pin.environment_record import RECORD_KEYS, EnvironmentRecord
+from biped_pin.environment_record import RECORD_KEYS, EnvironmentRecord, describe_environment
 from biped_pin.errors import ResultsFileError
 from biped_pin.summary import JointSummary, Summary, summarize
 
@@ -281,7 +281,13 @@ class SimulationResult:
         the transitions from and back to rest apart, and the whole run (see
         :mod:`biped_pin.summary`). ``mass`` [kg]: the subject's, for N m/kg and W/kg columns
         (default: the one the run info records, if any)."""
-        return summarize(self, mass=mass)
+        table = summarize(self, mass=mass)
+        if self.info.environment is None and not self.info.notes:
+            return table
+        from dataclasses import replace
+
+        notes = (*describe_environment(self.info.environment), *self.info.notes)
+        return replace(table, notes=notes)
 
     # -- files ---------------------------------------------------------------------------
 

@@ -169,6 +169,7 @@ class Summary:
     period: float | None = None
     mass: float | None = None
     motor: tuple[MotorStats, ...] = ()
+    notes: tuple[str, ...] = ()  # assumptions shown under the table (e.g. the environment)
 
     def as_rows(self) -> list[dict[str, Any]]:
         """One flat row per joint, headline first: ``<metric>_<mean|sd|max>`` over the
@@ -248,6 +249,7 @@ class Summary:
         parts.append(f"signs: {CONVENTIONS}")
         mass = f", subject {self.mass:g} kg" if self.mass is not None else ""
         parts.append(f"duration {self.duration:.3f} s, status {self.status}{mass}")
+        parts += [f"note: {n}" for n in self.notes]
         return "\n".join(parts)
 
     def table_cells(self, which: str) -> list[list[str]]:
