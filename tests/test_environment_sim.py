@@ -18,7 +18,7 @@ import pinocchio as pin
 import pytest
 
 import biped_pin
-from biped_pin.control import PDGravity
+from biped_pin.control import ComputedTorque, PDGravity
 from biped_pin.environment import (
     FOOT_GROUND,
     BodyWeightSupport,
@@ -110,6 +110,20 @@ def test_standing_on_the_stopped_belt_balances_weight_and_torques(bm, support):
     assert np.abs(rec.root_v[-1]).max() < 1e-3
     assert r.info.environment["pelvis"] == "treadmill"
     assert not r.info.lyapunov_applies and any("Lyapunov" in n for n in r.info.notes)
+
+
+def test_computed_torque_with_stance_feedforward_holds_the_static_balance(bm):
+    """Computed torque (legs' M, C, g) + the stance feedforward: the leg error obeys
+    e'' + Kv e' + Kp e = (pelvis coupling), so standing still it settles on q_rest exactly
+    and its torque is the static g - J^T F."""
+    e = Environment(pelvis="treadmill", support=BodyWeightSupport(0.3))
+    ctrl = ComputedTorque(400.0, 40.0, feedforward="stance")
+    r = biped_pin.simulate(bm, bm.q_rest, ctrl, duration=1.0, environment=e)
+    tau, fz_hand, weight = _static_balance(bm, r)
+    assert r.environment.vertical_total[-1] == pytest.approx(0.7 * weight, rel=5e-3)
+    assert fz_hand == pytest.approx(0.7 * weight, rel=5e-3)
+    np.testing.assert_allclose(r.tau[-1], tau, atol=5e-3 * np.abs(tau).max())
+    assert np.abs(r.error[-1]).max() < 1e-6  # the stance loads do not bend the legs
 
 
 def test_standing_feet_share_the_load_and_cop_lies_under_the_foot(bm):

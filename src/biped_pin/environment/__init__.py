@@ -1,7 +1,8 @@
 """Interaction with the environment: foot-ground contact, body-weight support, resistance.
 
-The physics foundation of issue 14 (docs/environment.md), verified in
-``tests/test_environment*.py``; not yet used by :func:`biped_pin.simulate`:
+The physics of issue 14 (docs/environment.md), verified in ``tests/test_environment*.py``;
+``biped_pin.simulate(..., environment=Environment(pelvis="treadmill", ...))`` runs the biped
+in it (:mod:`biped_pin._environment_path`):
 
 - :mod:`~biped_pin.environment.contact`: Hunt-Crossley normal force, Hollars friction against
   the belt (numba functions the compiled kernels can call);
