@@ -32,7 +32,7 @@ from biped_pin.environment.contact import hertz_energy
 from biped_pin.environment.forces import Environment, EnvironmentForces, environment_forces
 from biped_pin.environment.scenario import Scenario
 from biped_pin.environment_record import EnvironmentRecord
-from biped_pin.errors import StepSizeError
+from biped_pin.errors import SimulationError, StepSizeError
 from biped_pin.joint_map import SIDES
 from biped_pin.result import SimulationResult
 
@@ -124,6 +124,11 @@ def initial_root(scn: Scenario, env: Environment, q_legs: np.ndarray) -> tuple[f
     while net(lo) <= 0.0:
         step *= 2.0
         lo = hi - step
+        if step > 1.0:  # a metre into the belt and still no balance: a bug in the setting
+            raise SimulationError(
+                f"no pelvis height balances the body weight ({scn.weight:.4g} N) within 1 m of "
+                "the belt; check the contact law's stiffness and the support"
+            )
     for _ in range(100):
         mid = 0.5 * (lo + hi)
         if net(mid) > 0.0:
