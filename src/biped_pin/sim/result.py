@@ -19,7 +19,7 @@ potential   (N,)      J           gravitational potential energy
 ==========  ========  ==========  ===========================================================
 
 A run with an environment (``simulate(..., environment=...)``) also has ``environment``, an
-:class:`~biped_pin.environment_record.EnvironmentRecord` (root motion, ground reaction per
+:class:`~biped_pin.sim.environment_record.EnvironmentRecord` (root motion, ground reaction per
 foot, support, work); its ``kinetic`` and ``potential`` are the whole body's (root and HAT
 included), and ``V``/``Vdot`` are NaN: the Lyapunov function of eq. 29 certifies the legs
 alone, not the loop with contact, support or resistance (``info.notes`` says so).
@@ -42,9 +42,9 @@ from typing import Any
 import numpy as np
 
 from biped_pin._files import atomic_write_bytes, atomic_write_text
-from biped_pin.environment_record import RECORD_KEYS, EnvironmentRecord, describe_environment
 from biped_pin.errors import ResultsFileError
-from biped_pin.summary import JointSummary, Summary, summarize
+from biped_pin.outputs.summary import JointSummary, Summary, summarize
+from biped_pin.sim.environment_record import RECORD_KEYS, EnvironmentRecord, describe_environment
 
 __all__ = [
     "ARRAY_KEYS",
@@ -72,7 +72,7 @@ ARRAY_KEYS: tuple[str, ...] = (
     "kinetic",
     "potential",
 )
-_FORMAT = "biped_pin.result/1"
+_FORMAT = "biped_pin.sim.result/1"
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,8 @@ class GaitTiming:
     """Where the gait cycles of a run lie [s]: rest -> transition -> ``cycles`` cycles of
     ``period`` from ``cycle_start`` (right heel strike) -> transition -> rest at ``t_end``.
 
-    Recorded from the reference (a :class:`~biped_pin.gait.GaitReference` knows it) so that
+    Recorded from the reference (a :class:`~biped_pin.gait.normative.GaitReference` knows it) so
+    that
     the summary can tell the steady cycles from the artificial transitions.
     """
 
@@ -133,7 +134,7 @@ class RunInfo:
 
     ``model_source`` is the absolute path the model was read from (information only: it is
     never loaded again); ``model_urdf`` (the expanded URDF text) and ``model_map`` (roles,
-    feet, armature, gravity: :func:`biped_pin.model_record.model_record`) rebuild the model.
+    feet, armature, gravity: :func:`biped_pin.model.record.model_record`) rebuild the model.
     """
 
     model_name: str
@@ -279,7 +280,7 @@ class SimulationResult:
     def summary(self, *, mass: float | None = None) -> Summary:
         """The actuator-sizing table: statistics over the steady gait cycles (the headline),
         the transitions from and back to rest apart, and the whole run (see
-        :mod:`biped_pin.summary`). ``mass`` [kg]: the subject's, for N m/kg and W/kg columns
+        :mod:`biped_pin.outputs.summary`). ``mass`` [kg]: the subject's, for N m/kg and W/kg columns
         (default: the one the run info records, if any)."""
         table = summarize(self, mass=mass)
         if self.info.environment is None and not self.info.notes:
