@@ -29,7 +29,7 @@ from biped_pin.environment import (
     critical_damping,
 )
 from biped_pin.environment.resistance import riener_edrich
-from biped_pin.errors import ConfigError, StepSizeError
+from biped_pin.errors import ConfigError, ResultsFileError, StepSizeError
 from biped_pin.gait.normative import gait_reference
 from biped_pin.sim.environment_record import WORK_TERMS
 from biped_pin.sim.result import SimulationResult
@@ -249,6 +249,9 @@ def test_contact_step_check_refuses_an_unstable_step(bm):
 
 def test_bad_environment_runs_are_refused_with_the_fix(bm):
     ctrl = PDGravity(KP, _gains(bm))
+    paper = biped_pin.simulate(bm, bm.q_rest, ctrl, duration=0.01)
+    with pytest.raises(ResultsFileError, match="no environment"):
+        paper.gait_events()
     with pytest.raises(ConfigError, match="free pelvis"):
         biped_pin.simulate(bm, bm.q_rest, ctrl, duration=0.01,
                            environment=Environment(support=BodyWeightSupport(0.3)))  # fmt: skip

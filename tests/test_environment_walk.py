@@ -74,8 +74,9 @@ def test_vertical_impulse_over_each_cycle_is_body_weight_times_period(walk):
 
 
 def test_gait_events_from_the_ground_force_match_the_gait_table(walk):
-    events = walk.environment.events(walk.t)
+    events = walk.gait_events()
     right = events["right"]
+    assert right.threshold == 20.0
     starts = np.array([a for a, _ in _cycles(walk)])
     strikes = np.array(right.heel_strikes)
     nearest = np.array([strikes[np.argmin(np.abs(strikes - s))] for s in starts])

@@ -277,6 +277,18 @@ class SimulationResult:
             for role, r in self.info.roles.items()
         }
 
+    def gait_events(self, threshold: float | None = None) -> dict[str, Any]:
+        """Heel strikes and toe offs [s] per foot (``"right"``, ``"left"``:
+        :class:`~biped_pin.inverse.events.FootEvents`) from the recorded vertical ground
+        force, stance while F_z > ``threshold`` [N] (default 20 N;
+        :mod:`biped_pin.sim.environment_record`). Only for a run with foot contact."""
+        if self.environment is None:
+            raise ResultsFileError(
+                "this run has no environment, hence no ground reaction to find gait events in; "
+                "simulate with environment=Environment(pelvis='treadmill')"
+            )
+        return self.environment.events(self.t, threshold)
+
     def summary(self, *, mass: float | None = None) -> Summary:
         """The actuator-sizing table: statistics over the steady gait cycles (the headline),
         the transitions from and back to rest apart, and the whole run (see
