@@ -15,10 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin._job import Job, package, raise_if_diverged, run_info
-from biped_pin.control import BoundController, builtin_law
-from biped_pin.model import BipedModel
-from biped_pin.result import RunInfo, SimulationResult
+from biped_pin._job import Job, raise_if_diverged, run_info
+from biped_pin.control import builtin_law
+from biped_pin.result import SimulationResult
 
 __all__ = ["jacobians", "prepare_planar", "run_planar", "try_tree"]
 
@@ -119,46 +118,25 @@ def try_tree(job: Job) -> tuple[SimulationResult | None, str]:
         return None, pw
     if pw[1].shape[2] != model.nq:
         return None, f"the reference has {pw[1].shape[2]} joints, the model {model.nq}"
-    _note_first_use(job, "tree")
-    tr, reason = tree.try_tree(model)
-    if tr is None:
+    kern, reason = tree.try_tree(model)
+    if kern is None:
         return None, reason
+    _note_first_use(job, "tree")  # only now that the kernel will run
     assert law.kp is not None and law.kv is not None
     lim = np.full(model.nq, np.inf) if job.limit is None else np.array(job.limit, dtype=float)
     co = structs.law(code, law.kp, law.kv, lim)
     grid = structs.steps(job.dt, job.n_steps, 0, job.record_every, job.max_velocity)
-    raw = tree.run(tr, co, pw, job.q0, job.v0, grid,
+    raw = tree.run(kern, co, pw, job.q0, job.v0, grid,
                    progress=job.bar.update if job.bar.enabled else None)  # fmt: skip
     failure = None if raw.failure is None else (raw.failure[0], model.joint_names[raw.failure[1]])
     info = run_info(
         model, law, job.integrator, job.dt, job.control, None, raw.wall, failure, job.ref
     )
     info = dataclasses.replace(info, kernel="compiled-tree")
-    result = _assemble_tree(tr, co, model, job.ref, law, job.limit, raw.t, raw.q, raw.v, info)
+    if job.limit is not None:  # as biped_pin._job.package
+        info = dataclasses.replace(info, saturation_counts=tuple(int(s) for s in raw.sat))
+    arrays = raw.arrays()
+    del arrays["gravity_power"]
+    result = SimulationResult._adopt(info, arrays)  # the kernel's fresh buffer: no copy
     raise_if_diverged(result, failure, job.max_velocity)
     return result, ""
-
-
-def _assemble_tree(
-    tr: Any,
-    co: Any,
-    model: BipedModel,
-    ref: Any,
-    bound: BoundController,
-    limit: np.ndarray | None,
-    t: np.ndarray,
-    q: np.ndarray,
-    v: np.ndarray,
-    info: RunInfo,
-) -> SimulationResult:
-    """:func:`biped_pin._pinocchio_path.assemble` (continuous control) with the compiled
-    tree's torque, acceleration, energies [J] and gravity power [W] at the samples."""
-
-    from biped_pin.fast import tree
-
-    n, N = model.nq, len(t)
-    q_des, v_des, a_des = ref(t)
-    q_des, v_des, a_des = (np.asarray(x, float).reshape(N, n) for x in (q_des, v_des, a_des))
-    tau, acc, kin, pot, grav_power, sat = tree.terms(tr, co, q_des, v_des, q, v)
-    return package(t, q, v, acc, tau, q_des, v_des, a_des, kin, pot, grav_power, bound,
-                    sat if limit is not None else None, info)  # fmt: skip

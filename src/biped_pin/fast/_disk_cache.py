@@ -27,7 +27,7 @@ _DIR = Path(__file__).resolve().parent
 
 KERNELS: dict[str, tuple[str, ...]] = {
     "planar": ("loop.run", "kernel.jacobians", "region.ray_limits"),
-    "tree": ("_tree_loop.run", "_spatial.aba", "_spatial.gravity"),
+    "tree": ("_tree_loop.run",),
 }
 """The entry points a single run of each kernel calls first (``module.function``)."""
 

@@ -1,13 +1,17 @@
-"""Compiled general path: Featherstone ABA and gravity RNEA over a Pinocchio model's tree.
+"""Compiled general path: a kernel generated for each fixed-base tree of revolute joints.
 
 For fixed-base models whose joints are all one-degree-of-freedom revolute joints (``RX``,
 ``RY``, ``RZ``, ``RevoluteUnaligned``), :func:`try_tree` extracts the tree (parents, joint
-placements, axes, spatial inertias, armature, gravity), checks the compiled ABA and
-generalized gravity against Pinocchio at seeded random states (max error < 1e-10) and caches
-the result keyed by the model's content (:mod:`biped_pin.fast._cache`); :func:`run`
-integrates the closed loop (PD + gravity or PD, continuous control, fixed-step RK4) and
-records q [rad] and v [rad/s] with the same arithmetic as the
-Pinocchio path of :func:`biped_pin.simulate`.
+placements, axes, spatial inertias, armature, gravity), writes the model's dynamics as
+straight-line code with its constants folded (:mod:`biped_pin.fast._tree_codegen`: ABA,
+gravity RNEA, potential energy), checks that code against Pinocchio at seeded random states
+(accelerations, gravity, kinetic and potential energy; max error < 1e-10) and compiles it with
+the closed loop (:mod:`biped_pin.fast._tree_module`, cached on disk by numba, keyed by the
+generated text); the verified kernel is cached by the model's content
+(:mod:`biped_pin.fast._cache`). :func:`run` integrates the closed loop (PD + gravity or PD,
+continuous control, fixed-step RK4) and records q [rad], v [rad/s], a [rad/s^2], tau [N m],
+the energies [J] and the gravity power [W] with the same arithmetic as the Pinocchio path of
+:func:`biped_pin.simulate`.
 
 Spatial vectors follow Pinocchio: motion ``[linear; angular]``, force ``[force; torque]``,
 each expressed in the joint's frame.
@@ -26,15 +30,15 @@ import pinocchio as pin
 from biped_pin.fast import _tree_loop
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._cache import content_key, new_cache
-from biped_pin.fast._spatial import WS_FIXED, WS_PER_JOINT
-from biped_pin.fast._spatial import aba as _aba
-from biped_pin.fast._spatial import gravity as _gravity
-from biped_pin.fast._spatial import placements as _placements
+from biped_pin.fast._tree_codegen import FUNCTIONS, compile_dynamics
 from biped_pin.fast.structs import Curve, Law, Steps
 
 __all__ = [
     "CONTROLLERS",
+    "REC_E",
+    "REC_X",
     "TOL",
+    "CompiledTree",
     "TreeModel",
     "TreeRun",
     "aba",
@@ -45,7 +49,7 @@ __all__ = [
 ]
 
 TOL = 1e-10
-"""Largest accepted gap [rad/s^2, N m] between the compiled dynamics and Pinocchio's."""
+"""Largest accepted gap [rad/s^2, N m, J] between the generated dynamics and Pinocchio's."""
 CONTROLLERS: dict[str, int] = {"pd-gravity": kn.PD_GRAVITY, "pd": kn.PD}
 """``GainLaw.kind`` -> law code of :func:`run` (the laws of :func:`biped_pin.fast.kernel.
 pd_law`)."""
@@ -54,16 +58,16 @@ _FIXED_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0)}
 _FIXED_AXES["JointModelRZ"] = (0.0, 0.0, 1.0)
 _N_CHECK = 20
 _N_PROGRESS = 100  # progress calls per run
-_CACHE: dict[bytes, tuple[TreeModel | None, str]] = new_cache("tree")
+_CACHE: dict[bytes, tuple[CompiledTree | None, str]] = new_cache("tree")
+_LIBRARIES: list[Any] = []
 
 
 class TreeModel(NamedTuple):
-    """The tree of n revolute joints (a named structure the compiled loop reads by field):
-    ``parent`` (n,) index or -1, placement rotation ``R`` (n, 3, 3) and translation ``p``
-    (n, 3) [m] in the parent joint's frame, unit ``axis`` (n, 3), spatial inertia ``inertia``
-    (n, 6, 6) [kg, kg m, kg m^2] at the joint frame, ``armature`` (n,) [kg m^2], spatial
-    ``gravity`` (6,) [m/s^2]; body ``mass`` (n,) [kg] and centre of mass ``lever`` (n, 3) [m]
-    in the joint frame."""
+    """The tree of n revolute joints read from a Pinocchio model: ``parent`` (n,) index or
+    -1, placement rotation ``R`` (n, 3, 3) and translation ``p`` (n, 3) [m] in the parent
+    joint's frame, unit ``axis`` (n, 3), spatial inertia ``inertia`` (n, 6, 6) [kg, kg m,
+    kg m^2] at the joint frame, ``armature`` (n,) [kg m^2], spatial ``gravity`` (6,) [m/s^2];
+    body ``mass`` (n,) [kg] and centre of mass ``lever`` (n, 3) [m] in the joint frame."""
 
     parent: np.ndarray
     R: np.ndarray
@@ -77,15 +81,46 @@ class TreeModel(NamedTuple):
 
 
 @dataclass(frozen=True, eq=False)
-class TreeRun:
-    """Output of :func:`run`: recorded ``t`` (N,) [s], ``q`` (N, n) [rad], ``v`` (N, n)
-    [rad/s]; ``failure`` (time [s], joint index) of a divergence or None; ``wall`` [s]."""
+class CompiledTree:
+    """A verified tree and its generated dynamics (:mod:`biped_pin.fast._tree_codegen`):
+    ``fns`` the addresses of its gravity, ABA and potential-energy functions (int64, in the
+    order of ``FUNCTIONS``), ``library`` the numba code library that owns their machine code."""
 
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
+    tree: TreeModel
+    fns: np.ndarray
+    library: Any
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.tree.parent.size)
+
+
+REC_X = ("q", "v", "a", "tau", "q_des", "v_des", "a_des", "error", "power")
+REC_E = ("t", "V", "Vdot", "kinetic", "potential", "gravity_power")
+"""Rows of :class:`TreeRun`'s ``rec_x`` (each (N, n)) and ``rec_e`` (each (N,)): the arrays
+of :class:`biped_pin.result.SimulationResult` (its definitions, :func:`biped_pin._job.
+package`) and the gravity power v'g(q) [W]."""
+
+
+@dataclass(frozen=True, eq=False)
+class TreeRun:
+    """Output of :func:`run` at the N recorded samples: ``rec_x`` (9, N, n) and ``rec_e``
+    (6, N) with the rows of :data:`REC_X`, :data:`REC_E` (views of one fresh buffer), ``sat``
+    (n,) samples whose unclipped torque exceeded the limit; ``failure`` (time [s], joint
+    index) of a divergence or None; ``wall`` [s] of the stepping."""
+
+    rec_x: np.ndarray
+    rec_e: np.ndarray
+    sat: np.ndarray
     failure: tuple[float, int] | None
     wall: float
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every recorded array by name (:data:`REC_X`, :data:`REC_E`)."""
+        out = dict(zip(REC_X, self.rec_x, strict=True))
+        out.update(zip(REC_E, self.rec_e, strict=True))
+        return out
 
 
 def _extract(m: Any) -> tuple[TreeModel | None, str]:
@@ -117,75 +152,98 @@ def _extract(m: Any) -> tuple[TreeModel | None, str]:
     return TreeModel(parent, R, p, axis, inertia, armature, gravity, mass, lever), ""
 
 
-def _verify(m: Any, tree: TreeModel) -> str:
-    """Empty when ABA and gravity match Pinocchio at seeded random states, else the gap."""
+def _ctypes(fns: np.ndarray) -> dict[str, Any]:
+    """The generated functions callable from Python (the check calls the machine code)."""
+    import ctypes
+
+    ptr = ctypes.POINTER(ctypes.c_double)
+    proto = ctypes.CFUNCTYPE(ctypes.c_double, ptr, ptr, ptr, ctypes.c_int64)
+    return {name: proto(int(addr)) for name, addr in zip(FUNCTIONS, fns, strict=True)}
+
+
+def _verify(m: Any, kern: CompiledTree) -> str:
+    """Empty when the compiled ABA, gravity and energies match Pinocchio at seeded random
+    states, else the gap."""
+    import ctypes
+
     d = m.createData()
     rng = np.random.default_rng(20141023)
     n = m.nv
+    fn = _ctypes(kern.fns)
     worst = 0.0
+    sc, V, A = np.zeros((5, n)), np.zeros((1, n)), np.zeros((1, n))
+    args = [x.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for x in (sc, V, A)]
     for _ in range(_N_CHECK):
         q, v, tau = rng.uniform(-2.0, 2.0, (3, n))
         tau *= 20.0
-        theirs_a = pin.aba(m, d, q, v, tau)
-        theirs_g = pin.computeGeneralizedGravity(m, d, q)
-        gap_a = np.max(np.abs(aba(tree, q, v, tau) - theirs_a))
-        gap_g = np.max(np.abs(gravity(tree, q) - theirs_g))
+        sc[0], sc[1], sc[3], V[0] = np.sin(q), np.cos(q), tau, v
+        kin = fn["aba"](*args, 0)
+        fn["gravity"](*args, 0)
         M = pin.crba(m, d, q)
         M = np.triu(M) + np.triu(M, 1).T
-        kin, pot = 0.5 * v @ M @ v, pin.computePotentialEnergy(m, d, q)
-        none = Law(kn.PD, np.zeros((n, n)), np.zeros((n, n)), np.full(n, np.inf), False)
-        tr = terms(tree, none, q[None], v[None], q[None], v[None])
-        gap_e = max(abs(tr[2][0] - kin), abs(tr[3][0] - pot), abs(tr[4][0] - v @ theirs_g))
-        worst = max(worst, float(gap_a), float(gap_g), float(gap_e))
+        gaps = (
+            np.max(np.abs(A[0] - pin.aba(m, d, q, v, tau))),
+            np.max(np.abs(sc[4] - pin.computeGeneralizedGravity(m, d, q))),
+            abs(kin - 0.5 * v @ M @ v),
+            abs(fn["potential"](*args, 0) - pin.computePotentialEnergy(m, d, q)),
+        )
+        worst = max(worst, *(float(x) for x in gaps))
     if not worst < TOL:
         return f"the compiled tree dynamics differ from Pinocchio by {worst:.3g} (> {TOL:g})"
     return ""
 
 
-def try_tree(bm: Any) -> tuple[TreeModel | None, str]:
-    """The verified tree of a loaded model, or ``(None, reason)``; cached by the Pinocchio
-    model's content (an edited model is extracted and verified again)."""
+def try_tree(bm: Any) -> tuple[CompiledTree | None, str]:
+    """The verified compiled tree kernel of a loaded model, or ``(None, reason)``; cached by
+    the Pinocchio model's content (an edited model is extracted and verified again)."""
     m = bm.model
     key = content_key(m)
     hit = _CACHE.get(key)
     if hit is not None:
         return hit
     tree, reason = _extract(m)
+    out: CompiledTree | None = None
     if tree is not None:
-        reason = _verify(m, tree)
+        library, fns = compile_dynamics(tree, f"biped_pin_tree_{len(_LIBRARIES)}")
+        _LIBRARIES.append(library)  # the machine code lives as long as the process
+        out = CompiledTree(tree, np.array(fns, dtype=np.int64), library)
+        reason = _verify(m, out)
         if reason:
-            tree = None
-    _CACHE[key] = (tree, reason)
-    return tree, reason
+            out = None
+    _CACHE[key] = (out, reason)
+    return out, reason
 
 
-def aba(tree: TreeModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """Joint accelerations [rad/s^2] at (q [rad], v [rad/s], tau [N m])."""
-    n = tree.parent.size
-    X, S, ws = _workspace(n)
-    out = np.empty(n)
-    _placements(tree.R, tree.p, tree.axis, np.asarray(q, float), X, S)
-    _aba(tree.parent, X, S, tree.inertia, tree.armature, tree.gravity,
-         np.asarray(v, float), np.asarray(tau, float), out, ws)  # fmt: skip
-    return out
+def _law(n: int, kind: int, kp: np.ndarray, kv: np.ndarray) -> Law:
+    from biped_pin.fast.structs import law
+
+    return law(kind, kp, kv, np.full(n, np.inf))
 
 
-def gravity(tree: TreeModel, q: np.ndarray) -> np.ndarray:
-    """Generalized gravity g(q) [N m] (RNEA at zero velocity and acceleration)."""
-    n = tree.parent.size
-    X, S, ws = _workspace(n)
-    out = np.empty(n)
-    _placements(tree.R, tree.p, tree.axis, np.asarray(q, float), X, S)
-    _gravity(tree.parent, X, S, tree.inertia, tree.gravity, out, ws)
-    return out
+def aba(kern: CompiledTree, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Joint accelerations [rad/s^2] at (q [rad], v [rad/s], tau [N m]), compiled (through
+    :func:`terms` under PD with Kp = 1, Kv = 0 and q_des = q + tau: tau = (q + tau) - q)."""
+    n = kern.n
+    q, v, tau = (np.asarray(x, dtype=float).reshape(1, n) for x in (q, v, tau))
+    _, acc, *_ = terms(kern, _law(n, kn.PD, np.eye(n), np.zeros((n, n))), q + tau, v, q, v)
+    return acc[0]
 
 
-def _workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return np.zeros((n, 6, 6)), np.zeros((n, 6)), np.zeros(WS_PER_JOINT * n + WS_FIXED)
+def gravity(kern: CompiledTree, q: np.ndarray) -> np.ndarray:
+    """Generalized gravity g(q) [N m], compiled (the torque of PD + gravity with zero gains)."""
+    n = kern.n
+    q = np.asarray(q, dtype=float).reshape(1, n)
+    zero = np.zeros((n, n))
+    tau, *_ = terms(kern, _law(n, kn.PD_GRAVITY, zero, zero), q, q, q, np.zeros((1, n)))
+    return tau[0]
+
+
+def _scratch(n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.zeros((kn.NW, n)), np.zeros((5, n))
 
 
 def run(
-    tree: TreeModel,
+    kern: CompiledTree,
     law: Law,
     re: Curve,
     q0: np.ndarray,
@@ -197,29 +255,35 @@ def run(
     [rad/s]) under ``tau = clip(Kp e + Kv de/dt [+ g(q)], -lim, lim)`` [N m] (``law.kind``
     from :data:`CONTROLLERS`) tracking the piecewise-quintic ``re``; records every
     ``grid.every``-th step and the last. ``progress(t)`` [s] is called about 100 times."""
-    n = tree.parent.size
+    n = kern.n
     n_steps, dt = grid.n_steps, grid.dt
     n_rec = -(-n_steps // grid.every) + 1
-    t_rec, q_rec, v_rec = np.empty(n_rec), np.empty((n_rec, n)), np.empty((n_rec, n))
+    buf = np.empty((9 * n + 6) * n_rec)  # one fresh buffer the result adopts
+    rec_x = buf[: 9 * n * n_rec].reshape(9, n_rec, n)
+    rec_e = buf[9 * n * n_rec :].reshape(6, n_rec)
+    sat = np.zeros(n, dtype=np.int64)
+    W, sc = _scratch(n)
+    Q, V, A = np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
     q, v = np.array(q0, float), np.array(v0, float)
-    chunk = n_steps if progress is None else max(1, -(-n_steps // _N_PROGRESS))
-    row, fail, joint = 0, -1, -1
+    chunk = max(1, n_steps if progress is None else -(-n_steps // _N_PROGRESS))
+    fail, joint = -1, -1
     wall = time.perf_counter()
-    for k0 in range(0, n_steps, chunk):
+    for k0 in range(0, max(n_steps, 1), chunk):
         k1 = min(n_steps, k0 + chunk)
-        row, fail, joint = _tree_loop.run(tree, law, re, q, v, grid, k0, k1, t_rec, q_rec, v_rec,
-                                          row)  # fmt: skip
+        fail, joint = _tree_loop.run(kern.fns, law, re, q, v, grid, k0, k1, rec_x, rec_e, sat,
+                                     W, sc, Q, V, A)  # fmt: skip
         if fail >= 0:
             break
         if progress is not None:
             progress(k1 * dt)
     wall = time.perf_counter() - wall
+    rows = n_rec if fail < 0 else fail // grid.every + 1
     failure = None if fail < 0 else ((fail + 1) * dt, int(joint))
-    return TreeRun(t_rec[:row], q_rec[:row], v_rec[:row], failure, wall)
+    return TreeRun(rec_x[:, :rows], rec_e[:, :rows], sat, failure, wall)
 
 
 def terms(
-    tree: TreeModel,
+    kern: CompiledTree,
     law: Law,
     qd: np.ndarray,
     vd: np.ndarray,
@@ -230,13 +294,10 @@ def terms(
     [N m] (clipped at ``law.lim``), acceleration a [rad/s^2], kinetic energy 1/2 v'Mv (with
     armature) and potential energy [J], gravity power v'g(q) [W], and per joint the number of
     samples whose unclipped torque exceeded the limit."""
+    q, v, qd, vd = (np.ascontiguousarray(x, dtype=float) for x in (q, v, qd, vd))
     N, n = q.shape
-    tau, acc = np.empty((N, n)), np.empty((N, n))
-    kin, pot, gpow = np.empty(N), np.empty(N), np.empty(N)
+    rec_x, rec_e = np.empty((9, N, n)), np.empty((6, N))
     sat = np.zeros(n, dtype=np.int64)
-    _tree_loop.terms(
-        tree, law, np.ascontiguousarray(qd, float), np.ascontiguousarray(vd, float),
-        np.ascontiguousarray(q, float), np.ascontiguousarray(v, float),
-        tau, acc, kin, pot, gpow, sat,
-    )  # fmt: skip
-    return tau, acc, kin, pot, gpow, sat
+    W, sc = _scratch(n)
+    _tree_loop.terms(kern.fns, law, qd, vd, q, v, rec_x, rec_e, sat, W, sc, np.empty((N, n)))
+    return rec_x[3], rec_x[2], rec_e[3], rec_e[4], rec_e[5], sat
