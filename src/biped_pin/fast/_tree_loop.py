@@ -88,7 +88,7 @@ def _sample(fns, co, W, Q, V, A, st, sc, ke, t, row, rec_x, rec_e, sat):  # prag
     ``rec_x[:, row]`` q, v, a, tau, q_des, v_des, a_des, error, power (tau v) and
     ``rec_e[:, row]`` t, V, dV/dt, kinetic and potential energy, gravity power v'g; counts the
     joints whose unclipped torque exceeds the limit. V = kinetic + e'Kp e / 2 and dV/dt =
-    v'tau - v'g + e'Kp de/dt are :func:`biped_pin._job.package`'s (eq. 29 of the paper)."""
+    v'tau - v'g + e'Kp de/dt are :func:`biped_pin.sim._job.package`'s (eq. 29 of the paper)."""
     n = sc.shape[1]
     gp, vt, ekp, ekd = 0.0, 0.0, 0.0, 0.0
     for i in range(n):

@@ -99,7 +99,7 @@ class CompiledTree:
 REC_X = ("q", "v", "a", "tau", "q_des", "v_des", "a_des", "error", "power")
 REC_E = ("t", "V", "Vdot", "kinetic", "potential", "gravity_power")
 """Rows of :class:`TreeRun`'s ``rec_x`` (each (N, n)) and ``rec_e`` (each (N,)): the arrays
-of :class:`biped_pin.result.SimulationResult` (its definitions, :func:`biped_pin._job.
+of :class:`biped_pin.sim.result.SimulationResult` (its definitions, :func:`biped_pin.sim._job.
 package`) and the gravity power v'g(q) [W]."""
 
 

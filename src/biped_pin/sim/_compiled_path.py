@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin._job import Job, raise_if_diverged, run_info
-from biped_pin.control import builtin_law
-from biped_pin.result import SimulationResult
+from biped_pin.control.laws import builtin_law
+from biped_pin.sim._job import Job, raise_if_diverged, run_info
+from biped_pin.sim.result import SimulationResult
 
 __all__ = ["jacobians", "prepare_planar", "run_planar", "try_tree"]
 
@@ -133,7 +133,7 @@ def try_tree(job: Job) -> tuple[SimulationResult | None, str]:
         model, law, job.integrator, job.dt, job.control, None, raw.wall, failure, job.ref
     )
     info = dataclasses.replace(info, kernel="compiled-tree")
-    if job.limit is not None:  # as biped_pin._job.package
+    if job.limit is not None:  # as biped_pin.sim._job.package
         info = dataclasses.replace(info, saturation_counts=tuple(int(s) for s in raw.sat))
     arrays = raw.arrays()
     del arrays["gravity_power"]
