@@ -1,6 +1,7 @@
 """Benchmark biped_pin against Pinocchio loops, scipy and MuJoCo in one run (one table).
 
     python tools/bench.py [--repeats 5] [--batch 1000] [--duration 10] [--end-to-end] [--first-run]
+        [--tree]
 
 Needs the ``[bench]`` extra (mujoco, numba). Workload: the shipped biped tracking the default
 gait (opensim table, 1.1 s cycles) for ``--duration`` s with PD + gravity (Kp = 1600 N m/rad,
@@ -12,7 +13,9 @@ run. Target 4 fits wall time against duration and batch size and measures peak m
 Target 5 times ``biped-pin simulate --out DIR`` (every output) as a user runs it: fresh
 processes after a warm-up (``--end-to-end``: this target alone). Target 6 times the first
 ``biped-pin simulate --no-report --no-figures`` with an empty numba cache folder and the
-second one with the cache it wrote (``--first-run``: this target alone).
+second one with the cache it wrote (``--first-run``: this target alone). Target 7 compares the
+compiled tree kernel with MuJoCo's rollout on three URDFs (``tools/_bench_tree.py``;
+``--tree``: this target alone).
 Agreement: compiled vs Pinocchio path (all arrays), and biped_pin vs MuJoCo final states in
 the same controller discretisation.
 """
@@ -215,17 +218,31 @@ def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n, sc):
 
 
 def _mj_model(bm: Any, builtin: bool, kp: float = KP, kv: float = KV) -> tuple[Any, list[int]]:
-    """MuJoCo model of the same URDF: armature, gravity, RK4, dt, no constraints; motors, or
-    position servos (kp, kv) with actuator gravity compensation. Returns it and the MuJoCo
-    index of each joint in biped_pin order."""
-    head = '<mujoco><compiler discardvisual="true" fusestatic="false" balanceinertia="false"/>'
-    start = bm.urdf_xml.index(">", bm.urdf_xml.index("<robot")) + 1
-    spec = mujoco.MjSpec.from_string(bm.urdf_xml[:start] + head + "</mujoco>" + bm.urdf_xml[start:])
+    """MuJoCo model of the same URDF at MuJoCo's fastest for the same physics: no visual or
+    collision geometry, static bodies fused, the joints biped_pin locks (not in its joint
+    map) removed at their zero position (biped_pin locks them at neutral: 0), armature,
+    gravity, RK4, dt, constraints and contacts disabled; motors, or position servos (kp, kv)
+    with actuator gravity compensation. Returns it and the MuJoCo index of each joint in
+    biped_pin order."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(bm.urdf_xml)
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for el in link.findall(tag):
+                link.remove(el)
+    head = '<mujoco><compiler fusestatic="true" balanceinertia="false"/></mujoco>'
+    root.insert(0, ET.fromstring(head))
+    spec = mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
     spec.option.timestep = DT
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
     spec.option.gravity = np.asarray(bm.model.gravity.linear, dtype=float)
-    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    off = mujoco.mjtDisableBit
+    spec.option.disableflags |= off.mjDSBL_CONSTRAINT | off.mjDSBL_CONTACT
     arm = {name: float(bm.model.armature[i]) for i, name in enumerate(bm.joint_names)}
+    for j in list(spec.joints):
+        if j.name not in arm:
+            spec.delete(j)
     for j in spec.joints:
         j.armature = arm[j.name]
         j.actgravcomp = builtin
@@ -483,7 +500,10 @@ def main() -> int:
     ap.add_argument("--no-scaling", action="store_true", help="skip target 4 (cost vs size)")
     ap.add_argument("--end-to-end", action="store_true", help="only target 5 (the CLI's wall)")
     ap.add_argument("--first-run", action="store_true", help="only target 6 (compile, cache)")
+    ap.add_argument("--tree", action="store_true", help="only target 7 (tree kernel, any URDF)")
     args = ap.parse_args()
+    if args.tree:
+        return _tree(args.repeats, args.duration)
     if args.end_to_end or args.first_run:
         print(f"machine: {os.cpu_count()} cores, Python {platform.python_version()}, load "
               f"average {os.getloadavg()[0]:.1f}")  # fmt: skip
@@ -623,6 +643,15 @@ def main() -> int:
         print(f"first call in a fresh process: simulate {cold[0]:.1f} s, simulate_batch "
               f"{cold[1]:.1f} s with an empty numba cache (compile); {warm[0]:.2f} s and "
               f"{warm[1]:.2f} s with the cache written (numba cache=True)")  # fmt: skip
+    return _tree(R, T)
+
+
+def _tree(repeats: int, duration: float) -> int:
+    """Target 7 (``tools/_bench_tree.py``), reusing this module's MuJoCo model and timing."""
+    sys.modules.setdefault("bench", sys.modules[__name__])
+    import _bench_tree
+
+    _bench_tree.main(repeats, duration)
     return 0
 
 

@@ -47,11 +47,6 @@ def _call_at(typingctx, addr, sc, V, A, st):  # pragma: no cover - compile time
 _call: Any = intrinsic(_call_at)
 
 
-@njit(cache=True, error_model="numpy")
-def _reference(re, t, W, hint):  # pragma: no cover - compiled
-    return kn.reference(re.breaks, re.coeffs, re.periodic, t, W, hint)
-
-
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _closed(fns, co, W, Q, V, A, st, sc, rec):  # pragma: no cover - compiled
     """The closed loop at the state (Q[st], V[st]) and the reference in W: sin q and cos q
@@ -140,7 +135,7 @@ def run(fns, co, re, q, v, grid, k0, k1, rec_x, rec_e, sat, W, sc, Q, V, A):  # 
                     Q[st, i] = q[i] + hs * V[st - 1, i]
                     V[st, i] = v[i] + hs * A[st - 1, i]
             if W[kn.W_TREF, 0] != t + hs:
-                hint = _reference(re, t + hs, W, hint)
+                hint = kn.reference(re.breaks, re.coeffs, re.periodic, t + hs, W, hint)
             rec = st == 0 and (k % every == 0 or k == n_steps)
             ke = _closed(fns, co, W, Q, V, A, st, sc, rec)
             if rec:
