@@ -53,6 +53,91 @@ def test_aba_and_gravity_match_pinocchio(name: str) -> None:
         assert np.max(np.abs(tree.gravity(tr, q) - g)) < 1e-10
 
 
+def _random_tree(seed: int) -> Any:
+    """A fixed-base tree no shipped robot has: two branches off the base, one joint with two
+    children, every joint type the kernel takes (RX, RY, RZ, a random unaligned axis), random
+    placements (rotations too), inertias with full tensors, armature, tilted gravity."""
+    rng = np.random.default_rng(seed)
+    m = pin.Model()
+    m.gravity.linear = np.array([0.3, -0.2, -9.81])
+    kinds = [pin.JointModelRX(), pin.JointModelRY(), pin.JointModelRZ()]
+    parents = [0, 1, 2, 2, 4, 0, 6]  # joint 2 has children 3 and 4; 6 and 7 a second branch
+    for i, parent in enumerate(parents, start=1):
+        axis = rng.normal(size=3)
+        joint = (
+            pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis))
+            if i in (3, 6)
+            else kinds[i % 3]
+        )
+        place = pin.SE3(pin.exp3(rng.uniform(-1.0, 1.0, 3)), rng.uniform(-0.3, 0.3, 3))
+        jid = m.addJoint(parent, joint, place, f"j{i}")
+        a = rng.uniform(-0.1, 0.1, (3, 3))
+        inertia = pin.Inertia(
+            rng.uniform(0.5, 5.0), rng.uniform(-0.2, 0.2, 3), a @ a.T + 0.01 * np.eye(3)
+        )
+        m.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
+    m.armature[:] = rng.uniform(0.0, 0.05, m.nv)
+    return type("Robot", (), {"model": m})()
+
+
+def test_generated_dynamics_of_a_general_tree_match_pinocchio() -> None:
+    """The code generated for a branched tree with rotated placements and unaligned axes:
+    accelerations, gravity, kinetic and potential energy against Pinocchio."""
+    bm = _random_tree(7)
+    kern, reason = tree.try_tree(bm)
+    assert kern is not None, reason
+    m = bm.model
+    d = m.createData()
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        q, v, tau = rng.uniform(-3.0, 3.0, (3, m.nv))
+        tau *= 10.0
+        np.testing.assert_allclose(tree.aba(kern, q, v, tau), pin.aba(m, d, q, v, tau),
+                                   rtol=0.0, atol=1e-9)  # fmt: skip
+        np.testing.assert_allclose(tree.gravity(kern, q), pin.computeGeneralizedGravity(m, d, q),
+                                   rtol=0.0, atol=1e-10)  # fmt: skip
+        law = tree._law(m.nv, tree.CONTROLLERS["pd"], np.zeros((7, 7)), np.zeros((7, 7)))
+        _, _, kin, pot, gpow, _ = tree.terms(kern, law, q[None], v[None], q[None], v[None])
+        M = pin.crba(m, d, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        assert kin[0] == pytest.approx(0.5 * v @ M @ v, abs=1e-10)
+        assert pot[0] == pytest.approx(pin.computePotentialEnergy(m, d, q), abs=1e-10)
+        assert gpow[0] == pytest.approx(v @ pin.computeGeneralizedGravity(m, d, q), abs=1e-10)
+
+
+def test_the_check_rejects_dynamics_that_differ_from_pinocchio() -> None:
+    """The first-use check can fail: bolt's code generated with one armature 0.01 kg m^2 off."""
+    from biped_pin.fast._tree_codegen import compile_dynamics
+
+    bm = biped_pin.load_robot("bolt")
+    kern, _ = tree.try_tree(bm)
+    assert kern is not None
+    wrong = kern.tree._replace(armature=kern.tree.armature + np.array([0.0, 0.01, 0.0, 0.0]))
+    library, fns = compile_dynamics(wrong, "test_wrong_bolt")
+    bad = tree.CompiledTree(wrong, np.array(fns, dtype=np.int64), library)
+    reason = tree._verify(bm.model, bad)
+    assert "differ from Pinocchio" in reason
+    assert tree._verify(bm.model, kern) == ""
+
+
+def test_the_compiling_note_comes_only_when_the_tree_kernel_runs(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from biped_pin.fast import _disk_cache
+
+    monkeypatch.setattr(_disk_cache, "first_use", lambda kernel: "compile")
+    bm = biped_pin.load_robot("talos")
+    ref = SetPoint(np.zeros(6))
+    args: dict[str, Any] = {"duration": 0.05, "check_step": False, "progress": True}
+    ran = simulate(bm, ref, PDGravity(400.0, 40.0), **args)
+    assert ran.info.kernel == "compiled-tree"
+    assert "compiling the tree kernel" in capsys.readouterr().err
+    monkeypatch.setattr(tree, "try_tree", lambda bm: (None, "rejected for this test"))
+    fell_back = simulate(bm, ref, PDGravity(400.0, 40.0), **args)
+    assert fell_back.info.kernel == "pinocchio"
+    assert "compiling the tree kernel" not in capsys.readouterr().err
+
+
 def test_a_model_with_other_joints_is_not_used() -> None:
     m = pin.Model()
     m.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "slide")
