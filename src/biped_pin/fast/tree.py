@@ -2,15 +2,15 @@
 
 For fixed-base models whose joints are all one-degree-of-freedom revolute joints (``RX``,
 ``RY``, ``RZ``, ``RevoluteUnaligned``), :func:`try_tree` extracts the tree (parents, joint
-placements, axes, spatial inertias, armature, gravity), writes the model's dynamics as
-straight-line code with its constants folded (:mod:`biped_pin.fast._tree_codegen`: ABA,
-gravity RNEA, potential energy), checks that code against Pinocchio at seeded random states
-(accelerations, gravity, kinetic and potential energy; max error < 1e-10) and compiles it with
-the closed loop (:mod:`biped_pin.fast._tree_module`, cached on disk by numba, keyed by the
-generated text); the verified kernel is cached by the model's content
-(:mod:`biped_pin.fast._cache`). :func:`run` integrates the closed loop (PD + gravity or PD,
-continuous control, fixed-step RK4) and records q [rad], v [rad/s], a [rad/s^2], tau [N m],
-the energies [J] and the gravity power [W] with the same arithmetic as the Pinocchio path of
+placements, axes, spatial inertias, armature, gravity), generates the model's dynamics as
+machine code with its constants folded (:mod:`biped_pin.fast._tree_codegen`: ABA, gravity
+RNEA, potential energy; LLVM IR compiled by numba's code generator in about 0.1 s), checks the
+compiled functions against Pinocchio at seeded random states (accelerations, gravity, kinetic
+and potential energy; max error < 1e-10) and caches the verified kernel by the model's
+content (:mod:`biped_pin.fast._cache`). :func:`run` integrates the closed loop (PD + gravity
+or PD, continuous control, fixed-step RK4; :mod:`biped_pin.fast._tree_loop`, one compiled loop
+for every model, cached by numba) and records every array of a
+:class:`~biped_pin.sim.result.SimulationResult` with the arithmetic of the Pinocchio path of
 :func:`biped_pin.simulate`.
 
 Spatial vectors follow Pinocchio: motion ``[linear; angular]``, force ``[force; torque]``,
