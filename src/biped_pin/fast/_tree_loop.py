@@ -59,7 +59,8 @@ def _closed(fns, co, W, Q, V, A, st, sc, rec):  # pragma: no cover - compiled
         big = max(big, abs(Q[st, i]))
     if big > FAST_LIMIT:  # a runaway state: libm's full range reduction
         for i in range(n):
-            sc[0, i], sc[1, i] = math.sin(Q[st, i]), math.cos(Q[st, i])
+            sc[0, i] = math.sin(Q[st, i])
+            sc[1, i] = math.cos(Q[st, i])
     if co.kind == kn.PD_GRAVITY or rec:
         _call(fns[GRAVITY], sc, V, A, st)
     for i in range(n):
@@ -88,10 +89,14 @@ def _sample(fns, co, W, Q, V, A, st, sc, ke, t, row, rec_x, rec_e, sat):  # prag
     gp, vt, ekp, ekd = 0.0, 0.0, 0.0, 0.0
     for i in range(n):
         e = W[kn.W_QD, i] - Q[st, i]
-        rec_x[0, row, i], rec_x[1, row, i] = Q[st, i], V[st, i]
-        rec_x[2, row, i], rec_x[3, row, i] = A[st, i], sc[3, i]
-        rec_x[4, row, i], rec_x[5, row, i] = W[kn.W_QD, i], W[kn.W_VD, i]
-        rec_x[6, row, i], rec_x[7, row, i] = W[kn.W_AD, i], e
+        rec_x[0, row, i] = Q[st, i]
+        rec_x[1, row, i] = V[st, i]
+        rec_x[2, row, i] = A[st, i]
+        rec_x[3, row, i] = sc[3, i]
+        rec_x[4, row, i] = W[kn.W_QD, i]
+        rec_x[5, row, i] = W[kn.W_VD, i]
+        rec_x[6, row, i] = W[kn.W_AD, i]
+        rec_x[7, row, i] = e
         rec_x[8, row, i] = sc[3, i] * V[st, i]
         gp += V[st, i] * sc[4, i]
         vt += V[st, i] * sc[3, i]
@@ -130,7 +135,8 @@ def run(fns, co, re, q, v, grid, k0, k1, rec_x, rec_e, sat, W, sc, Q, V, A):  # 
             hs = 0.0 if st == 0 else (dt if st == 3 else half)
             for i in range(n):
                 if st == 0:
-                    Q[0, i], V[0, i] = q[i], v[i]
+                    Q[0, i] = q[i]
+                    V[0, i] = v[i]
                 else:
                     Q[st, i] = q[i] + hs * V[st - 1, i]
                     V[st, i] = v[i] + hs * A[st - 1, i]
@@ -158,6 +164,8 @@ def terms(fns, co, qd, vd, q, v, rec_x, rec_e, sat, W, sc, A):  # pragma: no cov
     into rec_x, rec_e and sat; scratch as for :func:`run`, ``A`` (samples, n)."""
     for s_ in range(q.shape[0]):
         for i in range(q.shape[1]):
-            W[kn.W_QD, i], W[kn.W_VD, i], W[kn.W_AD, i] = qd[s_, i], vd[s_, i], 0.0
+            W[kn.W_QD, i] = qd[s_, i]
+            W[kn.W_VD, i] = vd[s_, i]
+            W[kn.W_AD, i] = 0.0
         ke = _closed(fns, co, W, q, v, A, s_, sc, True)
         _sample(fns, co, W, q, v, A, s_, sc, ke, 0.0, s_, rec_x, rec_e, sat)
