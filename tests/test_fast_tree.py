@@ -113,7 +113,7 @@ def test_the_check_rejects_dynamics_that_differ_from_pinocchio() -> None:
     kern, _ = tree.try_tree(bm)
     assert kern is not None
     wrong = kern.tree._replace(armature=kern.tree.armature + np.array([0.0, 0.01, 0.0, 0.0]))
-    library, fns = compile_dynamics(wrong, "test_wrong_bolt")
+    library, fns = compile_dynamics(wrong, "test_wrong_bolt")  # a unique name each call
     bad = tree.CompiledTree(wrong, np.array(fns, dtype=np.int64), library)
     reason = tree._verify(bm.model, bad)
     assert "differ from Pinocchio" in reason

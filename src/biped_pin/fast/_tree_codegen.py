@@ -4,7 +4,8 @@
 :class:`biped_pin.fast.tree.TreeModel` as LLVM IR and compiles them with numba's code
 generator (no Python front end: about 0.1 s for a six-joint model); the compiled loop
 :mod:`biped_pin.fast._tree_loop` calls them through their addresses. All three have the
-signature of :func:`signature` and read sin q, cos q from rows 0 and 1 of ``sc`` (5, n):
+signature of :func:`biped_pin.fast._ir_writer.signature` and read sin q, cos q from rows 0
+and 1 of ``sc`` (5, n):
 
 * ``gravity``: generalized gravity g(q) [N m] into ``sc[4]`` (RNEA at zero velocity and
   acceleration; Featherstone 2008, table 5.1, the base accelerating at -gravity);
@@ -16,136 +17,24 @@ signature of :func:`signature` and read sin q, cos q from rows 0 and 1 of ``sc``
 
 Every quantity is a float known when the code is written (placements, inertias, armature,
 gravity, joint axes) or a named intermediate; products with an exact 0 and factors of exactly
-1 are dropped while writing (:class:`_Writer`), so the code holds only the arithmetic this
-model needs: a joint turning about a coordinate axis rotates with four products, a body
-hanging from the fixed base has zero velocity bias, a leaf body's articulated inertia is a
-constant. Spatial vectors follow Pinocchio: motion ``[v; w]``, force ``[f; n]``, each in its
-joint's frame; the 6 x 6 inertias are kept as the blocks ``[[A, B], [B', C]]`` (A, C
-symmetric).
+1 are dropped while writing (:class:`biped_pin.fast._ir_writer.Writer`), so the code holds
+only the arithmetic this model needs: a joint turning about a coordinate axis rotates with
+four products, a body hanging from the fixed base has zero velocity bias, a leaf body's
+articulated inertia is a constant. Spatial vectors follow Pinocchio: motion ``[v; w]``,
+force ``[f; n]``, each in its joint's frame; the 6 x 6 inertias are kept as the blocks
+``[[A, B], [B', C]]`` (A, C symmetric).
 """
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
 
-__all__ = ["FUNCTIONS", "compile_dynamics", "signature"]
+from biped_pin.fast._ir_writer import Mat, Val, Vec, Writer, render
 
-Val = float | str
-"""A scalar of the generated code: a constant or the name of a value."""
-Vec = list[Val]
-Mat = list[list[Val]]
-
-
-class _Writer:
-    """Records the operations of one function, folding constants: ``("load", name, array,
-    row, col)``, ``("store", array, row, col, value)``, ``("recip", name, x)``, ``("ret",
-    value)`` and ``("lin", name, [(coef, a or None, b)], const)`` (each non-constant sum of
-    products is one value)."""
-
-    def __init__(self) -> None:
-        self.ops: list[tuple[Any, ...]] = []
-        self._k = 0
-
-    def _name(self) -> str:
-        self._k += 1
-        return f"x{self._k}"
-
-    def load(self, array: str, row: int | str, col: int) -> str:
-        """Element [row, col] of the argument ``array`` (``row`` "st": the stage argument)."""
-        name = self._name()
-        self.ops.append(("load", name, array, row, col))
-        return name
-
-    def store(self, array: str, row: int | str, col: int, value: Val) -> None:
-        self.ops.append(("store", array, row, col, value))
-
-    def ret(self, value: Val) -> None:
-        self.ops.append(("ret", value))
-
-    def recip(self, x: Val) -> Val:
-        if isinstance(x, float):
-            return 1.0 / x
-        name = self._name()
-        self.ops.append(("recip", name, x))
-        return name
-
-    def lin(self, terms: list[tuple[float, Val, Val]], const: float = 0.0) -> Val:
-        """sum coef * a * b + const, exact zeros and unit factors folded."""
-        parts: list[tuple[float, str | None, str]] = []
-        for coef, a, b in terms:
-            if isinstance(a, float) and isinstance(b, float):
-                const += coef * a * b
-                continue
-            if isinstance(b, float):
-                a, b = b, a
-            assert isinstance(b, str)
-            if isinstance(a, float):
-                coef *= a
-                if coef != 0.0:
-                    parts.append((coef, None, b))
-            else:
-                parts.append((coef, a, b))
-        if not parts:
-            return const
-        if len(parts) == 1 and const == 0.0 and parts[0][:2] == (1.0, None):
-            return parts[0][2]
-        name = self._name()
-        self.ops.append(("lin", name, parts, const))
-        return name
-
-    def dot(self, pairs: list[tuple[Val, Val]], const: float = 0.0) -> Val:
-        """sum a * b + const (:meth:`lin`)."""
-        return self.lin([(1.0, a, b) for a, b in pairs], const)
-
-    def add(self, *xs: Val) -> Val:
-        return self.lin([(1.0, 1.0, x) for x in xs])
-
-    def sub(self, a: Val, b: Val) -> Val:
-        return self.lin([(1.0, 1.0, a), (-1.0, 1.0, b)])
-
-    def mul(self, a: Val, b: Val) -> Val:
-        return self.dot([(a, b)])
-
-    # -- 3-vectors and 3 x 3 matrices --
-    def mv(self, M: Mat, x: Vec) -> Vec:
-        return [self.dot([(M[r][k], x[k]) for k in range(3)]) for r in range(3)]
-
-    def mtv(self, M: Mat, x: Vec) -> Vec:
-        return [self.dot([(M[k][r], x[k]) for k in range(3)]) for r in range(3)]
-
-    def mm(self, A: Mat, B: Mat) -> Mat:
-        return [
-            [self.dot([(A[r][k], B[k][c]) for k in range(3)]) for c in range(3)] for r in range(3)
-        ]
-
-    def cross(self, a: Vec, b: Vec) -> Vec:
-        """a x b."""
-        out: Vec = []
-        for r in range(3):
-            i, j = (r + 1) % 3, (r + 2) % 3
-            out.append(self.lin([(1.0, a[i], b[j]), (-1.0, a[j], b[i])]))
-        return out
-
-    def vadd(self, a: Vec, b: Vec) -> Vec:
-        return [self.add(a[r], b[r]) for r in range(3)]
-
-    def sym_rot(self, R: Mat, A: Mat) -> Mat:
-        """R A R' of a symmetric A (upper triangle computed, mirrored)."""
-        T = self.mm(R, A)
-        out: Mat = [[0.0] * 3 for _ in range(3)]
-        for r in range(3):
-            for c in range(r, 3):
-                out[r][c] = out[c][r] = self.dot([(T[r][k], R[c][k]) for k in range(3)])
-        return out
-
-    def rot(self, R: Mat, B: Mat) -> Mat:
-        """R B R'."""
-        T = self.mm(R, B)
-        return [
-            [self.dot([(T[r][k], R[c][k]) for k in range(3)]) for c in range(3)] for r in range(3)
-        ]
+__all__ = ["FUNCTIONS", "compile_dynamics"]
 
 
 def _skew(p: np.ndarray) -> list[list[float]]:
@@ -157,7 +46,7 @@ def _const(M: np.ndarray) -> Mat:
     return [[float(M[r, c]) for c in range(3)] for r in range(3)]
 
 
-def _joint_rotation(w: _Writer, axis: np.ndarray, s: str, c: str) -> Mat:
+def _joint_rotation(w: Writer, axis: np.ndarray, s: str, c: str) -> Mat:
     """Rotation about the unit ``axis`` k by q (sin ``s``, cos ``c``), Rodrigues' formula
     c I + s [k]x + (1 - c) k k'; about a coordinate axis +-e_j the entries are exact (1 on
     the axis, c and +-s in the plane)."""
@@ -182,25 +71,28 @@ def _joint_rotation(w: _Writer, axis: np.ndarray, s: str, c: str) -> Mat:
     return R
 
 
+_SERIAL = itertools.count()
 FUNCTIONS = ("gravity", "aba", "potential")
 """The generated functions, in the order of :func:`compile_dynamics`'s addresses."""
 
 
-def compile_dynamics(tree: Any, name: str) -> tuple[Any, tuple[int, int, int]]:
+def compile_dynamics(tree: Any, prefix: str = "biped_pin_tree") -> tuple[Any, tuple[int, int, int]]:
     """Compile the model's ``gravity``, ``aba`` and ``potential`` (module docstring) with
-    numba's LLVM code generator (the host CPU's instructions, optimised at numba's level,
-    products and sums contracted to FMA); returns the code library (keep it alive: it owns
-    the machine code) and the three functions' addresses. ``name``: the library's name."""
+        numba's LLVM code generator (the host CPU's instructions, optimised at numba's level,
+        products and sums contracted to FMA); returns the code library (keep it alive: it owns
+        the machine code) and the three functions' addresses. Symbols are ``prefix``, a serial
+    number unique in the process (numba's JIT has one symbol table) and the function's name."""
     from numba.core.compiler_lock import global_compiler_lock
     from numba.core.registry import cpu_target
 
+    name = f"{prefix}_{next(_SERIAL)}"
     codegen = cpu_target.target_context.codegen()
     module = codegen._create_empty_module(name)
     n = int(tree.parent.size)
     for fname, writer in zip(
         FUNCTIONS, (_gravity(tree), _aba(tree), _potential(tree)), strict=True
     ):
-        _render(module, f"{name}_{fname}", writer, n)
+        render(module, f"{name}_{fname}", writer, n)
     with global_compiler_lock:
         library = codegen.create_library(name)
         library.add_ir_module(module)
@@ -209,65 +101,7 @@ def compile_dynamics(tree: Any, name: str) -> tuple[Any, tuple[int, int, int]]:
     return library, (addresses[0], addresses[1], addresses[2])
 
 
-def signature() -> Any:
-    """LLVM type of every generated function: ``double f(double* sc, double* V, double* A,
-    int64 st)`` (row-major (., n) arrays; ``st`` the row of V and A)."""
-    from llvmlite import ir
-
-    dbl = ir.DoubleType()
-    return ir.FunctionType(dbl, [dbl.as_pointer()] * 3 + [ir.IntType(64)])
-
-
-def _render(module: Any, fname: str, w: _Writer, n: int) -> None:
-    """Emit the recorded operations of ``w`` as the LLVM function ``fname``."""
-    from llvmlite import ir
-
-    dbl, i64 = ir.DoubleType(), ir.IntType(64)
-    fn = ir.Function(module, signature(), fname)
-    fn.attributes.add("nounwind")
-    arrays = dict(zip(("sc", "V", "A"), fn.args[:3], strict=True))
-    b = ir.IRBuilder(fn.append_basic_block("entry"))
-    row_st = b.mul(fn.args[3], ir.Constant(i64, n))
-    vals: dict[str, Any] = {}
-    flags = ("contract",)
-
-    def val(x: Val) -> Any:
-        return ir.Constant(dbl, x) if isinstance(x, float) else vals[x]
-
-    def ptr(array: str, row: int | str, col: int) -> Any:
-        off = (
-            ir.Constant(i64, row * n + col)
-            if isinstance(row, int)
-            else b.add(row_st, ir.Constant(i64, col))
-        )
-        return b.gep(arrays[array], [off])
-
-    for op in w.ops:
-        kind = op[0]
-        if kind == "load":
-            vals[op[1]] = b.load(ptr(op[2], op[3], op[4]))
-        elif kind == "store":
-            b.store(val(op[4]), ptr(op[1], op[2], op[3]))
-        elif kind == "recip":
-            vals[op[1]] = b.fdiv(ir.Constant(dbl, 1.0), val(op[2]), flags=flags)
-        elif kind == "ret":
-            b.ret(val(op[1]))
-        else:  # lin: sum of coef * a * b, left to right, then the constant
-            acc = None
-            for coef, a, x in op[2]:
-                term = vals[x] if a is None else b.fmul(vals[a], vals[x], flags=flags)
-                if abs(coef) != 1.0:
-                    term = b.fmul(ir.Constant(dbl, abs(coef)), term, flags=flags)
-                if acc is None:
-                    acc = term if coef > 0.0 else b.fneg(term, flags=flags)
-                else:
-                    acc = (b.fadd if coef > 0.0 else b.fsub)(acc, term, flags=flags)
-            if op[3] != 0.0:
-                acc = b.fadd(acc, ir.Constant(dbl, op[3]), flags=flags)
-            vals[op[1]] = acc
-
-
-def _prologue(w: _Writer, tree: Any) -> list[tuple[Mat, Vec]]:
+def _prologue(w: Writer, tree: Any) -> list[tuple[Mat, Vec]]:
     """Per joint: the parent <- joint rotation R = R_placement R_joint(q) and translation p."""
     out: list[tuple[Mat, Vec]] = []
     for i in range(tree.parent.size):
@@ -283,18 +117,18 @@ def _blocks(I6: np.ndarray) -> tuple[Mat, Mat, Mat]:
     return _const(I6[:3, :3]), _const(I6[:3, 3:]), _const(I6[3:, 3:])
 
 
-def _motion_in(w: _Writer, R: Mat, p: Vec, v: Vec, om: Vec) -> tuple[Vec, Vec]:
+def _motion_in(w: Writer, R: Mat, p: Vec, v: Vec, om: Vec) -> tuple[Vec, Vec]:
     """A parent-frame motion (v, om) at the child joint, in its frame: R' (v + om x p), R' om."""
     return w.mtv(R, w.vadd(v, w.cross(om, p))), w.mtv(R, om)
 
 
-def _force_out(w: _Writer, R: Mat, p: Vec, f: Vec, n: Vec) -> tuple[Vec, Vec]:
+def _force_out(w: Writer, R: Mat, p: Vec, f: Vec, n: Vec) -> tuple[Vec, Vec]:
     """A child-frame force (f, n) in the parent frame: R f, R n + p x R f."""
     fp = w.mv(R, f)
     return fp, w.vadd(w.mv(R, n), w.cross(p, fp))
 
 
-def _inertia_mv(w: _Writer, A: Mat, B: Mat, C: Mat, v: Vec, om: Vec) -> tuple[Vec, Vec]:
+def _inertia_mv(w: Writer, A: Mat, B: Mat, C: Mat, v: Vec, om: Vec) -> tuple[Vec, Vec]:
     """[A B; B' C] [v; om]."""
     f = [
         w.dot([(A[r][k], v[k]) for k in range(3)] + [(B[r][k], om[k]) for k in range(3)])
@@ -307,8 +141,8 @@ def _inertia_mv(w: _Writer, A: Mat, B: Mat, C: Mat, v: Vec, om: Vec) -> tuple[Ve
     return f, n
 
 
-def _gravity(tree: Any) -> _Writer:
-    w = _Writer()
+def _gravity(tree: Any) -> Writer:
+    w = Writer()
     n = tree.parent.size
     X = _prologue(w, tree)
     base: Vec = [-float(x) for x in tree.gravity[:3]]  # the base accelerates at -g
@@ -336,8 +170,8 @@ def _gravity(tree: Any) -> _Writer:
     return w
 
 
-def _aba(tree: Any) -> _Writer:
-    w = _Writer()
+def _aba(tree: Any) -> Writer:
+    w = Writer()
     n = tree.parent.size
     X = _prologue(w, tree)
     zero: Vec = [0.0, 0.0, 0.0]
@@ -447,8 +281,8 @@ def _blk(A: Mat, B: Mat, C: Mat, r: int, k: int) -> Val:
     return B[k][r - 3] if k < 3 else C[r - 3][k - 3]
 
 
-def _potential(tree: Any) -> _Writer:
-    w = _Writer()
+def _potential(tree: Any) -> Writer:
+    w = Writer()
     n = tree.parent.size
     X = _prologue(w, tree)
     g = [float(x) for x in tree.gravity[:3]]

@@ -18,7 +18,7 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from biped_pin.fast import kernel as kn
-from biped_pin.fast._tree_codegen import signature
+from biped_pin.fast._ir_writer import signature
 from biped_pin.fast.trig import FAST_LIMIT, sincos
 
 __all__ = ["run", "terms"]

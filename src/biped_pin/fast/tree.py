@@ -59,7 +59,6 @@ _FIXED_AXES["JointModelRZ"] = (0.0, 0.0, 1.0)
 _N_CHECK = 20
 _N_PROGRESS = 100  # progress calls per run
 _CACHE: dict[bytes, tuple[CompiledTree | None, str]] = new_cache("tree")
-_LIBRARIES: list[Any] = []
 
 
 class TreeModel(NamedTuple):
@@ -84,7 +83,8 @@ class TreeModel(NamedTuple):
 class CompiledTree:
     """A verified tree and its generated dynamics (:mod:`biped_pin.fast._tree_codegen`):
     ``fns`` the addresses of its gravity, ABA and potential-energy functions (int64, in the
-    order of ``FUNCTIONS``), ``library`` the numba code library that owns their machine code."""
+    order of ``FUNCTIONS``), ``library`` the numba code library that owns their machine code
+    (held here: the addresses are valid as long as this object lives)."""
 
     tree: TreeModel
     fns: np.ndarray
@@ -204,8 +204,7 @@ def try_tree(bm: Any) -> tuple[CompiledTree | None, str]:
     tree, reason = _extract(m)
     out: CompiledTree | None = None
     if tree is not None:
-        library, fns = compile_dynamics(tree, f"biped_pin_tree_{len(_LIBRARIES)}")
-        _LIBRARIES.append(library)  # the machine code lives as long as the process
+        library, fns = compile_dynamics(tree)
         out = CompiledTree(tree, np.array(fns, dtype=np.int64), library)
         reason = _verify(m, out)
         if reason:
