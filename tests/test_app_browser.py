@@ -181,7 +181,7 @@ def test_the_app_runs_what_the_user_entered_and_stops_cleanly(
         assert page.locator(".biped-warning").all_inner_texts() == notes
         assert f"{T:.3f} s simulated" in page.locator(".biped-facts").inner_text()
         names = sorted(page.locator(".biped-plot img").evaluate_all("e => e.map(i => i.alt)"))
-        assert names == sorted(f.stem for f in FIGURES)
+        assert names == sorted(f.stem for f in FIGURES if f.applies is None)
 
         frame = next(f for f in page.frames if f.url == "about:srcdoc")
         frame.wait_for_function(_READY, timeout=60_000)
@@ -251,7 +251,7 @@ def test_the_notebook_shows_the_app_inline_and_offline(browser: Any, tmp_path: P
     assert page.locator(".biped-controller-kp input").first.input_value() == ""  # at display
     shown = page.locator(".biped-summary").first.inner_text()
     assert "duration 3.000 s, status complete" in shown
-    assert page.locator(".biped-plot img").count() == len(FIGURES)
+    assert page.locator(".biped-plot img").count() == len([f for f in FIGURES if f.applies is None])
     frame = next(f for f in page.frames if f.url == "about:srcdoc")
     frame.wait_for_function(_READY, timeout=60_000)
     duration = frame.evaluate("() => viewer.animator.duration")

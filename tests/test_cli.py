@@ -154,3 +154,34 @@ def test_bad_subject_on_the_command_line_is_one_line(tmp_path, capsys) -> None:
     assert main(["simulate", "--height", "175", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "height 175.0 [m] is outside 1..2.2" in err[0]
+
+
+def test_motor_limits_flag_the_samples_outside_the_envelope(tmp_path, capsys) -> None:
+    """--torque-limit/--speed-limit: the summary counts the steady-cycle samples with
+    |tau| / N > torque limit or N |v| > speed limit (efficiency 1), recounted here from the
+    results file; the operating-point figure is written."""
+    out = tmp_path / "o"
+    args = ["simulate", "--gear-ratio", "100", "--rotor-inertia", "5e-6", "--cycles", "1"]
+    args += ["--torque-limit", "0.3", "--speed-limit", "400", "--out", str(out), "--quiet"]
+    assert main([*args, "--no-report"]) == 0
+    assert "motor envelope: 6 joint(s) outside; worst" in capsys.readouterr().out
+    assert (out / "actuator_envelope.png").stat().st_size > 10_000
+    result = SimulationResult.from_npz(out / "results.npz")
+    motor = {m["role"]: m for m in json.loads((out / "summary.json").read_text())["motor"]}
+    g = result.info.gait
+    steady = (result.t >= g.cycle_start) & (result.t <= g.cycle_end)
+    for role, m in motor.items():
+        j = result.index(role)
+        over_t = np.abs(result.tau[steady, j]) / 100.0 > 0.3
+        over_s = 100.0 * np.abs(result.v[steady, j]) > 400.0
+        e = m["envelope"]
+        assert (e["torque"], e["speed"]) == (over_t.sum(), over_s.sum()), role
+        assert e["either"] == (over_t | over_s).sum() and e["samples"] == steady.sum()
+    assert motor["right_hip"]["envelope"]["torque"] > 0  # 49 N m / 100 > 0.3 N m
+
+
+def test_bad_motor_limit_is_one_line(tmp_path, capsys) -> None:
+    args = ["simulate", "--gear-ratio", "100", "--rotor-inertia", "5e-6"]
+    assert main([*args, "--torque-limit", "-1", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "torque_limit -1.0 must be finite and > 0 [N m]" in err[0]

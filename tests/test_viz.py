@@ -224,7 +224,8 @@ def test_report_is_one_self_contained_file(run, biped, tmp_path) -> None:
     assert "peak tau [N m]" in text and "pos W [J]" in text and "whole run" in text
     assert not re.search(r"(src|href)=\"https?:", text)
     figs = sorted(p.name for p in (tmp_path / "figs").iterdir())
-    assert figs == sorted(f"{f.stem}.{ext}" for f in FIGURES for ext in ("png", "svg"))
+    plain = [f for f in FIGURES if f.applies is None]  # no actuator, no environment
+    assert figs == sorted(f"{f.stem}.{ext}" for f in plain for ext in ("png", "svg"))
     small = write_report(run, tmp_path / "r2.html", animation=False, model=biped)
     assert '<iframe id="animation"' not in small.read_text()
     assert small.stat().st_size < out.stat().st_size - 500_000

@@ -77,6 +77,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             "gear_ratio": args.gear_ratio,
             "rotor_inertia": args.rotor_inertia,
             "efficiency": args.efficiency,
+            "torque_limit": args.torque_limit,
+            "speed_limit": args.speed_limit,
         },
         gait={"cycles": args.cycles, "period": args.period, "source": args.source},
         controller={
@@ -167,6 +169,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--gear-ratio", type=float, help="actuator gear ratio N [-]")
     sim.add_argument("--rotor-inertia", type=float, help="actuator rotor inertia J [kg m^2]")
     sim.add_argument("--efficiency", type=float, help="actuator gear efficiency (0, 1]")
+    sim.add_argument(
+        "--torque-limit", type=float, help="motor-side torque limit [N m] (reported, not enforced)"
+    )
+    sim.add_argument(
+        "--speed-limit", type=float, help="motor-side speed limit [rad/s] (reported, not enforced)"
+    )
     sim.add_argument("--cycles", type=int, help="gait cycles")
     sim.add_argument("--period", type=float, help="gait period [s]")
     sim.add_argument("--source", help=f"gait data: {', '.join(choices.gait_sources())}")

@@ -214,7 +214,8 @@ Draw = Callable[[SimulationResult, Any, Any], Any]
 @dataclass(frozen=True)
 class FigureSpec:
     """One figure of a run: file ``stem``, report ``title`` and ``caption``, and how to draw
-    it, ``draw(result, model, cycle) -> Figure`` (``model``: only if ``needs_model``)."""
+    it, ``draw(result, model, cycle) -> Figure`` (``model``: only if ``needs_model``);
+    ``applies(result)``: whether the result has what the figure shows (None: every result)."""
 
     stem: str
     title: str
@@ -222,6 +223,7 @@ class FigureSpec:
     draw: Draw
     needs_model: bool = False
     side: str | None = None  # drawn only when the result has roles on this side
+    applies: Callable[[SimulationResult], bool] | None = None
 
 
 def _sequence(result: SimulationResult, model: Any, cycle: Any) -> Any:
@@ -234,6 +236,18 @@ def _strip(result: SimulationResult, model: Any, cycle: Any) -> Any:
     from biped_pin.viz.sequence import plot_frame_strip
 
     return plot_frame_strip(result, model, cycle=cycle)
+
+
+def _operating_points(result: SimulationResult, _model: Any, _cycle: Any) -> Any:
+    from biped_pin.actuator_figure import plot_operating_points
+
+    return plot_operating_points(result)
+
+
+def _has_actuator(result: SimulationResult) -> bool:
+    from biped_pin.actuator_figure import has_actuator
+
+    return has_actuator(result)
 
 
 def _tracking(side: str) -> FigureSpec:
@@ -260,6 +274,15 @@ FIGURES: tuple[FigureSpec, ...] = (
         "Lyapunov function (eq. 29) and its derivative",
         LYAPUNOV_NOTE,
         lambda r, _m, _c: plot_lyapunov(r),
+    ),
+    FigureSpec(
+        "actuator_envelope",
+        "Actuator operating points",
+        "Motor torque against motor speed at every sample, per joint with an actuator; the "
+        "torque and speed limits dashed, samples outside them black (steady cycles in colour, "
+        "transitions grey).",
+        _operating_points,
+        applies=_has_actuator,
     ),
     FigureSpec(
         "fig8_sequence",
@@ -294,7 +317,9 @@ def figure_specs(result: SimulationResult, model: Any = None) -> list[FigureSpec
     return [
         f
         for f in FIGURES
-        if (f.side is None or _roles(result, f.side)) and (model is not None or not f.needs_model)
+        if (f.side is None or _roles(result, f.side))
+        and (model is not None or not f.needs_model)
+        and (f.applies is None or f.applies(result))
     ]
 
 

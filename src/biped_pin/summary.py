@@ -32,22 +32,22 @@ import numpy as np
 from biped_pin.errors import ConfigError
 
 if TYPE_CHECKING:
+    from biped_pin.actuator_summary import MotorStats
     from biped_pin.result import GaitTiming, SimulationResult
 
 __all__ = [
     "CONVENTIONS",
     "CYCLE_METRICS",
-    "MOTOR_METRICS",
     "TRANSITION_METRICS",
     "CycleStats",
     "JointSummary",
-    "MotorStats",
     "Spread",
     "Summary",
     "recorded_subject",
     "role_column_names",
     "subject_mass",
     "summarize",
+    "window_samples",
 ]
 
 CONVENTIONS = (
@@ -68,20 +68,11 @@ _METRICS: tuple[tuple[str, str, str, str | None, str], ...] = (
     ("net_work", "net W", "J", "J/kg", "{:.2f}"),
     ("positive_work", "pos W", "J", "J/kg", "{:.2f}"),
 )
-# motor side, for joints with an actuator (biped_pin.actuator.Actuator.motor_side)
-_MOTOR: tuple[tuple[str, str, str, str | None, str], ...] = (
-    ("peak_limb_torque", "peak limb tau", "N m", None, "{:.2f}"),
-    ("peak_motor_torque", "peak motor tau", "N m", None, "{:.3f}"),
-    ("peak_motor_speed", "peak motor speed", "rad/s", None, "{:.0f}"),
-)
-MOTOR_METRICS: tuple[str, ...] = tuple(m[0] for m in _MOTOR)
-"""Per steady cycle, for joints with an actuator: peak limb-side torque (tau - J N^2 qdd),
-peak motor torque and motor speed (:meth:`biped_pin.actuator.Actuator.motor_side`)."""
 CYCLE_METRICS: tuple[str, ...] = tuple(m[0] for m in _METRICS)
 """Metrics computed per steady cycle and summarised over the cycles (:class:`CycleStats`)."""
 TRANSITION_METRICS: tuple[str, ...] = ("peak_torque", "peak_power", "peak_error_deg")
 """Peaks reported for the transitions from rest and back."""
-_SPEC = {m[0]: m for m in (*_METRICS, *_MOTOR)}
+_SPEC = {m[0]: m for m in _METRICS}
 _STATS = ("mean", "sd", "max")  # the columns of the tables and of a sweep's row
 
 
@@ -138,26 +129,14 @@ class CycleStats:
 
 
 @dataclass(frozen=True)
-class MotorStats:
-    """One joint's actuator over the steady cycles (whole run when none is known): each
-    :data:`MOTOR_METRICS` entry as a Spread; ``actuator``: its gear, rotor and limits."""
-
-    joint: str
-    role: str
-    actuator: dict[str, float]
-    peak_limb_torque: Spread
-    peak_motor_torque: Spread
-    peak_motor_speed: Spread
-
-
-@dataclass(frozen=True)
 class Summary:
     """The table an exoskeleton designer sizes actuators with.
 
     ``cycles``: per joint, statistics over the ``n_cycles`` steady cycles (the headline;
     empty when the run has no known cycle). ``transitions``: per joint, the windows from
     rest into the gait and back. ``joints``: per joint, the whole run. ``mass`` [kg]: the
-    subject's, for the per-kg columns (None: not known).
+    subject's, for the per-kg columns (None: not known). ``motor``: per joint with an
+    actuator, limb and motor side and the envelope (:mod:`biped_pin.actuator_summary`).
     """
 
     joints: tuple[JointSummary, ...]
@@ -173,7 +152,11 @@ class Summary:
     def as_rows(self) -> list[dict[str, Any]]:
         """One flat row per joint, headline first: ``<metric>_<mean|sd|max>`` over the
         steady cycles, ``transition_<metric>``, ``run_<metric>`` (whole run) and, with a
-        mass, ``<metric>_mean_per_kg``; see :meth:`units`."""
+        mass, ``<metric>_mean_per_kg``; with an actuator, the
+        :data:`~biped_pin.actuator_summary.MOTOR_METRICS` and ``envelope_*`` counts; see
+        :meth:`units`."""
+        from biped_pin.actuator_summary import MOTOR_METRICS
+
         trans = {j.joint: j for j in self.transitions}
         cyc = {c.joint: c for c in self.cycles}
         rows = []
@@ -193,6 +176,8 @@ class Summary:
                 for m in MOTOR_METRICS:
                     for st in _STATS:
                         row[f"{m}_{st}"] = getattr(getattr(mo, m), st) if mo else math.nan
+                for key, value in _envelope_columns(mo).items():
+                    row[key] = value
             row["saturated_samples"] = j.saturated_samples
             if self.mass is not None:
                 for m, *_, per_kg, _ in _METRICS:
@@ -211,21 +196,34 @@ class Summary:
             base = base.removesuffix(f"_{s}")
         spec = _SPEC.get(base)
         if spec is None:
-            return ""
+            from biped_pin.actuator_summary import MOTOR_UNITS
+
+            return MOTOR_UNITS.get(base, "-" if base == "envelope_fraction" else "")
         return str(spec[3] if per_kg else spec[2])
 
     def role_columns(self) -> dict[str, float]:
-        """Per-role columns of a sweep's table: ``cycle_<metric>_<mean|sd|max>:<role>`` and
-        ``transition_<metric>:<role>`` (see :func:`role_column_names`)."""
+        """Per-role columns of a sweep's table: ``cycle_<metric>_<mean|sd|max>:<role>``
+        (motor metrics too: NaN without an actuator), ``transition_<metric>:<role>`` and
+        ``envelope_<count>:<role>`` (see :func:`role_column_names`)."""
+        from biped_pin.actuator_summary import MOTOR_METRICS
+
         out: dict[str, float] = {}
+        motor = {m.role: m for m in self.motor}
         for row in self.as_rows():
-            if not row["role"]:
+            role = row["role"]
+            if not role:
                 continue
             for m in CYCLE_METRICS:
                 for s in _STATS:
-                    out[f"cycle_{m}_{s}:{row['role']}"] = row[f"{m}_{s}"]
+                    out[f"cycle_{m}_{s}:{role}"] = row[f"{m}_{s}"]
             for m in TRANSITION_METRICS:
-                out[f"transition_{m}:{row['role']}"] = row[f"transition_{m}"]
+                out[f"transition_{m}:{role}"] = row[f"transition_{m}"]
+            mo = motor.get(role)
+            for m in MOTOR_METRICS:
+                for s in _STATS:
+                    out[f"cycle_{m}_{s}:{role}"] = getattr(getattr(mo, m), s) if mo else math.nan
+            for key, value in _envelope_columns(mo).items():
+                out[f"{key}:{role}"] = value
         return out
 
     def to_text(self) -> str:
@@ -243,8 +241,14 @@ class Summary:
             parts.append("no gait cycles recorded: statistics over the whole run")
             parts.append(_table(self.table_cells("run")))
         if self.motor:
-            parts.append("actuators (motor side; limb tau = tau - J N^2 qdd), per cycle:")
+            from biped_pin.actuator_summary import motor_text
+
+            parts.append(
+                "actuators (limb tau = tau - J N^2 qdd; motor tau = tau / (N eta), tau eta / N "
+                "when driven back; motor speed N v), per cycle:"
+            )
             parts.append(_table(self.table_cells("motor")))
+            parts.append(motor_text(self.motor))
         parts.append(f"signs: {CONVENTIONS}")
         mass = f", subject {self.mass:g} kg" if self.mass is not None else ""
         parts.append(f"duration {self.duration:.3f} s, status {self.status}{mass}")
@@ -252,7 +256,8 @@ class Summary:
 
     def table_cells(self, which: str) -> list[list[str]]:
         """A table as text cells, header row first: ``"cycles"`` (the headline), per steady
-        cycle mean +- sd; ``"transitions"``; ``"run"`` (the whole run)."""
+        cycle mean +- sd; ``"transitions"``; ``"run"`` (the whole run); ``"motor"`` (the
+        actuators, :func:`biped_pin.actuator_summary.motor_cells`)."""
         cells = {
             "cycles": self._cycle_cells,
             "transitions": self._transition_cells,
@@ -293,16 +298,9 @@ class Summary:
         return rows
 
     def _motor_cells(self) -> list[list[str]]:
-        head = ["joint", "gear N [-]", "rotor J [kg m^2]"]
-        head += [f"{label} [{unit}]" for _, label, unit, _, _ in _MOTOR]
-        rows = [head]
-        for m in self.motor:
-            row = [m.joint, f"{m.actuator['gear_ratio']:g}", f"{m.actuator['rotor_inertia']:g}"]
-            for name, *_, fmt in _MOTOR:
-                sp = getattr(m, name)
-                row.append(f"{fmt.format(sp.mean)} +- {fmt.format(sp.sd)}")
-            rows.append(row)
-        return rows
+        from biped_pin.actuator_summary import motor_cells
+
+        return motor_cells(self.motor)
 
     def _transition_cells(self) -> list[list[str]]:
         head = ["joint"] + [f"{_SPEC[m][1]} [{_SPEC[m][2]}]" for m in TRANSITION_METRICS]
@@ -352,12 +350,28 @@ class Summary:
         return json.dumps(data, indent=2)
 
 
+_ENVELOPE = ("envelope_samples", "envelope_fraction", "envelope_run_samples")
+
+
+def _envelope_columns(mo: MotorStats | None) -> dict[str, float]:
+    """Samples outside the motor envelope: steady cycles (count, fraction of time [-]) and
+    whole run (count); NaN without an actuator or without limits."""
+    if mo is None or not mo.limited:
+        return dict.fromkeys(_ENVELOPE, math.nan)
+    e = mo.envelope
+    return dict(zip(_ENVELOPE, (e.either, e.fraction, mo.envelope_run.either), strict=True))
+
+
 def role_column_names(roles: Sequence[str]) -> list[str]:
     """Names of :meth:`Summary.role_columns` for ``roles``, in order (the sweep schema)."""
+    from biped_pin.actuator_summary import MOTOR_METRICS
+
     out = []
     for role in roles:
         out += [f"cycle_{m}_{s}:{role}" for m in CYCLE_METRICS for s in _STATS]
         out += [f"transition_{m}:{role}" for m in TRANSITION_METRICS]
+        out += [f"cycle_{m}_{s}:{role}" for m in MOTOR_METRICS for s in _STATS]
+        out += [f"{k}:{role}" for k in _ENVELOPE]
     return out
 
 
@@ -388,8 +402,10 @@ def summarize(result: SimulationResult, *, mass: float | None = None) -> Summary
     windows = _cycle_windows(timing, t0, t1)
     if mass is None:
         mass = subject_mass(result.info)
+    from biped_pin.actuator_summary import motor_stats
+
     if not windows or timing is None:
-        motor = _motor(result, [(t0, t1)])
+        motor = motor_stats(result, [(t0, t1)])
         return Summary(run, result.duration, result.info.status, mass=mass, motor=motor)
     per_cycle = [_rows(result, [w], names, roles, none) for w in windows]
     stats = tuple(
@@ -412,34 +428,8 @@ def summarize(result: SimulationResult, *, mass: float | None = None) -> Summary
         n_cycles=len(windows),
         period=timing.period,
         mass=mass,
-        motor=_motor(result, windows),
+        motor=motor_stats(result, windows),
     )
-
-
-def _motor(
-    result: SimulationResult, windows: Sequence[tuple[float, float]]
-) -> tuple[MotorStats, ...]:
-    """:class:`MotorStats` of the joints with a recorded actuator, per window."""
-    from biped_pin.actuator import Actuator
-
-    table = getattr(result.info, "actuator", None) or {}
-    out = []
-    for role, spec in table.items():
-        if role not in result.info.roles:
-            continue
-        j = int(result.info.roles[role]["index"])
-        side = Actuator.from_dict(spec).motor_side(result.tau[:, j], result.v[:, j], result.a[:, j])
-        x = np.abs(np.stack([side.limb_torque, side.motor_torque, side.motor_speed], axis=1))
-        peaks = [np.max(_clip(result.t, x, a, b)[1], axis=0) for a, b in windows]
-        out.append(
-            MotorStats(
-                result.joint_names[j],
-                role,
-                dict(spec),
-                *(Spread.of([float(p[k]) for p in peaks]) for k in range(3)),
-            )
-        )
-    return tuple(out)
 
 
 def recorded_subject(info: Any) -> tuple[float | None, float | None]:
@@ -472,9 +462,11 @@ def _cycle_windows(timing: GaitTiming | None, t0: float, t1: float) -> list[tupl
     return out
 
 
-def _clip(t: np.ndarray, x: np.ndarray, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
-    """Samples of x (N, n) in [a, b], with linearly interpolated end points added when a or
-    b falls between samples."""
+def window_samples(
+    t: np.ndarray, x: np.ndarray, a: float, b: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Samples of x (N, n) at times ``t`` [s] in [a, b], with linearly interpolated end
+    points added when a or b falls between samples."""
     i0 = int(np.searchsorted(t, a, side="left"))
     i1 = int(np.searchsorted(t, b, side="right"))
     tw, xw = t[i0:i1], x[i0:i1]
@@ -503,7 +495,7 @@ def _rows(
     work = np.zeros((2, nq))  # net, positive
     span = 0.0
     for a, b in windows:
-        tw, xw = _clip(result.t, data, a, b)
+        tw, xw = window_samples(result.t, data, a, b)
         if len(tw) == 0:
             continue
         peak = np.maximum(peak, np.max(np.abs(xw), axis=0))

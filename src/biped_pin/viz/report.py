@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from biped_pin._parallel import Task, run_tasks
+from biped_pin.actuator_summary import motor_text
 from biped_pin.errors import ConfigError
 from biped_pin.model import BipedModel
 from biped_pin.result import SimulationResult
@@ -106,6 +107,7 @@ def _summary_tables(summary: Summary) -> list[str]:
                 "<p>Actuators, per cycle: limb-side torque tau - J N^2 qdd, motor torque and "
                 "motor speed (mean &plusmn; sd over the cycles):</p>",
                 _table(summary.table_cells("motor")),
+                f"<p>{html.escape(motor_text(summary.motor))}</p>",
             ]
             if summary.motor
             else []
