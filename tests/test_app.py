@@ -193,7 +193,9 @@ def test_run_app_reports_every_stage_in_order_and_builds_what_the_page_shows() -
     assert out.animation.n_frames == 11  # t = 0, 0.1, ... 1.0 [s] at 10 frames/s
     n = len(out.model.visual_model.geometryObjects)
     assert out.animation.n_meshes == out.animation.n_ghost_meshes == n > 0
-    assert [f.spec.stem for f in out.figures] == [f.stem for f in FIGURES if f.applies is None]
+    assert [f.spec.stem for f in out.figures] == [
+        f.stem for f in FIGURES if f.applies is None or f.applies(out.result)
+    ]
     assert all(f.png[:8] == b"\x89PNG\r\n\x1a\n" for f in out.figures)
     assert out.scene_html.lstrip().lower().startswith("<!doctype html")
 
@@ -225,7 +227,7 @@ def test_the_app_object_runs_and_shows_the_direct_result(panel: Any) -> None:
     assert html.escape(out.warnings[0]) in app.summary.object
     assert "srcdoc=" in app.animation.object
     assert [p.alt_text for p in app.plots.objects[1::2]] == [
-        f.stem for f in FIGURES if f.applies is None
+        f.stem for f in FIGURES if f.applies is None or f.applies(direct)
     ]
     assert app.run_button.disabled is False
 

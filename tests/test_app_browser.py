@@ -181,7 +181,7 @@ def test_the_app_runs_what_the_user_entered_and_stops_cleanly(
         assert page.locator(".biped-warning").all_inner_texts() == notes
         assert f"{T:.3f} s simulated" in page.locator(".biped-facts").inner_text()
         names = sorted(page.locator(".biped-plot img").evaluate_all("e => e.map(i => i.alt)"))
-        assert names == sorted(f.stem for f in FIGURES if f.applies is None)
+        assert names == sorted(f.stem for f in FIGURES if f.applies is None or f.applies(result))
 
         frame = next(f for f in page.frames if f.url == "about:srcdoc")
         frame.wait_for_function(_READY, timeout=60_000)
@@ -239,7 +239,9 @@ def _notebook_page(tmp: Path) -> Path:
     return page
 
 
-def test_the_notebook_shows_the_app_inline_and_offline(browser: Any, tmp_path: Path) -> None:
+def test_the_notebook_shows_the_app_inline_and_offline(
+    browser: Any, tmp_path: Path, direct: tuple[biped_pin.SimulationResult, list[str]]
+) -> None:
     page_file = _notebook_page(tmp_path)
     requests: list[str] = []
     errors: list[str] = []
@@ -251,7 +253,9 @@ def test_the_notebook_shows_the_app_inline_and_offline(browser: Any, tmp_path: P
     assert page.locator(".biped-controller-kp input").first.input_value() == ""  # at display
     shown = page.locator(".biped-summary").first.inner_text()
     assert "duration 3.000 s, status complete" in shown
-    assert page.locator(".biped-plot img").count() == len([f for f in FIGURES if f.applies is None])
+    assert page.locator(".biped-plot img").count() == len(
+        [f for f in FIGURES if f.applies is None or f.applies(direct[0])]
+    )
     frame = next(f for f in page.frames if f.url == "about:srcdoc")
     frame.wait_for_function(_READY, timeout=60_000)
     duration = frame.evaluate("() => viewer.animator.duration")

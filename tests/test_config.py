@@ -25,7 +25,7 @@ def test_example_holds_every_key_with_its_default() -> None:
     data = tomllib.loads((ROOT / "examples" / "run.toml").read_text())
     example = RunConfig.from_dict(data)
     default = RunConfig()
-    for section in ("gait", "controller", "simulation"):
+    for section in ("gait", "controller", "simulation", "environment"):
         assert getattr(example, section) == getattr(default, section)
     for section in fields(RunConfig):
         sub = getattr(default, section.name)

@@ -45,7 +45,7 @@ def test_each_figure_is_drawn_once_for_files_and_report(gait_run, biped, tmp_pat
     out = tmp_path / "run"
     cfg = load_config(None)
     write_outputs(gait_run, out, config=cfg, report=True, model=biped, parallel=False)
-    stems = [f.stem for f in figures.FIGURES if f.applies is None]  # no actuator
+    stems = [f.stem for f in figures.FIGURES if f.applies is None or f.applies(gait_run)]
     assert sorted(calls) == sorted(stems)  # once each, for the files and the report
     html = (out / "report.html").read_text()
     embedded = re.findall(r'src="data:image/png;base64,([^"]+)"', html)

@@ -217,14 +217,14 @@ def test_report_is_one_self_contained_file(run, biped, tmp_path) -> None:
 
     out = write_report(run, tmp_path / "report.html", figures_dir=tmp_path / "figs", fps=15)
     text = out.read_text()
-    assert text.count('<img alt="" src="data:image/png;base64,') == 6
+    plain = [f for f in FIGURES if f.applies is None or f.applies(run)]  # the actuator's too
+    assert text.count('<img alt="" src="data:image/png;base64,') == len(plain) == 7
     assert text.count('<iframe id="animation" srcdoc="') == 1
     for joint in biped.joint_names:
         assert f'<td class="s">{joint}</td>' in text
     assert "peak tau [N m]" in text and "pos W [J]" in text and "whole run" in text
     assert not re.search(r"(src|href)=\"https?:", text)
     figs = sorted(p.name for p in (tmp_path / "figs").iterdir())
-    plain = [f for f in FIGURES if f.applies is None]  # no actuator, no environment
     assert figs == sorted(f"{f.stem}.{ext}" for f in plain for ext in ("png", "svg"))
     small = write_report(run, tmp_path / "r2.html", animation=False, model=biped)
     assert '<iframe id="animation"' not in small.read_text()

@@ -18,6 +18,7 @@ __all__ = [
     "FEEDFORWARDS",
     "INTEGRATORS",
     "KERNELS",
+    "PELVIS_MODES",
     "check_choice",
     "gait_sources",
     "robots",
@@ -35,6 +36,9 @@ CONTROL_MODES: tuple[str, ...] = ("continuous", "zoh")
 """The law at every integrator stage, or sampled and held (zero-order hold)."""
 KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled", "compiled-tree")
 """Integration paths of :func:`biped_pin.simulate`."""
+PELVIS_MODES: tuple[str, ...] = ("fixed", "treadmill", "planar")
+"""Pelvis of :func:`biped_pin.environment.build_scenario`: fixed (the paper), on a treadmill
+(free vertically), planar (free in y, z and pitch)."""
 
 
 def gait_sources() -> tuple[str, ...]:

@@ -87,8 +87,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             "kv": args.kv,
             "bandwidth": args.bandwidth,
             "damping": args.damping,
+            "feedforward": args.feedforward,
         },
         simulation={"dt": args.dt, "integrator": args.integrator, "kernel": args.kernel},
+        environment=_environment_overrides(args),
     )
     model = build_model(config)
     if not args.no_report:  # the report shows the meshes: a missing one before integrating
@@ -113,6 +115,61 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     written = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
     print(f"wrote {len(written)} files to {out}: {', '.join(written)}")
     return 0
+
+
+_ENVIRONMENT_FLAGS = (
+    "pelvis",
+    "contact",
+    "belt_speed",
+    "support",
+    "support_stiffness",
+    "passive",
+    "passive_scale",
+    "friction_viscous",
+    "friction_coulomb",
+    "spasticity_gain",
+    "spasticity_threshold",
+    "spasticity_joints",
+)
+
+
+def _environment_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``[environment]`` keys given on the command line (None: not given)."""
+    return {key: getattr(args, key) for key in _ENVIRONMENT_FLAGS}
+
+
+def _roles(text: str) -> list[str]:
+    """A comma list of roles (``right_ankle,left_ankle``)."""
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def _environment_args(p: argparse.ArgumentParser) -> None:
+    env = p.add_argument_group("environment (docs/configuration.md, [environment])")
+    env.add_argument("--pelvis", choices=choices.PELVIS_MODES, help="pelvis mode (fixed)")
+    env.add_argument(
+        "--contact",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="foot-ground contact (default: on with a free pelvis)",
+    )
+    env.add_argument(
+        "--belt-speed", type=float, help="belt speed [m/s] (default: stride / period; 0: stopped)"
+    )
+    env.add_argument("--support", type=float, help="body-weight support, fraction of weight")
+    env.add_argument(
+        "--support-stiffness", type=float, help="support spring [N/m] (0: constant force)"
+    )
+    env.add_argument(
+        "--passive", action="store_true", default=None, help="passive joint moments (Riener 1999)"
+    )
+    env.add_argument("--passive-scale", type=float, help="passive moments x healthy mean (1)")
+    env.add_argument("--friction-viscous", type=float, help="joint friction [N m s/rad]")
+    env.add_argument("--friction-coulomb", type=float, help="joint Coulomb friction [N m]")
+    env.add_argument("--spasticity-gain", type=float, help="stretch reflex gain [N m s/rad]")
+    env.add_argument("--spasticity-threshold", type=float, help="stretch reflex onset [rad/s]")
+    env.add_argument(
+        "--spasticity-joints", type=_roles, help="spastic roles, comma list (default: all)"
+    )
 
 
 def _cmd_gait(args: argparse.Namespace) -> int:
@@ -164,6 +221,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--bandwidth", type=float, help="closed-loop w [rad/s] of the default gains (50)"
     )
     sim.add_argument("--damping", type=float, help="damping ratio of the default gains (1)")
+    sim.add_argument(
+        "--feedforward",
+        choices=choices.FEEDFORWARDS,
+        help="none, or stance: add -J^T F of the ground reaction (contact runs)",
+    )
     sim.add_argument("--mass", type=float, help="subject body mass [kg] (shipped biped: 75)")
     sim.add_argument("--height", type=float, help="subject height [m] (shipped biped: 1.75)")
     sim.add_argument("--gear-ratio", type=float, help="actuator gear ratio N [-]")
@@ -178,9 +240,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--cycles", type=int, help="gait cycles")
     sim.add_argument("--period", type=float, help="gait period [s]")
     sim.add_argument("--source", help=f"gait data: {', '.join(choices.gait_sources())}")
-    sim.add_argument("--dt", type=float, help="step [s]")
+    sim.add_argument("--dt", type=float, help="step [s] (default 1 ms, 0.5 ms with contact)")
     sim.add_argument("--integrator", choices=choices.INTEGRATORS)
     sim.add_argument("--kernel", choices=choices.KERNELS)
+    _environment_args(sim)
     sim.add_argument("--out", default="results", help="output folder (default: results)")
     sim.add_argument(
         "--overwrite",

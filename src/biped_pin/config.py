@@ -33,9 +33,10 @@ Every table and key is optional; unknown keys and bad values are errors naming t
     kv = 80.0               # [N m s/rad]; default (kp, kv unset): per-joint gains from
     bandwidth = 50.0        # [rad/s] the closed-loop natural frequency and
     damping = 1.0           # [-] damping ratio: Kp = I w^2, Kv = 2 zeta w I (I: M_ii at rest)
+    feedforward = "none"    # none | stance (adds -J^T F of the ground reaction; contact runs)
 
     [simulation]
-    dt = 0.001              # [s]
+    dt = 0.001              # [s]; default 1 ms, 0.5 ms with foot contact
     integrator = "rk4"      # rk4 | rk45 | dop853
     control = "continuous"  # continuous | zoh
     control_period = 0.001  # [s], zoh only
@@ -44,6 +45,10 @@ Every table and key is optional; unknown keys and bad values are errors naming t
     rtol = 1e-8
     atol = 1e-10
     kernel = "auto"         # auto | pinocchio | compiled | compiled-tree
+
+    [environment]           # none by default: the paper's fixed pelvis, legs in the air
+    pelvis = "treadmill"    # fixed | treadmill | planar (biped_pin.environment_config)
+    support = 0.3           # body-weight support [fraction of body weight]
 """
 
 from __future__ import annotations
@@ -61,7 +66,15 @@ import numpy as np
 from biped_pin._checks import positive
 from biped_pin._toml import read_toml
 from biped_pin.actuator import Actuator
-from biped_pin.choices import CONTROL_MODES, CONTROLLERS, INTEGRATORS, KERNELS, check_choice
+from biped_pin.choices import (
+    CONTROL_MODES,
+    CONTROLLERS,
+    FEEDFORWARDS,
+    INTEGRATORS,
+    KERNELS,
+    check_choice,
+)
+from biped_pin.environment_config import ENVIRONMENT_TYPES, EnvironmentConfig
 from biped_pin.errors import ConfigError
 from biped_pin.subject import Subject
 
@@ -71,6 +84,7 @@ __all__ = [
     "MODEL_PATH_KEYS",
     "ActuatorConfig",
     "ControllerConfig",
+    "EnvironmentConfig",
     "GaitConfig",
     "ModelConfig",
     "RunConfig",
@@ -164,6 +178,9 @@ class ControllerConfig:
     kv: Gain | None = None
     bandwidth: float = DEFAULT_BANDWIDTH
     damping: float = DEFAULT_DAMPING
+    feedforward: str | None = None
+    """``"none"`` (None: the default) or ``"stance"``: the law adds the stance loads -J^T F of
+    the measured ground reaction (:func:`biped_pin.control.stance_feedforward`)."""
 
     def gains(self, bm: Any) -> tuple[Any, Any]:
         """(Kp, Kv) for model ``bm``: the given values, the unset ones by bandwidth."""
@@ -198,9 +215,10 @@ def bandwidth_gains(
 
 @dataclass(frozen=True)
 class SimulationConfig:
-    """Integrator settings (see :func:`biped_pin.simulate`)."""
+    """Integrator settings (see :func:`biped_pin.simulate`); ``dt`` [s] None: simulate's
+    default, 1 ms, or 0.5 ms for a run with foot contact."""
 
-    dt: float = 1e-3
+    dt: float | None = None
     integrator: str = "rk4"
     control: str = "continuous"
     control_period: float | None = None
@@ -213,7 +231,7 @@ class SimulationConfig:
 
 @dataclass(frozen=True)
 class RunConfig:
-    """A whole run: model, gait, controller, simulation."""
+    """A whole run: model, subject, actuator, gait, controller, simulation, environment."""
 
     model: ModelConfig = field(default_factory=ModelConfig)
     subject: SubjectConfig = field(default_factory=SubjectConfig)
@@ -221,6 +239,7 @@ class RunConfig:
     gait: GaitConfig = field(default_factory=GaitConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    environment: EnvironmentConfig = field(default_factory=EnvironmentConfig)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str = "config") -> RunConfig:
@@ -248,6 +267,7 @@ class RunConfig:
     def with_overrides(self, **sections: Mapping[str, Any]) -> RunConfig:
         """A copy with keys replaced, e.g. ``with_overrides(controller={"kp": 900.0})``."""
         data = self.to_dict()
+        data.setdefault("environment", {})
         for name, values in sections.items():
             if name not in data:
                 raise ConfigError(f"unknown table {name!r}; valid tables are {sorted(data)}")
@@ -255,9 +275,13 @@ class RunConfig:
         return RunConfig.from_dict(data, source="overrides")
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
-        """Plain data (JSON/TOML-able); ``None`` values dropped."""
+        """Plain data (JSON/TOML-able); ``None`` values dropped, and the ``environment``
+        table when it is the default (so a run's digest is the one it had before the table
+        existed)."""
         out: dict[str, dict[str, Any]] = {}
         for name in _SECTIONS:
+            if name == "environment" and not self.environment.active:
+                continue
             raw = asdict(getattr(self, name))
             out[name] = {k: _plain(v) for k, v in raw.items() if v is not None}
         return out
@@ -279,8 +303,12 @@ class RunConfig:
         check_choice("[simulation] integrator", sim.integrator, INTEGRATORS)
         check_choice("[simulation] control", sim.control, CONTROL_MODES)
         check_choice("[simulation] kernel", sim.kernel, KERNELS)
-        for key in ("dt", "rtol", "atol"):
+        for key in ("rtol", "atol"):
             positive(f"[simulation] {key}", getattr(sim, key))
+        if sim.dt is not None:
+            positive("[simulation] dt", sim.dt)
+        if ctl.feedforward is not None:
+            check_choice("[controller] feedforward", ctl.feedforward, FEEDFORWARDS)
         if sim.control_period is not None:
             positive("[simulation] control_period", sim.control_period)
         if sim.record_every < 1:
@@ -315,6 +343,7 @@ class RunConfig:
             raise ConfigError(
                 "give either [model] armature or an [actuator] (armature = J N^2), not both"
             )
+        self.environment.validate()
 
 
 _SECTIONS: dict[str, type] = {
@@ -324,6 +353,7 @@ _SECTIONS: dict[str, type] = {
     "gait": GaitConfig,
     "controller": ControllerConfig,
     "simulation": SimulationConfig,
+    "environment": EnvironmentConfig,
 }
 
 _TYPES: dict[str, tuple[type, ...]] = {
@@ -340,6 +370,7 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "speed_limit": (float, int),
     "bandwidth": (float, int),
     "damping": (float, int),
+    "feedforward": (str,),
     "source": (str,),
     "period": (float, int),
     "cycles": (int,),
@@ -358,6 +389,7 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "rtol": (float, int),
     "atol": (float, int),
     "kernel": (str,),
+    **ENVIRONMENT_TYPES,
 }
 
 

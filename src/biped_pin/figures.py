@@ -274,6 +274,7 @@ FIGURES: tuple[FigureSpec, ...] = (
         "Lyapunov function (eq. 29) and its derivative",
         LYAPUNOV_NOTE,
         lambda r, _m, _c: plot_lyapunov(r),
+        applies=lambda r: bool(getattr(r.info, "lyapunov_applies", True)),
     ),
     FigureSpec(
         "actuator_envelope",

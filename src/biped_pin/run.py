@@ -71,20 +71,22 @@ def prepare(
     config: RunConfig, model: BipedModel | None = None, reference: Any = None
 ) -> PreparedRun:
     """Load the model and build the gait reference (unless given), and the controller."""
+    g, s, e = config.gait, config.simulation, config.environment
     if reference is None:  # refuse a run too long for memory before building its gait
+        from biped_pin._environment_path import CONTACT_DT
         from biped_pin.gait import check_cycles
         from biped_pin.simulation import check_run_size
 
-        g, s = config.gait, config.simulation
         check_cycles(g.cycles)
-        check_run_size(g.duration, s.dt, s.record_every)
+        dt = s.dt if s.dt is not None else CONTACT_DT if e.has_contact else 1e-3
+        check_run_size(g.duration, dt, s.record_every)
     bm = model if model is not None else build_model(config)
     ref = reference if reference is not None else build_reference(config, bm)
     c = config.controller
-    controller = make_controller(c.kind, *c.gains(bm))
-    s = config.simulation
+    controller = make_controller(c.kind, *c.gains(bm), feedforward=c.feedforward or "none")
     options = dict(
         duration=ref.duration,
+        environment=e.build(bm, period=g.period, source=g.source),
         dt=s.dt,
         integrator=s.integrator,
         control=s.control,

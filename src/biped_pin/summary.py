@@ -148,6 +148,8 @@ class Summary:
     period: float | None = None
     mass: float | None = None
     motor: tuple[MotorStats, ...] = ()
+    notes: tuple[str, ...] = ()
+    """The run's environment and assumptions in words (``RunInfo.environment``, ``notes``)."""
 
     def as_rows(self) -> list[dict[str, Any]]:
         """One flat row per joint, headline first: ``<metric>_<mean|sd|max>`` over the
@@ -249,6 +251,7 @@ class Summary:
             )
             parts.append(_table(self.table_cells("motor")))
             parts.append(motor_text(self.motor))
+        parts.extend(self.notes)
         parts.append(f"signs: {CONVENTIONS}")
         mass = f", subject {self.mass:g} kg" if self.mass is not None else ""
         parts.append(f"duration {self.duration:.3f} s, status {self.status}{mass}")
@@ -346,6 +349,7 @@ class Summary:
             "transitions": [asdict(t) for t in self.transitions],
             "joints": [asdict(j) for j in self.joints],
             "motor": [asdict(m) for m in self.motor],
+            "notes": list(self.notes),
         }
         return json.dumps(data, indent=2)
 
@@ -403,10 +407,13 @@ def summarize(result: SimulationResult, *, mass: float | None = None) -> Summary
     if mass is None:
         mass = subject_mass(result.info)
     from biped_pin.actuator_summary import motor_stats
+    from biped_pin.environment_config import describe_environment
 
+    info = result.info
+    notes = (*describe_environment(getattr(info, "environment", None)), *getattr(info, "notes", ()))
     if not windows or timing is None:
         motor = motor_stats(result, [(t0, t1)])
-        return Summary(run, result.duration, result.info.status, mass=mass, motor=motor)
+        return Summary(run, result.duration, info.status, mass=mass, motor=motor, notes=notes)
     per_cycle = [_rows(result, [w], names, roles, none) for w in windows]
     stats = tuple(
         CycleStats(
@@ -429,6 +436,7 @@ def summarize(result: SimulationResult, *, mass: float | None = None) -> Summary
         period=timing.period,
         mass=mass,
         motor=motor_stats(result, windows),
+        notes=notes,
     )
 
 

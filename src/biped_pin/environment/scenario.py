@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from biped_pin._checks import positive
+from biped_pin.choices import PELVIS_MODES
 from biped_pin.errors import ConfigError, ModelError
 from biped_pin.inverse.model import HAT_MASS_FRACTION, ROOT_COORDINATES, floating_biped
 from biped_pin.joint_map import SIDES
@@ -47,9 +48,6 @@ __all__ = [
     "build_scenario",
     "foot_contact_points",
 ]
-
-PELVIS_MODES = ("fixed", "treadmill", "planar")
-"""Pelvis modes of :func:`build_scenario`."""
 
 
 _ROOT_NAMES: dict[str, tuple[str, ...]] = {

@@ -112,6 +112,7 @@ def _summary_tables(summary: Summary) -> list[str]:
             if summary.motor
             else []
         ),
+        *(f"<p>{html.escape(note)}</p>" for note in summary.notes),
     ]
 
 

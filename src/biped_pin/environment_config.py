@@ -1,0 +1,274 @@
+"""The ``[environment]`` table of a run TOML: pelvis mode, contact, support, resistance.
+
+Every key is optional; with none set (the default) the run is the paper's, the pelvis fixed
+and nothing acting on the legs, bit for bit as without the table::
+
+    [environment]
+    pelvis = "treadmill"        # fixed | treadmill | planar
+    contact = true              # foot-ground contact; default: on with a free pelvis
+    belt_speed = 1.15           # [m/s]; default: stride length / gait period (0: stopped)
+    support = 0.3               # body-weight support, fraction of body weight [0, 1)
+    support_stiffness = 0.0     # [N/m]; 0: a constant force, > 0: a spring (harness)
+    guidance_stiffness = 0.0    # [N/m] horizontal pelvis spring (planar only)
+    guidance_damping = 0.0      # [N s/m]
+    passive = false             # passive joint moments (Riener & Edrich 1999)
+    passive_scale = 1.0         # [-] x the healthy-adult mean (contracture > 1)
+    friction_viscous = 0.0      # [N m s/rad] exoskeleton joint friction, every joint
+    friction_coulomb = 0.0      # [N m]
+    spasticity_gain = 2.0       # [N m s/rad] stretch reflex (with spasticity_threshold)
+    spasticity_threshold = 1.0  # [rad/s]
+    spasticity_joints = ["right_ankle", "left_ankle"]   # roles; default: every mapped joint
+    spasticity_direction = "positive"                   # both | positive | negative
+
+:meth:`EnvironmentConfig.build` turns it into the :class:`biped_pin.environment.Environment`
+that :func:`biped_pin.simulate` takes; the laws and their sources: docs/environment.md.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from biped_pin._checks import non_negative, positive
+from biped_pin.choices import PELVIS_MODES, check_choice
+from biped_pin.errors import ConfigError
+
+if TYPE_CHECKING:
+    from biped_pin.environment import Environment
+    from biped_pin.model import BipedModel
+
+__all__ = ["ENVIRONMENT_TYPES", "EnvironmentConfig", "describe_environment"]
+
+_W = "[environment]"
+
+
+@dataclass(frozen=True)
+class EnvironmentConfig:
+    """The environment of a run (module docstring); the defaults are the paper's setting.
+
+    ``contact`` None: on with a free pelvis (``treadmill``, ``planar``), off with the fixed
+    one (legs hanging in the air). ``belt_speed`` None: stride length / gait period of the
+    run's gait (:func:`biped_pin.environment.gait_belt_speed`). Spasticity acts when
+    ``spasticity_gain`` is set (``spasticity_threshold`` then required: both are the
+    patient's, no default)."""
+
+    pelvis: str = "fixed"
+    contact: bool | None = None
+    belt_speed: float | None = None
+    support: float = 0.0
+    support_stiffness: float = 0.0
+    guidance_stiffness: float = 0.0
+    guidance_damping: float = 0.0
+    passive: bool = False
+    passive_scale: float = 1.0
+    friction_viscous: float = 0.0
+    friction_coulomb: float = 0.0
+    spasticity_gain: float | None = None
+    spasticity_threshold: float | None = None
+    spasticity_joints: tuple[str, ...] | None = None
+    spasticity_direction: str = "both"
+
+    @property
+    def free_pelvis(self) -> bool:
+        """True for a pelvis that moves (``treadmill``, ``planar``)."""
+        return self.pelvis != "fixed"
+
+    @property
+    def has_contact(self) -> bool:
+        """Whether the feet touch the belt (``contact``; default: with a free pelvis)."""
+        return self.free_pelvis if self.contact is None else self.contact
+
+    @property
+    def active(self) -> bool:
+        """False when nothing acts: the paper's run, no environment passed to simulate."""
+        return self != EnvironmentConfig()
+
+    def validate(self) -> None:
+        """Check every key (ConfigError naming it and the fix)."""
+        check_choice(f"{_W} pelvis", self.pelvis, PELVIS_MODES)
+        if self.belt_speed is not None:
+            non_negative(f"{_W} belt_speed [m/s]", self.belt_speed)
+        for key in (
+            "support_stiffness",
+            "guidance_stiffness",
+            "guidance_damping",
+            "passive_scale",
+            "friction_viscous",
+            "friction_coulomb",
+        ):
+            non_negative(f"{_W} {key}", getattr(self, key))
+        s = non_negative(f"{_W} support", self.support)
+        if s >= 1.0:
+            raise ConfigError(
+                f"{_W} support = {self.support!r} must be a fraction of body weight in [0, 1) "
+                "(0.3 = 30 %)"
+            )
+        if (s > 0 or self.support_stiffness > 0) and not self.free_pelvis:
+            raise ConfigError(
+                f"{_W} support = {self.support!r} needs a free pelvis; set pelvis = "
+                "'treadmill' or 'planar'"
+            )
+        if (self.guidance_stiffness > 0 or self.guidance_damping > 0) and self.pelvis != "planar":
+            raise ConfigError(
+                f"{_W} guidance_stiffness/guidance_damping guide a planar pelvis; set "
+                f"pelvis = 'planar' (is {self.pelvis!r}) or drop them"
+            )
+        self._check_spasticity()
+
+    def _check_spasticity(self) -> None:
+        given = {k: getattr(self, f"spasticity_{k}") for k in ("gain", "threshold", "joints")}
+        if given["gain"] is None:
+            extra = [f"spasticity_{k}" for k in ("threshold", "joints") if given[k] is not None]
+            if extra or self.spasticity_direction != "both":
+                raise ConfigError(
+                    f"{_W} {', '.join(extra) or 'spasticity_direction'} without "
+                    "spasticity_gain; give spasticity_gain [N m s/rad] too"
+                )
+            return
+        non_negative(f"{_W} spasticity_gain [N m s/rad]", given["gain"])
+        if given["threshold"] is None:
+            raise ConfigError(
+                f"{_W} spasticity_gain needs spasticity_threshold [rad/s] (the patient's "
+                "catch velocity, no default)"
+            )
+        non_negative(f"{_W} spasticity_threshold [rad/s]", given["threshold"])
+        joints = given["joints"]
+        if joints is not None and (not joints or not all(isinstance(j, str) for j in joints)):
+            raise ConfigError(
+                f"{_W} spasticity_joints = {list(joints)!r}; give a non-empty list of roles "
+                "(e.g. ['right_ankle', 'left_ankle'])"
+            )
+        from biped_pin.environment import Spasticity
+
+        try:  # the law's own checks (direction)
+            Spasticity(
+                given["gain"], given["threshold"], joints or ("right_ankle",),
+                self.spasticity_direction,  # type: ignore[arg-type]
+            )  # fmt: skip
+        except ConfigError as exc:
+            raise ConfigError(f"{_W} {exc}") from exc
+
+    def build(
+        self, bm: BipedModel, *, period: float, source: str = "opensim"
+    ) -> Environment | None:
+        """The :class:`~biped_pin.environment.Environment` for model ``bm`` walking a gait of
+        ``period`` [s] from table ``source``; None when nothing acts (:attr:`active`)."""
+        self.validate()
+        if not self.active:
+            return None
+        from biped_pin.environment import (
+            FOOT_GROUND,
+            BodyWeightSupport,
+            Environment,
+            GuidanceSpring,
+            JointFriction,
+            PassiveMoments,
+            Spasticity,
+            gait_belt_speed,
+        )
+
+        belt = self.belt_speed
+        if belt is None:  # the gait's stride / period; irrelevant without contact
+            belt = 0.0
+            if self.has_contact:
+                belt = gait_belt_speed(bm, positive("[gait] period", period), source)
+        spastic = None
+        if self.spasticity_gain is not None:
+            joints = self.spasticity_joints or tuple(bm.roles)
+            unknown = [j for j in joints if j not in bm.roles]
+            if unknown:
+                raise ConfigError(
+                    f"{_W} spasticity_joints {unknown} are not roles of {bm.name!r}; "
+                    f"its roles: {list(bm.roles)}"
+                )
+            assert self.spasticity_threshold is not None  # validate() checked it
+            spastic = Spasticity(
+                self.spasticity_gain, self.spasticity_threshold, joints,
+                self.spasticity_direction,  # type: ignore[arg-type]
+            )  # fmt: skip
+        friction = None
+        if self.friction_viscous > 0 or self.friction_coulomb > 0:
+            friction = JointFriction(self.friction_viscous, self.friction_coulomb)
+        support = None
+        if self.free_pelvis and (self.support > 0 or self.support_stiffness > 0):
+            support = BodyWeightSupport(self.support, self.support_stiffness)
+        guidance = None
+        if self.guidance_stiffness > 0 or self.guidance_damping > 0:
+            guidance = GuidanceSpring(self.guidance_stiffness, self.guidance_damping)
+        return Environment(
+            pelvis=self.pelvis,
+            contact=FOOT_GROUND if self.has_contact else None,
+            belt_speed=belt,
+            support=support,
+            guidance=guidance,
+            passive=PassiveMoments(self.passive_scale) if self.passive else None,
+            friction=friction,
+            spasticity=spastic,
+        )
+
+
+ENVIRONMENT_TYPES: dict[str, tuple[type, ...]] = {
+    "pelvis": (str,),
+    "contact": (bool,),
+    "belt_speed": (float, int),
+    "support": (float, int),
+    "support_stiffness": (float, int),
+    "guidance_stiffness": (float, int),
+    "guidance_damping": (float, int),
+    "passive": (bool,),
+    "passive_scale": (float, int),
+    "friction_viscous": (float, int),
+    "friction_coulomb": (float, int),
+    "spasticity_gain": (float, int),
+    "spasticity_threshold": (float, int),
+    "spasticity_joints": (list, tuple),
+    "spasticity_direction": (str,),
+}
+"""TOML types of every ``[environment]`` key (the run TOML's type check)."""
+
+
+def describe_environment(settings: Mapping[str, Any] | None) -> tuple[str, ...]:
+    """The environment a run records (``RunInfo.environment``) in plain words with units, one
+    line per acting term; () for the paper's run (no environment)."""
+    if not settings:
+        return ()
+    s = settings
+    scn = s.get("scenario") or {}
+    mass = scn.get("body_mass")
+    weight = f" of {mass:g} kg" if isinstance(mass, int | float) else ""
+    head = f"environment: pelvis {s.get('pelvis', 'fixed')}"
+    if s.get("contact"):
+        c = s["contact"]
+        head += (
+            f", foot contact at heel, metatarsal head and toe (Hunt-Crossley, c = "
+            f"{c['dissipation']:g} s/m, mu = {c['mu_dynamic']:g}), belt {s['belt_speed']:.3g} m/s"
+        )
+    else:
+        head += ", no foot contact"
+    lines = [head]
+    sup = s.get("support")
+    if sup:
+        kind = "constant" if not sup["stiffness"] else f"spring {sup['stiffness']:g} N/m"
+        lines.append(
+            f"body-weight support {100 * sup['fraction']:g} % of body weight{weight} ({kind})"
+        )
+    if s.get("guidance"):
+        g = s["guidance"]
+        lines.append(f"pelvis guidance {g['stiffness']:g} N/m, {g['damping']:g} N s/m")
+    if s.get("passive"):
+        lines.append(f"passive joint moments (Riener & Edrich 1999) x {s['passive']['scale']:g}")
+    if s.get("friction"):
+        f = s["friction"]
+        lines.append(
+            f"joint friction {f['viscous']:g} N m s/rad viscous, {f['coulomb']:g} N m Coulomb"
+        )
+    if s.get("spasticity"):
+        p = s["spasticity"]
+        lines.append(
+            f"spasticity {p['gain']:g} N m s/rad above {p['threshold']:g} rad/s "
+            f"({p['direction']}) on {', '.join(p['joints'])}"
+        )
+    if scn.get("feedforward") not in (None, "none"):
+        lines.append(f"controller feedforward: {scn['feedforward']} loads (-J^T F)")
+    return tuple(lines)

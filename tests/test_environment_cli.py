@@ -1,0 +1,160 @@
+"""The ``[environment]`` table and the CLI flags of ``biped-pin simulate``: what reaches the
+physics (the support force is the fraction of body weight), bad input as one clear error."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import biped_pin
+from biped_pin.cli import main
+from biped_pin.config import RunConfig
+from biped_pin.environment import (
+    FOOT_GROUND,
+    BodyWeightSupport,
+    Environment,
+    JointFriction,
+    PassiveMoments,
+    Spasticity,
+    gait_belt_speed,
+)
+from biped_pin.errors import ConfigError
+from biped_pin.joint_map import ROLES
+from biped_pin.result import SimulationResult
+
+G = 9.81  # [m/s^2], docs/conventions.md
+# a short treadmill run: one 0.6 s cycle, 0.3 s transitions, an exoskeleton drive on every
+# joint (its armature J N^2 keeps the light foot stable at the contact step of 0.5 ms)
+SHORT = ["--cycles", "1", "--period", "0.6", "--gear-ratio", "100", "--rotor-inertia", "5e-6"]
+
+
+def test_no_environment_table_is_the_papers_run() -> None:
+    """No key set: nothing acts, no environment reaches simulate, and the table is left out
+    of the config's data, so the run's identity (digest) is that of a config without it."""
+    assert RunConfig().environment.build(biped_pin.load_model(), period=1.1) is None
+    assert "environment" not in RunConfig().to_dict()
+    explicit = RunConfig.from_dict({"environment": {"pelvis": "fixed", "support": 0.0}})
+    assert explicit.digest() == RunConfig().digest()
+    moved = RunConfig.from_dict({"environment": {"pelvis": "treadmill"}})
+    assert moved.digest() != RunConfig().digest()
+
+
+def test_every_key_builds_the_environment_it_names(biped) -> None:
+    table = {
+        "pelvis": "treadmill",
+        "support": 0.3,
+        "support_stiffness": 5000.0,
+        "passive": True,
+        "passive_scale": 1.5,
+        "friction_viscous": 0.2,
+        "friction_coulomb": 0.5,
+        "spasticity_gain": 2.0,
+        "spasticity_threshold": 1.0,
+        "spasticity_joints": ["right_ankle", "left_ankle"],
+        "spasticity_direction": "positive",
+    }
+    config = RunConfig.from_dict({"environment": table, "gait": {"period": 1.2}})
+    env = config.environment.build(biped, period=1.2)
+    assert env == Environment(
+        pelvis="treadmill",
+        contact=FOOT_GROUND,
+        belt_speed=gait_belt_speed(biped, 1.2),  # the default: stride / period
+        support=BodyWeightSupport(0.3, 5000.0),
+        passive=PassiveMoments(1.5),
+        friction=JointFriction(0.2, 0.5),
+        spasticity=Spasticity(2.0, 1.0, ("right_ankle", "left_ankle"), "positive"),
+    )
+
+
+def test_defaults_that_depend_on_the_pelvis(biped) -> None:
+    """Contact is on with a free pelvis and off with the fixed one; spasticity without joints
+    acts on every mapped joint; a stopped belt is 0 m/s."""
+    free = RunConfig.from_dict({"environment": {"pelvis": "planar", "belt_speed": 0}})
+    env = free.environment.build(biped, period=1.1)
+    assert env.contact == FOOT_GROUND and env.belt_speed == 0.0 and env.support is None
+    hanging = RunConfig.from_dict(
+        {"environment": {"spasticity_gain": 1.0, "spasticity_threshold": 0.5}}
+    )
+    env = hanging.environment.build(biped, period=1.1)
+    assert env.pelvis == "fixed" and env.contact is None
+    assert set(env.spasticity.joints) == set(ROLES)
+
+
+@pytest.mark.parametrize(
+    ("table", "words"),
+    [
+        ({"pelvis": "floating"}, "pelvis = 'floating' is unknown; choose one of ['fixed',"),
+        ({"support": 0.3}, "support = 0.3 needs a free pelvis; set pelvis = 'treadmill'"),
+        ({"pelvis": "treadmill", "support": 30}, "support = 30 must be a fraction of body"),
+        ({"pelvis": "treadmill", "support": -0.1}, "support = -0.1 must be finite and >= 0"),
+        ({"pelvis": "treadmill", "support": "30 %"}, "support = '30 %' must be float/int"),
+        ({"contact": 1}, "contact = 1 must be bool"),
+        ({"pelvis": "treadmill", "guidance_stiffness": 100.0}, "set pelvis = 'planar'"),
+        ({"belt_speed": math.inf}, "belt_speed = inf must be finite"),
+        ({"friction_viscous": -1.0}, "friction_viscous = -1.0 must be finite and >= 0"),
+        ({"spasticity_gain": 2.0}, "spasticity_gain needs spasticity_threshold [rad/s]"),
+        ({"spasticity_threshold": 1.0}, "spasticity_threshold without spasticity_gain"),
+        (
+            {"spasticity_gain": 2.0, "spasticity_threshold": 1.0, "spasticity_direction": "up"},
+            "spasticity direction 'up' unknown",
+        ),
+        ({"passiv": True}, "unknown key(s) ['passiv']; valid keys are ['pelvis'"),
+    ],
+)
+def test_bad_environment_keys_name_the_key_and_the_fix(table, words) -> None:
+    with pytest.raises(ConfigError) as info:
+        RunConfig.from_dict({"environment": table})
+    assert words in str(info.value)
+    assert "[environment]" in str(info.value)
+
+
+def test_a_spastic_joint_the_robot_lacks_is_named(biped) -> None:
+    config = RunConfig.from_dict(
+        {
+            "model": {"robot": "bolt"},
+            "environment": {"spasticity_gain": 1.0, "spasticity_threshold": 0.5},
+        }
+    )
+    bolt = biped_pin.load_robot("bolt")
+    assert config.environment.build(bolt, period=1.1).spasticity.joints == tuple(bolt.roles)
+    ankles = config.with_overrides(environment={"spasticity_joints": ["right_ankle"]})
+    with pytest.raises(ConfigError, match=r"\['right_ankle'\] are not roles of 'bolt'"):
+        ankles.environment.build(bolt, period=1.1)
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--pelvis", "floating"], "argument --pelvis: invalid choice: 'floating'"),
+        (["--support", "0.3"], "support = 0.3 needs a free pelvis; set pelvis = 'treadmill'"),
+        (["--pelvis", "treadmill", "--support", "1.2"], "must be a fraction of body weight"),
+        (["--spasticity-gain", "2"], "spasticity_gain needs spasticity_threshold"),
+    ],
+)
+def test_bad_environment_flags_are_one_line_exit_2(tmp_path, capsys, args, words) -> None:
+    out = tmp_path / "o"
+    assert main(["simulate", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not any(out.glob("*.npz"))  # refused before any run
+
+
+def test_treadmill_with_support_from_the_command_line(tmp_path, capsys) -> None:
+    """--pelvis treadmill --support 0.3: the run stands on the belt with a constant support
+    force of 0.3 x body weight = 0.3 x 75 kg x 9.81 m/s^2 = 220.725 N at every sample; the
+    belt runs at stride / period; the record, the config and the printed summary say so."""
+    out = tmp_path / "o"
+    args = ["simulate", "--pelvis", "treadmill", "--support", "0.3", *SHORT]
+    assert main([*args, "--out", str(out), "--quiet", "--no-report", "--no-figures"]) == 0
+    printed = capsys.readouterr().out
+    r = SimulationResult.from_npz(out / "results.npz")
+    assert r.environment is not None and r.environment.pelvis == "treadmill"
+    np.testing.assert_allclose(r.environment.support, 0.3 * 75.0 * G, rtol=1e-12)
+    assert r.environment.body_weight == pytest.approx(75.0 * G, rel=1e-12)
+    env = r.info.environment
+    assert env["belt_speed"] == pytest.approx(gait_belt_speed(biped_pin.load_model(), 0.6))
+    assert r.info.dt == 5e-4  # the default step of a contact run
+    assert "Lyapunov certificate of eq. 29 does not hold" in printed
+    assert "treadmill" in printed and "30 % of body weight" in printed
