@@ -158,3 +158,73 @@ def test_treadmill_with_support_from_the_command_line(tmp_path, capsys) -> None:
     assert r.info.dt == 5e-4  # the default step of a contact run
     assert "Lyapunov certificate of eq. 29 does not hold" in printed
     assert "treadmill" in printed and "30 % of body weight" in printed
+
+
+def _contact_run(support: float = 0.3) -> SimulationResult:
+    """A synthetic treadmill record: two 1 s cycles after a 0.5 s transition, right foot
+    F_z = 600 max(sin(2 pi (t - 0.5)), 0) [N], the left foot half a cycle later, F_y = -0.1 F_z,
+    at 1 ms; body weight 735.75 N."""
+    from biped_pin.environment_record import WORK_TERMS, EnvironmentRecord
+    from biped_pin.result import ARRAY_KEYS, GaitTiming, RunInfo
+
+    t = np.arange(0.0, 3.0 + 5e-4, 1e-3)
+    ph = 2 * np.pi * (t - 0.5)
+    fz = np.stack([600 * np.maximum(np.sin(ph), 0), 600 * np.maximum(-np.sin(ph), 0)], axis=1)
+    n = len(t)
+    record = EnvironmentRecord(
+        pelvis="treadmill", root_names=("pelvis_z",), sides=("right", "left"),
+        body_weight=735.75, root_q=np.zeros((n, 1)), root_v=np.zeros((n, 1)),
+        grf_fy=-0.1 * fz, grf_fz=fz, cop_y=np.zeros((n, 2)),
+        support=np.full(n, support * 735.75), contact_energy=np.zeros(n),
+        work=np.zeros((n, len(WORK_TERMS))),
+    )  # fmt: skip
+    arrays = {k: np.zeros((n, 1)) for k in ARRAY_KEYS}
+    arrays.update(t=t, **{k: np.zeros(n) for k in ("V", "Vdot", "kinetic", "potential")})
+    info = RunInfo(
+        model_name="synthetic", model_fingerprint="0" * 16, model_source="test",
+        joint_names=("right_knee_joint",),
+        roles={"right_knee": {"index": 0, "joint": "right_knee_joint", "sign": -1, "offset": 0}},
+        controller="pd-gravity", kp=None, kv=None, integrator="rk4", dt=1e-3,
+        control="continuous", control_period=None, gait=GaitTiming(0.0, 0.5, 1.0, 2, 3.0),
+        environment={"pelvis": "treadmill", "contact": {"dissipation": 2.0},
+                     "support": {"fraction": support, "stiffness": 0.0, "z_ref": 0.0}},
+    )  # fmt: skip
+    return SimulationResult(**arrays, info=info, environment=record)
+
+
+def test_ground_force_figure_over_the_cycle_with_events_and_weight_lines() -> None:
+    """Drawn only with foot contact; per steady cycle the feet's F_z against 0..100 %; heel
+    strike where F_z rises through 20 N: right at asin(20/600) / (2 pi) of the cycle, left
+    half a cycle later; toe off symmetric before 50 % and 100 %; lines at W and 0.7 W."""
+    from biped_pin.figures import figure_specs
+
+    r = _contact_run()
+    stems = [f.stem for f in figure_specs(r)]
+    assert "ground_forces" in stems and "lyapunov" not in stems  # eq. 29 does not apply
+    assert "ground_forces" not in [f.stem for f in figure_specs(_synthetic_fixed())]
+    fig = next(f for f in figure_specs(r) if f.stem == "ground_forces").draw(r, None, None)
+    ax_z = fig.axes[0]
+    curves = [ln for ln in ax_z.lines if ln.get_label() == "right foot"]
+    x, y = curves[0].get_data()
+    np.testing.assert_allclose(x[[0, -1]], [0.0, 100.0])
+    np.testing.assert_allclose(y, 600 * np.maximum(np.sin(2 * np.pi * x / 100), 0), atol=1e-9)
+    onset = 100 * math.asin(20 / 600) / (2 * math.pi)  # [% of the cycle]
+
+    def marks(marker: str, colour: str) -> np.ndarray:
+        lines = [ln for ln in ax_z.lines if (ln.get_marker(), ln.get_color()) == (marker, colour)]
+        return np.concatenate([ln.get_xdata() for ln in lines])
+
+    # one per cycle and foot, to the sampling step (1 ms = 0.1 % of the cycle)
+    np.testing.assert_allclose(marks("v", "tab:blue"), [onset, onset], atol=0.11)
+    np.testing.assert_allclose(marks("v", "tab:orange"), [50 + onset] * 2, atol=0.11)
+    np.testing.assert_allclose(marks("^", "tab:blue"), [50 - onset] * 2, atol=0.11)
+    levels = sorted(ln.get_ydata()[0] for ln in ax_z.lines if ln.get_linestyle() in ("--", ":"))
+    assert levels == pytest.approx([0.7 * 735.75, 735.75])
+
+
+def _synthetic_fixed() -> SimulationResult:
+    import dataclasses
+
+    r = _contact_run()
+    info = dataclasses.replace(r.info, environment=None)
+    return dataclasses.replace(r, info=info, environment=None)

@@ -244,6 +244,18 @@ def _operating_points(result: SimulationResult, _model: Any, _cycle: Any) -> Any
     return plot_operating_points(result)
 
 
+def _ground_forces(result: SimulationResult, _model: Any, _cycle: Any) -> Any:
+    from biped_pin.ground_figure import plot_ground_forces
+
+    return plot_ground_forces(result)
+
+
+def _has_contact(result: SimulationResult) -> bool:
+    from biped_pin.ground_figure import has_ground_contact
+
+    return has_ground_contact(result)
+
+
 def _has_actuator(result: SimulationResult) -> bool:
     from biped_pin.actuator_figure import has_actuator
 
@@ -284,6 +296,15 @@ FIGURES: tuple[FigureSpec, ...] = (
         "transitions grey).",
         _operating_points,
         applies=_has_actuator,
+    ),
+    FigureSpec(
+        "ground_forces",
+        "Ground reaction forces",
+        "Vertical and fore-aft ground reaction of each foot over the steady gait cycles, "
+        "with body weight (and the feet's share under body-weight support); heel strikes and "
+        "toe offs from the vertical force.",
+        _ground_forces,
+        applies=_has_contact,
     ),
     FigureSpec(
         "fig8_sequence",
