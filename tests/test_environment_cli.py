@@ -228,3 +228,67 @@ def _synthetic_fixed() -> SimulationResult:
     r = _contact_run()
     info = dataclasses.replace(r.info, environment=None)
     return dataclasses.replace(r, info=info, environment=None)
+
+
+def test_environment_and_actuator_sweep_axes_expand_into_run_configs() -> None:
+    """``environment.support``, ``environment.belt_speed``, ``environment.spasticity_gain`` and
+    ``actuator.gear_ratio`` are axes of the existing <table>.<key> syntax; a bad value is
+    refused when the spec loads, naming the key."""
+    from biped_pin.batch import SweepSpec
+    from biped_pin.errors import SweepError
+    from biped_pin.run import build_model
+
+    base = {
+        "environment": {"pelvis": "treadmill", "spasticity_gain": 0.0, "spasticity_threshold": 1},
+        "actuator": {"gear_ratio": 100.0, "rotor_inertia": 5e-6},
+    }
+    axes = {
+        "environment.support": [0.0, 0.3],
+        "environment.belt_speed": [0.0, 1.1],
+        "environment.spasticity_gain": [1.0],
+        "actuator.gear_ratio": [50.0, 100.0],
+    }
+    spec = SweepSpec.from_dict({"sweep": {"name": "e"}, "base": base, "axes": axes})
+    assert len(spec.runs) == 8 and len({r.key for r in spec.runs}) == 8
+    last = spec.runs[-1].config
+    assert (last.environment.support, last.environment.belt_speed) == (0.3, 1.1)
+    assert last.environment.spasticity_gain == 1.0 and last.actuator.gear_ratio == 100.0
+    geared = build_model(spec.runs[0].config)  # N = 50: armature J N^2 = 5e-6 x 2500
+    np.testing.assert_allclose(geared.armature, 5e-6 * 50.0**2, rtol=1e-15)
+    with pytest.raises(SweepError, match=r"support = 1.5 must be a fraction of body weight"):
+        SweepSpec.from_dict(
+            {"sweep": {"name": "e"}, "base": base, "axes": {"environment.support": [1.5]}}
+        )
+    with pytest.raises(SweepError, match=r"keys of \[environment\] are \['pelvis'"):
+        SweepSpec.from_dict({"sweep": {"name": "e"}, "axes": {"environment.suport": [0.1]}})
+
+
+def test_a_sweep_over_support_gives_the_rows_of_single_runs(tmp_path) -> None:
+    """Each row of a support sweep equals the summary of the same run made alone (every
+    per-role column, motor side included); the support force of each is its fraction of
+    body weight."""
+    pytest.importorskip("pyarrow")
+    pytest.importorskip("pandas")
+    from biped_pin.batch import SweepSpec, run_sweep
+    from biped_pin.run import run_config
+
+    base = {
+        "environment": {"pelvis": "treadmill"},
+        "actuator": {"gear_ratio": 100.0, "rotor_inertia": 5e-6, "torque_limit": 2.0},
+        "gait": {"cycles": 1, "period": 0.6, "transition_time": 0.3},
+    }
+    spec = SweepSpec.from_dict(
+        {"sweep": {"name": "bws"}, "base": base, "axes": {"environment.support": [0.0, 0.3]}}
+    )
+    df = run_sweep(spec, tmp_path / "s", backend="serial").sort_values("run_index")
+    assert list(df["status"]) == ["ok", "ok"], list(df["error"])
+    for run, (_, row) in zip(spec.runs, df.iterrows(), strict=True):
+        single = run_config(run.config)
+        s = run.config.environment.support
+        np.testing.assert_allclose(single.environment.support, s * 75.0 * G, rtol=1e-12)
+        cols = single.summary().role_columns()
+        for key, value in cols.items():
+            assert row[key] == value or (math.isnan(row[key]) and math.isnan(value)), key
+        assert row["environment.support"] == s
+        assert row["cycle_rms_motor_torque_mean:right_knee"] > 0
+    assert df["cycle_peak_motor_torque_mean:right_hip"].notna().all()
