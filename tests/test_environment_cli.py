@@ -15,6 +15,7 @@ from biped_pin.environment import (
     FOOT_GROUND,
     BodyWeightSupport,
     Environment,
+    GuidanceSpring,
     JointFriction,
     PassiveMoments,
     Spasticity,
@@ -74,6 +75,13 @@ def test_defaults_that_depend_on_the_pelvis(biped) -> None:
     free = RunConfig.from_dict({"environment": {"pelvis": "planar", "belt_speed": 0}})
     env = free.environment.build(biped, period=1.1)
     assert env.contact == FOOT_GROUND and env.belt_speed == 0.0 and env.support is None
+    assert env.guidance is None and env.foot_points == ("heel", "mtp", "toe")
+    guided = free.with_overrides(
+        environment={"guidance_tilt_stiffness": 400.0, "foot_points": ["heel", "mtp"]}
+    )
+    env = guided.environment.build(biped, period=1.1)
+    assert env.guidance == GuidanceSpring(0.0, 0.0, 400.0, 0.0)
+    assert env.foot_points == ("heel", "mtp")
     hanging = RunConfig.from_dict(
         {"environment": {"spasticity_gain": 1.0, "spasticity_threshold": 0.5}}
     )
@@ -101,6 +109,8 @@ def test_defaults_that_depend_on_the_pelvis(biped) -> None:
             "spasticity direction 'up' unknown",
         ),
         ({"passiv": True}, "unknown key(s) ['passiv']; valid keys are ['pelvis'"),
+        ({"pelvis": "treadmill", "foot_points": ["toe"]}, "need 'heel' and 'mtp'"),
+        ({"pelvis": "treadmill", "guidance_tilt_stiffness": 50.0}, "set pelvis = 'planar'"),
     ],
 )
 def test_bad_environment_keys_name_the_key_and_the_fix(table, words) -> None:

@@ -6,11 +6,14 @@ and nothing acting on the legs, bit for bit as without the table::
     [environment]
     pelvis = "treadmill"        # fixed | treadmill | planar
     contact = true              # foot-ground contact; default: on with a free pelvis
+    foot_points = ["heel", "mtp", "toe"]   # sole contact points (heel and mtp at least)
     belt_speed = 1.15           # [m/s]; default: stride length / gait period (0: stopped)
     support = 0.3               # body-weight support, fraction of body weight [0, 1)
     support_stiffness = 0.0     # [N/m]; 0: a constant force, > 0: a spring (harness)
     guidance_stiffness = 0.0    # [N/m] horizontal pelvis spring (planar only)
     guidance_damping = 0.0      # [N s/m]
+    guidance_tilt_stiffness = 0.0   # [N m/rad] holds the pelvis level (planar only)
+    guidance_tilt_damping = 0.0     # [N m s/rad]
     passive = false             # passive joint moments (Riener & Edrich 1999)
     passive_scale = 1.0         # [-] x the healthy-adult mean (contracture > 1)
     friction_viscous = 0.0      # [N m s/rad] exoskeleton joint friction, every joint
@@ -55,11 +58,14 @@ class EnvironmentConfig:
 
     pelvis: str = "fixed"
     contact: bool | None = None
+    foot_points: tuple[str, ...] | None = None
     belt_speed: float | None = None
     support: float = 0.0
     support_stiffness: float = 0.0
     guidance_stiffness: float = 0.0
     guidance_damping: float = 0.0
+    guidance_tilt_stiffness: float = 0.0
+    guidance_tilt_damping: float = 0.0
     passive: bool = False
     passive_scale: float = 1.0
     friction_viscous: float = 0.0
@@ -93,6 +99,8 @@ class EnvironmentConfig:
             "support_stiffness",
             "guidance_stiffness",
             "guidance_damping",
+            "guidance_tilt_stiffness",
+            "guidance_tilt_damping",
             "passive_scale",
             "friction_viscous",
             "friction_coulomb",
@@ -109,12 +117,24 @@ class EnvironmentConfig:
                 f"{_W} support = {self.support!r} needs a free pelvis; set pelvis = "
                 "'treadmill' or 'planar'"
             )
-        if (self.guidance_stiffness > 0 or self.guidance_damping > 0) and self.pelvis != "planar":
+        if self._guided and self.pelvis != "planar":
             raise ConfigError(
-                f"{_W} guidance_stiffness/guidance_damping guide a planar pelvis; set "
-                f"pelvis = 'planar' (is {self.pelvis!r}) or drop them"
+                f"{_W} guidance_* keys guide a planar pelvis; set pelvis = 'planar' (is "
+                f"{self.pelvis!r}) or drop them"
             )
+        if self.foot_points is not None:
+            from biped_pin.environment.scenario import check_foot_points
+
+            try:
+                check_foot_points(self.foot_points)
+            except ConfigError as exc:
+                raise ConfigError(f"{_W} {exc}") from exc
         self._check_spasticity()
+
+    @property
+    def _guided(self) -> bool:
+        keys = ("stiffness", "damping", "tilt_stiffness", "tilt_damping")
+        return any(getattr(self, f"guidance_{k}") > 0 for k in keys)
 
     def _check_spasticity(self) -> None:
         given = {k: getattr(self, f"spasticity_{k}") for k in ("gain", "threshold", "joints")}
@@ -194,8 +214,14 @@ class EnvironmentConfig:
         if self.free_pelvis and (self.support > 0 or self.support_stiffness > 0):
             support = BodyWeightSupport(self.support, self.support_stiffness)
         guidance = None
-        if self.guidance_stiffness > 0 or self.guidance_damping > 0:
-            guidance = GuidanceSpring(self.guidance_stiffness, self.guidance_damping)
+        if self._guided:
+            guidance = GuidanceSpring(
+                self.guidance_stiffness,
+                self.guidance_damping,
+                self.guidance_tilt_stiffness,
+                self.guidance_tilt_damping,
+            )
+        extra = {} if self.foot_points is None else {"foot_points": self.foot_points}
         return Environment(
             pelvis=self.pelvis,
             contact=FOOT_GROUND if self.has_contact else None,
@@ -205,6 +231,7 @@ class EnvironmentConfig:
             passive=PassiveMoments(self.passive_scale) if self.passive else None,
             friction=friction,
             spasticity=spastic,
+            **extra,
         )
 
 
@@ -216,6 +243,9 @@ ENVIRONMENT_TYPES: dict[str, tuple[type, ...]] = {
     "support_stiffness": (float, int),
     "guidance_stiffness": (float, int),
     "guidance_damping": (float, int),
+    "guidance_tilt_stiffness": (float, int),
+    "guidance_tilt_damping": (float, int),
+    "foot_points": (list, tuple),
     "passive": (bool,),
     "passive_scale": (float, int),
     "friction_viscous": (float, int),
@@ -240,9 +270,10 @@ def describe_environment(settings: Mapping[str, Any] | None) -> tuple[str, ...]:
     head = f"environment: pelvis {s.get('pelvis', 'fixed')}"
     if s.get("contact"):
         c = s["contact"]
+        points = ", ".join(s.get("foot_points") or ("heel", "mtp", "toe"))
         head += (
-            f", foot contact at heel, metatarsal head and toe (Hunt-Crossley, c = "
-            f"{c['dissipation']:g} s/m, mu = {c['mu_dynamic']:g}), belt {s['belt_speed']:.3g} m/s"
+            f", foot contact at {points} (Hunt-Crossley, c = {c['dissipation']:g} s/m, "
+            f"mu = {c['mu_dynamic']:g}), belt {s['belt_speed']:.3g} m/s"
         )
     else:
         head += ", no foot contact"
@@ -255,7 +286,10 @@ def describe_environment(settings: Mapping[str, Any] | None) -> tuple[str, ...]:
         )
     if s.get("guidance"):
         g = s["guidance"]
-        lines.append(f"pelvis guidance {g['stiffness']:g} N/m, {g['damping']:g} N s/m")
+        lines.append(
+            f"pelvis guidance {g['stiffness']:g} N/m, {g['damping']:g} N s/m; tilt "
+            f"{g.get('tilt_stiffness', 0.0):g} N m/rad, {g.get('tilt_damping', 0.0):g} N m s/rad"
+        )
     if s.get("passive"):
         lines.append(f"passive joint moments (Riener & Edrich 1999) x {s['passive']['scale']:g}")
     if s.get("friction"):
