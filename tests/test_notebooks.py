@@ -76,6 +76,9 @@ def test_runs_headless_in_under_a_minute(path: Path, monkeypatch: pytest.MonkeyP
         assert images >= 7 and "server stopped: True" in text
         frames = [o for o in outputs if "srcdoc=" in o.get("data", {}).get("text/html", "")]
         assert len(frames) == 1
+    if path.stem == "05_treadmill_sizing":
+        assert images >= 1 and "3 runs: ['ok', 'ok', 'ok']" in text
+        assert "RMS motor torque [N m]" in text and "60 %" in text
     if path.stem == "04_app":
         assert "done: 3.000 s simulated" in text and "same summary: True" in text
         panels = [
