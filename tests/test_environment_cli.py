@@ -22,8 +22,8 @@ from biped_pin.environment import (
     gait_belt_speed,
 )
 from biped_pin.errors import ConfigError
-from biped_pin.joint_map import ROLES
-from biped_pin.result import SimulationResult
+from biped_pin.model.joint_map import ROLES
+from biped_pin.sim.result import SimulationResult
 
 G = 9.81  # [m/s^2], docs/conventions.md
 # a short treadmill run: one 0.6 s cycle, 0.3 s transitions, an exoskeleton drive on every
@@ -175,7 +175,7 @@ def _contact_run(support: float = 0.3) -> SimulationResult:
     F_z = 600 max(sin(2 pi (t - 0.5)), 0) [N], the left foot half a cycle later, F_y = -0.1 F_z,
     at 1 ms; body weight 735.75 N."""
     from biped_pin.environment_record import WORK_TERMS, EnvironmentRecord
-    from biped_pin.result import ARRAY_KEYS, GaitTiming, RunInfo
+    from biped_pin.sim.result import ARRAY_KEYS, GaitTiming, RunInfo
 
     t = np.arange(0.0, 3.0 + 5e-4, 1e-3)
     ph = 2 * np.pi * (t - 0.5)
@@ -206,7 +206,7 @@ def test_ground_force_figure_over_the_cycle_with_events_and_weight_lines() -> No
     """Drawn only with foot contact; per steady cycle the feet's F_z against 0..100 %; heel
     strike where F_z rises through 20 N: right at asin(20/600) / (2 pi) of the cycle, left
     half a cycle later; toe off symmetric before 50 % and 100 %; lines at W and 0.7 W."""
-    from biped_pin.figures import figure_specs
+    from biped_pin.outputs.figures import figure_specs
 
     r = _contact_run()
     stems = [f.stem for f in figure_specs(r)]

@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from biped_pin.actuator_summary import MOTOR_METRICS
-from biped_pin.result import ARRAY_KEYS, GaitTiming, RunInfo, SimulationResult
-from biped_pin.summary import CYCLE_METRICS, role_column_names
+from biped_pin.outputs.actuator_summary import MOTOR_METRICS
+from biped_pin.outputs.summary import CYCLE_METRICS, role_column_names
+from biped_pin.sim.result import ARRAY_KEYS, GaitTiming, RunInfo, SimulationResult
 
 PERIOD = 1.0
 AMPLITUDES = (10.0, 20.0, 30.0)  # torque amplitude of cycle k [N m]
@@ -128,9 +128,9 @@ def test_without_cycles_the_whole_run_is_the_headline() -> None:
 
 
 def test_gait_timing_is_recorded_and_read_back(biped, tmp_path) -> None:
-    from biped_pin.control import PDGravity
-    from biped_pin.gait import gait_reference
-    from biped_pin.simulation import simulate
+    from biped_pin.control.laws import PDGravity
+    from biped_pin.gait.normative import gait_reference
+    from biped_pin.sim.closed_loop import simulate
 
     ref = gait_reference(biped, period=0.8, cycles=2, transition_time=0.4)
     r = simulate(biped, ref, PDGravity(1600.0, 80.0))
@@ -298,7 +298,7 @@ def test_operating_point_figure_only_with_an_actuator_and_its_outside_points() -
     """The figure list draws the torque-speed figure for a result with an actuator only; its
     black points are the samples the summary counts outside the envelope (whole run), at
     (N v, tau_m) of the gear law."""
-    from biped_pin.figures import figure_specs
+    from biped_pin.outputs.figures import figure_specs
 
     spec = {"gear_ratio": 50.0, "rotor_inertia": 0.0, "efficiency": 0.8, "torque_limit": 0.4}
     plain = _synthetic(0.5)

@@ -65,7 +65,6 @@ import numpy as np
 
 from biped_pin._checks import positive
 from biped_pin._toml import read_toml
-from biped_pin.actuator import Actuator
 from biped_pin.choices import (
     CONTROL_MODES,
     CONTROLLERS,
@@ -76,7 +75,8 @@ from biped_pin.choices import (
 )
 from biped_pin.environment_config import ENVIRONMENT_TYPES, EnvironmentConfig
 from biped_pin.errors import ConfigError
-from biped_pin.subject import Subject
+from biped_pin.model.actuator import Actuator
+from biped_pin.model.subject import Subject
 
 __all__ = [
     "DEFAULT_BANDWIDTH",
@@ -123,7 +123,7 @@ class SubjectConfig:
     height: float | None = None
 
     def build(self) -> Subject | None:
-        """The :class:`~biped_pin.subject.Subject`, ``None`` when neither key is set."""
+        """The :class:`~biped_pin.model.subject.Subject`, ``None`` when neither key is set."""
         if self.mass is None and self.height is None:
             return None
         shipped = Subject.shipped()
@@ -135,7 +135,8 @@ class SubjectConfig:
 
 @dataclass(frozen=True)
 class ActuatorConfig:
-    """The actuator behind every joint (:class:`~biped_pin.actuator.Actuator`; unset: none)."""
+    """The actuator behind every joint (:class:`~biped_pin.model.actuator.Actuator`; unset:
+    none)."""
 
     gear_ratio: float | None = None
     rotor_inertia: float | None = None
@@ -151,7 +152,7 @@ class ActuatorConfig:
 
 @dataclass(frozen=True)
 class GaitConfig:
-    """The gait reference (see :func:`biped_pin.gait.gait_reference`)."""
+    """The gait reference (see :func:`biped_pin.gait.normative.gait_reference`)."""
 
     source: str = "opensim"
     period: float = 1.1
@@ -180,7 +181,7 @@ class ControllerConfig:
     damping: float = DEFAULT_DAMPING
     feedforward: str | None = None
     """``"none"`` (None: the default) or ``"stance"``: the law adds the stance loads -J^T F of
-    the measured ground reaction (:func:`biped_pin.control.stance_feedforward`)."""
+    the measured ground reaction (:func:`biped_pin.control.laws.stance_feedforward`)."""
 
     def gains(self, bm: Any) -> tuple[Any, Any]:
         """(Kp, Kv) for model ``bm``: the given values, the unset ones by bandwidth."""
@@ -205,7 +206,7 @@ def bandwidth_gains(
     """
     positive("[controller] bandwidth", bandwidth)
     positive("[controller] damping", damping)
-    from biped_pin.dynamics import mass_matrix
+    from biped_pin.dynamics.rigid_body import mass_matrix
 
     inertia = np.diag(mass_matrix(bm, bm.q_rest))
     kp = {r.role: float(inertia[r.index] * bandwidth**2) for r in bm.roles.values()}

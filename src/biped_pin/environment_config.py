@@ -39,7 +39,7 @@ from biped_pin.errors import ConfigError
 
 if TYPE_CHECKING:
     from biped_pin.environment import Environment
-    from biped_pin.model import BipedModel
+    from biped_pin.model.loader import BipedModel
 
 __all__ = ["ENVIRONMENT_TYPES", "EnvironmentConfig", "describe_environment"]
 

@@ -42,7 +42,7 @@ from biped_pin.environment.scenario import (
     check_foot_points,
 )
 from biped_pin.errors import ConfigError
-from biped_pin.joint_map import SIDES
+from biped_pin.model.joint_map import SIDES
 
 __all__ = [
     "BodyWeightSupport",

@@ -1,0 +1,164 @@
+"""The compiled integration paths of :func:`biped_pin.simulate` (:mod:`biped_pin.fast`).
+
+``kernel="compiled"`` (and ``"auto"`` first): the paper's closed-form planar legs
+(:mod:`biped_pin.fast.single`), verified against Pinocchio when the model is first used;
+``"compiled-tree"`` (``"auto"`` second): a compiled ABA over any fixed-base revolute tree
+(:mod:`biped_pin.fast.tree`). Both give the Pinocchio path's trajectory to rounding (1e-9
+asserted) and raise DivergenceError the same way. When numba cannot be imported, neither
+applies and :func:`biped_pin.simulate` falls back to the Pinocchio path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from biped_pin.control.laws import BoundController, builtin_law
+from biped_pin.model.loader import BipedModel
+from biped_pin.sim._job import Job, package, raise_if_diverged, run_info
+from biped_pin.sim.result import RunInfo, SimulationResult
+
+__all__ = ["jacobians", "prepare_planar", "run_planar", "try_tree"]
+
+_REC6_KEYS = ("q", "v", "a", "tau", "q_des", "v_des", "a_des", "error", "power")
+_REC1_KEYS = ("t", "V", "Vdot", "kinetic", "potential")
+"""Rows of the planar kernel's recording (:class:`biped_pin.fast.single.RawRun`)."""
+
+_JACOBIAN_STEP = 1e-6
+"""Central-difference step of the closed-loop Jacobians [rad, rad/s] (the step check's)."""
+
+
+def prepare_planar(job: Job) -> tuple[Any, str]:
+    """The planar kernel's checked inputs (:class:`biped_pin.fast.single.CompiledRun`) when
+    it applies to ``job``; else ``(None, reason)``."""
+    try:
+        from biped_pin.fast import single
+    except ImportError as exc:  # numba missing or broken
+        return None, f"the compiled kernel cannot be imported ({exc}); pip install numba"
+    prep, reason = single.prepare(
+        job.model, job.ref, job.bound, job.limit, job.n_steps * job.dt, job.integrator
+    )
+    if prep is not None:
+        _note_first_use(job, "planar")
+    return prep, reason
+
+
+_FIRST_USE = {
+    "compile": "compiling the {} kernel (first use; numba caches it for later processes)",
+    "load": "loading the compiled {} kernel from numba's cache",
+}
+"""What the progress bar says before stepping when a kernel is not in this process yet."""
+
+
+def _note_first_use(job: Job, kernel: str) -> None:
+    if job.bar.enabled:
+        from biped_pin.fast._disk_cache import first_use
+
+        text = _FIRST_USE.get(first_use(kernel))
+        if text is not None:
+            job.bar.note(text.format(kernel))
+
+
+def jacobians(prep: Any, states: np.ndarray) -> np.ndarray:
+    """Closed-loop Jacobians (T, 12, 12) at the reference states (T, 3, 6) through the planar
+    kernel (the step check's central differences, compiled)."""
+    from biped_pin.fast import kernel
+
+    out = np.empty((len(states), 12, 12))
+    kernel.jacobians(prep.mo, prep.co, np.ascontiguousarray(states, float), _JACOBIAN_STEP, out)
+    return out
+
+
+def run_planar(job: Job, prep: Any) -> SimulationResult:
+    """Integrate ``job`` on the planar kernel (inputs from :func:`prepare_planar`)."""
+    from biped_pin.fast import single
+
+    model = job.model
+    raw = single.run(
+        prep, job.q0, job.v0, job.dt, job.n_steps, job.hold, job.record_every, job.max_velocity,
+        progress=job.bar.update if job.bar.enabled else None,
+    )  # fmt: skip
+    failure = None if raw.failure is None else (raw.failure[0], model.joint_names[raw.failure[1]])
+    period = job.hold * job.dt if job.control == "zoh" else None
+    info = run_info(model, job.bound, job.integrator, job.dt, job.control, period, raw.wall,
+                    failure, job.ref)  # fmt: skip
+    info = dataclasses.replace(
+        info,
+        kernel="compiled",
+        saturation_counts=tuple(int(s) for s in raw.sat) if job.limit is not None else (),
+    )
+    arrays = dict(zip(_REC6_KEYS, raw.rec6, strict=True))
+    arrays.update(zip(_REC1_KEYS, raw.rec1, strict=True))
+    result = SimulationResult._adopt(info, arrays)  # the kernel's fresh buffer: no copy
+    raise_if_diverged(result, failure, job.max_velocity)
+    return result
+
+
+def try_tree(job: Job) -> tuple[SimulationResult | None, str]:
+    """The compiled general kernel (:mod:`biped_pin.fast.tree`: ABA over the Pinocchio tree)
+    for rk4, continuous control, PD + gravity or PD and a piecewise-quintic reference; else
+    ``(None, reason)``."""
+    model = job.model
+    try:
+        from biped_pin.fast import single, structs, tree
+    except ImportError as exc:  # numba missing or broken: the Pinocchio path
+        return None, f"the compiled tree kernel cannot be imported ({exc}); pip install numba"
+    law = builtin_law(job.bound, model)
+    code = None if law is None else tree.CONTROLLERS.get(law.kind)
+    if law is None or code is None:
+        return None, (
+            f"controller {job.bound.kind!r} is not a built-in law bound to this model (the "
+            f"tree kernel runs only {list(tree.CONTROLLERS)} from their gains)"
+        )
+    if job.integrator != "rk4" or job.hold:
+        return None, "the tree kernel integrates rk4 with continuous control only"
+    pw = single.piecewise_of(job.ref, job.n_steps * job.dt)
+    if isinstance(pw, str):
+        return None, pw
+    if pw[1].shape[2] != model.nq:
+        return None, f"the reference has {pw[1].shape[2]} joints, the model {model.nq}"
+    _note_first_use(job, "tree")
+    tr, reason = tree.try_tree(model)
+    if tr is None:
+        return None, reason
+    assert law.kp is not None and law.kv is not None
+    lim = np.full(model.nq, np.inf) if job.limit is None else np.array(job.limit, dtype=float)
+    co = structs.law(code, law.kp, law.kv, lim)
+    grid = structs.steps(job.dt, job.n_steps, 0, job.record_every, job.max_velocity)
+    raw = tree.run(tr, co, pw, job.q0, job.v0, grid,
+                   progress=job.bar.update if job.bar.enabled else None)  # fmt: skip
+    failure = None if raw.failure is None else (raw.failure[0], model.joint_names[raw.failure[1]])
+    info = run_info(
+        model, law, job.integrator, job.dt, job.control, None, raw.wall, failure, job.ref
+    )
+    info = dataclasses.replace(info, kernel="compiled-tree")
+    result = _assemble_tree(tr, co, model, job.ref, law, job.limit, raw.t, raw.q, raw.v, info)
+    raise_if_diverged(result, failure, job.max_velocity)
+    return result, ""
+
+
+def _assemble_tree(
+    tr: Any,
+    co: Any,
+    model: BipedModel,
+    ref: Any,
+    bound: BoundController,
+    limit: np.ndarray | None,
+    t: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    info: RunInfo,
+) -> SimulationResult:
+    """:func:`biped_pin.sim._pinocchio_path.assemble` (continuous control) with the compiled
+    tree's torque, acceleration, energies [J] and gravity power [W] at the samples."""
+
+    from biped_pin.fast import tree
+
+    n, N = model.nq, len(t)
+    q_des, v_des, a_des = ref(t)
+    q_des, v_des, a_des = (np.asarray(x, float).reshape(N, n) for x in (q_des, v_des, a_des))
+    tau, acc, kin, pot, grav_power, sat = tree.terms(tr, co, q_des, v_des, q, v)
+    return package(t, q, v, acc, tau, q_des, v_des, a_des, kin, pot, grav_power, bound,
+                    sat if limit is not None else None, info)  # fmt: skip
