@@ -167,7 +167,7 @@ def test_treadmill_with_support_from_the_command_line(tmp_path, capsys) -> None:
     assert env["belt_speed"] == pytest.approx(gait_belt_speed(biped_pin.load_model(), 0.6))
     assert r.info.dt == 5e-4  # the default step of a contact run
     assert "Lyapunov certificate of eq. 29 does not hold" in printed
-    assert "treadmill" in printed and "30 % of body weight" in printed
+    assert "pelvis treadmill" in printed and "body-weight support: 30 % (constant)" in printed
 
 
 def _contact_run(support: float = 0.3) -> SimulationResult:

@@ -18,7 +18,7 @@ import pinocchio as pin
 import pytest
 
 import biped_pin
-from biped_pin.control.laws import PDGravity
+from biped_pin.control.laws import ComputedTorque, PDGravity
 from biped_pin.control.lyapunov import lyapunov_certificate
 from biped_pin.environment import (
     FOOT_GROUND,
@@ -110,6 +110,20 @@ def test_standing_on_the_stopped_belt_balances_weight_and_torques(bm, support):
     assert np.abs(rec.root_v[-1]).max() < 1e-3
     assert r.info.environment["pelvis"] == "treadmill"
     assert not r.info.lyapunov_applies and any("Lyapunov" in n for n in r.info.notes)
+
+
+def test_computed_torque_with_stance_feedforward_holds_the_static_balance(bm):
+    """Computed torque (legs' M, C, g) + the stance feedforward: the leg error obeys
+    e'' + Kv e' + Kp e = (pelvis coupling), so standing still it settles on q_rest exactly
+    and its torque is the static g - J^T F."""
+    e = Environment(pelvis="treadmill", support=BodyWeightSupport(0.3))
+    ctrl = ComputedTorque(400.0, 40.0, feedforward="stance")
+    r = biped_pin.simulate(bm, bm.q_rest, ctrl, duration=1.0, environment=e)
+    tau, fz_hand, weight = _static_balance(bm, r)
+    assert r.environment.vertical_total[-1] == pytest.approx(0.7 * weight, rel=5e-3)
+    assert fz_hand == pytest.approx(0.7 * weight, rel=5e-3)
+    np.testing.assert_allclose(r.tau[-1], tau, atol=5e-3 * np.abs(tau).max())
+    assert np.abs(r.error[-1]).max() < 1e-6  # the stance loads do not bend the legs
 
 
 def test_standing_feet_share_the_load_and_cop_lies_under_the_foot(bm):
@@ -208,6 +222,9 @@ def test_result_file_round_trip_keeps_the_environment_record(bm, tmp_path):
     assert back.info.environment == r.info.environment
     assert back.info.notes == r.info.notes
     assert not lyapunov_certificate(back).certified
+    text = back.summary().to_text()
+    assert "pelvis treadmill" in text and "body-weight support: 30 % (constant)" in text
+    assert "Lyapunov certificate of eq. 29 does not hold" in text
     path = r.to_csv(tmp_path / "r.csv")
     with open(path) as fh:
         rows = list(csv.reader(fh))
@@ -260,3 +277,22 @@ def test_initial_pelvis_height_is_the_static_balance(bm):
     z0 = rec.root("pelvis_z")[0]
     assert -0.02 < z0 < 0.0
     assert math.isfinite(z0)
+
+
+def test_pelvis_tilt_guidance_and_foot_points(bm):
+    from biped_pin.environment import GuidanceSpring, environment_forces
+
+    scn = build_scenario(bm, "planar", points=("heel", "mtp"))
+    assert [c.kind for c in scn.contacts] == ["heel", "mtp"] * 2
+    env = Environment(
+        pelvis="planar", contact=None, guidance=GuidanceSpring(100.0, 10.0, 2e3, 50.0)
+    )
+    q = scn.q_from_legs(bm.q_rest, (0.02, 0.0, 0.05))
+    v = np.zeros(scn.nv)
+    v[scn.index("pelvis_tilt")] = 0.2
+    v[scn.index("pelvis_y")] = -0.1
+    f = environment_forces(scn, env, q, v)
+    assert f.support[scn.index("pelvis_tilt")] == pytest.approx(-2e3 * 0.05 - 50.0 * 0.2, rel=1e-14)
+    assert f.support[scn.index("pelvis_y")] == pytest.approx(-100.0 * 0.02 + 10.0 * 0.1, rel=1e-14)
+    with pytest.raises(ConfigError, match="heel"):
+        Environment(foot_points=("toe",))

@@ -29,9 +29,8 @@ that :func:`biped_pin.simulate` takes; the laws and their sources: docs/environm
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from biped_pin._checks import non_negative, positive
 from biped_pin.choices import PELVIS_MODES, check_choice
@@ -41,7 +40,7 @@ if TYPE_CHECKING:
     from biped_pin.environment import Environment
     from biped_pin.model.loader import BipedModel
 
-__all__ = ["ENVIRONMENT_TYPES", "EnvironmentConfig", "describe_environment"]
+__all__ = ["ENVIRONMENT_TYPES", "EnvironmentConfig"]
 
 _W = "[environment]"
 
@@ -256,53 +255,3 @@ ENVIRONMENT_TYPES: dict[str, tuple[type, ...]] = {
     "spasticity_direction": (str,),
 }
 """TOML types of every ``[environment]`` key (the run TOML's type check)."""
-
-
-def describe_environment(settings: Mapping[str, Any] | None) -> tuple[str, ...]:
-    """The environment a run records (``RunInfo.environment``) in plain words with units, one
-    line per acting term; () for the paper's run (no environment)."""
-    if not settings:
-        return ()
-    s = settings
-    scn = s.get("scenario") or {}
-    mass = scn.get("body_mass")
-    weight = f" of {mass:g} kg" if isinstance(mass, int | float) else ""
-    head = f"environment: pelvis {s.get('pelvis', 'fixed')}"
-    if s.get("contact"):
-        c = s["contact"]
-        points = ", ".join(s.get("foot_points") or ("heel", "mtp", "toe"))
-        head += (
-            f", foot contact at {points} (Hunt-Crossley, c = {c['dissipation']:g} s/m, "
-            f"mu = {c['mu_dynamic']:g}), belt {s['belt_speed']:.3g} m/s"
-        )
-    else:
-        head += ", no foot contact"
-    lines = [head]
-    sup = s.get("support")
-    if sup:
-        kind = "constant" if not sup["stiffness"] else f"spring {sup['stiffness']:g} N/m"
-        lines.append(
-            f"body-weight support {100 * sup['fraction']:g} % of body weight{weight} ({kind})"
-        )
-    if s.get("guidance"):
-        g = s["guidance"]
-        lines.append(
-            f"pelvis guidance {g['stiffness']:g} N/m, {g['damping']:g} N s/m; tilt "
-            f"{g.get('tilt_stiffness', 0.0):g} N m/rad, {g.get('tilt_damping', 0.0):g} N m s/rad"
-        )
-    if s.get("passive"):
-        lines.append(f"passive joint moments (Riener & Edrich 1999) x {s['passive']['scale']:g}")
-    if s.get("friction"):
-        f = s["friction"]
-        lines.append(
-            f"joint friction {f['viscous']:g} N m s/rad viscous, {f['coulomb']:g} N m Coulomb"
-        )
-    if s.get("spasticity"):
-        p = s["spasticity"]
-        lines.append(
-            f"spasticity {p['gain']:g} N m s/rad above {p['threshold']:g} rad/s "
-            f"({p['direction']}) on {', '.join(p['joints'])}"
-        )
-    if scn.get("feedforward") not in (None, "none"):
-        lines.append(f"controller feedforward: {scn['feedforward']} loads (-J^T F)")
-    return tuple(lines)

@@ -148,8 +148,7 @@ class Summary:
     period: float | None = None
     mass: float | None = None
     motor: tuple[MotorStats, ...] = ()
-    notes: tuple[str, ...] = ()
-    """The run's environment and assumptions in words (``RunInfo.environment``, ``notes``)."""
+    notes: tuple[str, ...] = ()  # assumptions shown under the table (e.g. the environment)
 
     def as_rows(self) -> list[dict[str, Any]]:
         """One flat row per joint, headline first: ``<metric>_<mean|sd|max>`` over the
@@ -251,10 +250,10 @@ class Summary:
             )
             parts.append(_table(self.table_cells("motor")))
             parts.append(motor_text(self.motor))
-        parts.extend(self.notes)
         parts.append(f"signs: {CONVENTIONS}")
         mass = f", subject {self.mass:g} kg" if self.mass is not None else ""
         parts.append(f"duration {self.duration:.3f} s, status {self.status}{mass}")
+        parts += [f"note: {n}" for n in self.notes]
         return "\n".join(parts)
 
     def table_cells(self, which: str) -> list[list[str]]:
@@ -406,14 +405,11 @@ def summarize(result: SimulationResult, *, mass: float | None = None) -> Summary
     windows = _cycle_windows(timing, t0, t1)
     if mass is None:
         mass = subject_mass(result.info)
-    from biped_pin.environment_config import describe_environment
     from biped_pin.outputs.actuator_summary import motor_stats
 
-    info = result.info
-    notes = (*describe_environment(getattr(info, "environment", None)), *getattr(info, "notes", ()))
     if not windows or timing is None:
         motor = motor_stats(result, [(t0, t1)])
-        return Summary(run, result.duration, info.status, mass=mass, motor=motor, notes=notes)
+        return Summary(run, result.duration, result.info.status, mass=mass, motor=motor)
     per_cycle = [_rows(result, [w], names, roles, none) for w in windows]
     stats = tuple(
         CycleStats(
@@ -436,7 +432,6 @@ def summarize(result: SimulationResult, *, mass: float | None = None) -> Summary
         period=timing.period,
         mass=mass,
         motor=motor_stats(result, windows),
-        notes=notes,
     )
 
 
