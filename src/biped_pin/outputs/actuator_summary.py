@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from biped_pin.errors import ConfigError
 from biped_pin.model.actuator import Actuator
 from biped_pin.outputs.summary import Spread, window_samples
 
@@ -221,27 +222,37 @@ def _fmt_limit(value: Any) -> str:
     return "-" if value is None else f"{value:g}"
 
 
-def motor_cells(motor: Sequence[MotorStats]) -> list[list[str]]:
-    """The actuator table as text cells (header first): gear, rotor, limits, every
-    :data:`MOTOR_METRICS` entry as mean +- sd over the cycles, samples outside the envelope."""
-    head = ["joint", "gear N [-]", "rotor J [kg m^2]", "limit tau [N m]", "limit speed [rad/s]"]
-    head += [f"{label} [{unit}]" for _, label, unit, _ in _SPEC]
-    head += ["outside envelope [samples, % of cycles]"]
+_PARTS = ("all", "limb", "motor")
+
+
+def motor_cells(motor: Sequence[MotorStats], part: str = "all") -> list[list[str]]:
+    """The actuator table as text cells (header first), each :data:`MOTOR_METRICS` entry as
+    mean +- sd over the cycles. ``part``: ``"all"``; ``"limb"``: gear, rotor and the limb
+    side; ``"motor"``: the limits, the motor side and the samples outside the envelope (the
+    two halves of a table too wide for a terminal)."""
+    if part not in _PARTS:
+        raise ConfigError(f"motor table part {part!r}: choose one of {list(_PARTS)}")
+    limb = part in ("all", "limb")
+    shaft = part in ("all", "motor")
+    spec = [s for s in _SPEC if (limb and "limb" in s[0]) or (shaft and "limb" not in s[0])]
+    head = ["joint"]
+    head += ["gear N [-]", "rotor J [kg m^2]"] if limb else []
+    head += ["limit tau [N m]", "limit speed [rad/s]"] if shaft else []
+    head += [f"{label} [{unit}]" for _, label, unit, _ in spec]
+    head += ["outside envelope [samples, % of cycles]"] if shaft else []
     rows = [head]
     for m in motor:
         a = m.actuator
-        row = [
-            m.joint,
-            f"{a['gear_ratio']:g}",
-            f"{a['rotor_inertia']:g}",
-            _fmt_limit(a.get("torque_limit")),
-            _fmt_limit(a.get("speed_limit")),
-        ]
-        for name, _, _, fmt in _SPEC:
+        row = [m.joint]
+        row += [f"{a['gear_ratio']:g}", f"{a['rotor_inertia']:g}"] if limb else []
+        if shaft:
+            row += [_fmt_limit(a.get("torque_limit")), _fmt_limit(a.get("speed_limit"))]
+        for name, _, _, fmt in spec:
             sp = getattr(m, name)
             row.append(f"{fmt.format(sp.mean)} +- {fmt.format(sp.sd)}")
-        e = m.envelope
-        row.append(f"{e.either} ({100 * e.fraction:.1f} %)" if m.limited else "no limit")
+        if shaft:
+            e = m.envelope
+            row.append(f"{e.either} ({100 * e.fraction:.1f} %)" if m.limited else "no limit")
         rows.append(row)
     return rows
 

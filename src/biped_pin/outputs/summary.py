@@ -248,7 +248,10 @@ class Summary:
                 "actuators (limb tau = tau - J N^2 qdd; motor tau = tau / (N eta), tau eta / N "
                 "when driven back; motor speed N v), per cycle:"
             )
-            parts.append(_table(self.table_cells("motor")))
+            from biped_pin.outputs.actuator_summary import motor_cells
+
+            parts.append(_table(motor_cells(self.motor, "limb")))
+            parts.append(_table(motor_cells(self.motor, "motor")))
             parts.append(motor_text(self.motor))
         parts.append(f"signs: {CONVENTIONS}")
         mass = f", subject {self.mass:g} kg" if self.mass is not None else ""
