@@ -211,7 +211,9 @@ def test_report_animation_runs_in_its_iframe(browser: Any, run: Any, tmp_path: P
         "() => ({d: viewer.animator.duration, lost: viewer.renderer.getContext().isContextLost()})"
     )
     assert abs(info["d"] - result.duration) < 1.0 / 15 and not info["lost"]
-    assert pg.locator("img").count() == 6
+    from biped_pin.outputs.figures import figure_specs
+
+    assert pg.locator("img").count() == len(figure_specs(result, bm)) == 7  # actuator's too
     pg.close()
 
 
