@@ -174,7 +174,7 @@ def _contact_run(support: float = 0.3) -> SimulationResult:
     """A synthetic treadmill record: two 1 s cycles after a 0.5 s transition, right foot
     F_z = 600 max(sin(2 pi (t - 0.5)), 0) [N], the left foot half a cycle later, F_y = -0.1 F_z,
     at 1 ms; body weight 735.75 N."""
-    from biped_pin.environment_record import WORK_TERMS, EnvironmentRecord
+    from biped_pin.sim.environment_record import WORK_TERMS, EnvironmentRecord
     from biped_pin.sim.result import ARRAY_KEYS, GaitTiming, RunInfo
 
     t = np.arange(0.0, 3.0 + 5e-4, 1e-3)

@@ -73,8 +73,8 @@ def prepare(
     """Load the model and build the gait reference (unless given), and the controller."""
     g, s, e = config.gait, config.simulation, config.environment
     if reference is None:  # refuse a run too long for memory before building its gait
-        from biped_pin._environment_path import CONTACT_DT
         from biped_pin.gait.normative import check_cycles
+        from biped_pin.sim._environment_path import CONTACT_DT
         from biped_pin.sim.closed_loop import check_run_size
 
         check_cycles(g.cycles)

@@ -7,7 +7,7 @@ the right foot's reference heel strike, docs/conventions.md), one curve per stea
 total vertical force of both feet in black with the body weight W (dashed) and, with
 body-weight support, the share left to the feet (1 - s) W (dotted); the right axis in
 fractions of body weight. Heel strikes (v) and toe offs (^) detected from F_z
-(:meth:`biped_pin.environment_record.EnvironmentRecord.events`, 20 N threshold) are marked.
+(:meth:`biped_pin.sim.environment_record.EnvironmentRecord.events`, 20 N threshold) are marked.
 A run without known cycles is drawn against time. Listed in
 :data:`biped_pin.outputs.figures.FIGURES`, drawn for runs with foot contact.
 """

@@ -12,10 +12,12 @@ from biped_pin._lazy import lazy_exports
 if TYPE_CHECKING:
     from biped_pin.sim.closed_loop import check_run_size as check_run_size
     from biped_pin.sim.closed_loop import simulate as simulate
+    from biped_pin.sim.environment_record import EnvironmentRecord as EnvironmentRecord
     from biped_pin.sim.result import RunInfo as RunInfo
     from biped_pin.sim.result import SimulationResult as SimulationResult
 
 _EXPORTS: dict[str, str] = {
+    "EnvironmentRecord": "biped_pin.sim.environment_record",
     "RunInfo": "biped_pin.sim.result",
     "SimulationResult": "biped_pin.sim.result",
     "check_run_size": "biped_pin.sim.closed_loop",

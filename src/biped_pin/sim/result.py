@@ -19,7 +19,7 @@ potential   (N,)      J           gravitational potential energy
 ==========  ========  ==========  ===========================================================
 
 A run with an environment (``simulate(..., environment=...)``) also has ``environment``, an
-:class:`~biped_pin.environment_record.EnvironmentRecord` (root motion, ground reaction per
+:class:`~biped_pin.sim.environment_record.EnvironmentRecord` (root motion, ground reaction per
 foot, support, work); its ``kinetic`` and ``potential`` are the whole body's (root and HAT
 included), and ``V``/``Vdot`` are NaN: the Lyapunov function of eq. 29 certifies the legs
 alone, not the loop with contact, support or resistance (``info.notes`` says so).
@@ -42,9 +42,9 @@ from typing import Any
 import numpy as np
 
 from biped_pin._files import atomic_write_bytes, atomic_write_text
-from biped_pin.environment_record import RECORD_KEYS, EnvironmentRecord, describe_environment
 from biped_pin.errors import ResultsFileError
 from biped_pin.outputs.summary import JointSummary, Summary, summarize
+from biped_pin.sim.environment_record import RECORD_KEYS, EnvironmentRecord, describe_environment
 
 __all__ = [
     "ARRAY_KEYS",
@@ -276,6 +276,18 @@ class SimulationResult:
             role: -float(r["sign"]) * self.tau[:, int(r["index"])]
             for role, r in self.info.roles.items()
         }
+
+    def gait_events(self, threshold: float | None = None) -> dict[str, Any]:
+        """Heel strikes and toe offs [s] per foot (``"right"``, ``"left"``:
+        :class:`~biped_pin.inverse.events.FootEvents`) from the recorded vertical ground
+        force, stance while F_z > ``threshold`` [N] (default 20 N;
+        :mod:`biped_pin.sim.environment_record`). Only for a run with foot contact."""
+        if self.environment is None:
+            raise ResultsFileError(
+                "this run has no environment, hence no ground reaction to find gait events in; "
+                "simulate with environment=Environment(pelvis='treadmill')"
+            )
+        return self.environment.events(self.t, threshold)
 
     def summary(self, *, mass: float | None = None) -> Summary:
         """The actuator-sizing table: statistics over the steady gait cycles (the headline),

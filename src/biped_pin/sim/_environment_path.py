@@ -30,10 +30,10 @@ from biped_pin.control.laws import stance_feedforward
 from biped_pin.environment.contact import hertz_energy
 from biped_pin.environment.forces import Environment, EnvironmentForces, environment_forces
 from biped_pin.environment.scenario import Scenario
-from biped_pin.environment_record import EnvironmentRecord
 from biped_pin.errors import SimulationError, StepSizeError
 from biped_pin.model.joint_map import SIDES
 from biped_pin.sim._job import Job, raise_if_diverged, run_info
+from biped_pin.sim.environment_record import EnvironmentRecord
 from biped_pin.sim.result import SimulationResult
 
 __all__ = [
