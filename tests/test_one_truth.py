@@ -184,6 +184,8 @@ def test_every_choice_list_is_the_one_the_docs_and_the_cli_give() -> None:
         "integrator": choices.INTEGRATORS,
         "control": choices.CONTROL_MODES,
         "kernel": choices.KERNELS,
+        "pelvis": choices.PELVIS_MODES,
+        "feedforward": choices.FEEDFORWARDS,
     }
     for key, names in lists.items():
         assert all(f"`{n}`" in rows[key] for n in names), (key, names, rows[key])
@@ -193,6 +195,8 @@ def test_every_choice_list_is_the_one_the_docs_and_the_cli_give() -> None:
         "controller": choices.CONTROLLERS,
         "integrator": choices.INTEGRATORS,
         "kernel": choices.KERNELS,
+        "pelvis": choices.PELVIS_MODES,
+        "feedforward": choices.FEEDFORWARDS,
     }
     assert choices.robots() == biped_pin.list_robots()
     with pytest.raises(ConfigError, match=r"kernel = 'gpu' is unknown; choose one of \['auto'"):

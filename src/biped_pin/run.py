@@ -83,7 +83,7 @@ def prepare(
     bm = model if model is not None else build_model(config)
     ref = reference if reference is not None else build_reference(config, bm)
     c = config.controller
-    controller = make_controller(c.kind, *c.gains(bm), feedforward=c.feedforward or "none")
+    controller = make_controller(c.kind, *c.gains(bm), c.feedforward or "none")
     options = dict(
         duration=ref.duration,
         environment=e.build(bm, period=g.period, source=g.source),
