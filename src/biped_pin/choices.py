@@ -15,7 +15,9 @@ from biped_pin.errors import ConfigError
 __all__ = [
     "CONTROLLERS",
     "CONTROL_MODES",
+    "EXPORT_FORMATS",
     "FEEDFORWARDS",
+    "GAIT_FILE_MODES",
     "INTEGRATORS",
     "KERNELS",
     "PELVIS_MODES",
@@ -39,6 +41,12 @@ KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled", "compiled-tree")
 PELVIS_MODES: tuple[str, ...] = ("fixed", "treadmill", "planar")
 """Pelvis of :func:`biped_pin.environment.build_scenario`: fixed (the paper), on a treadmill
 (free vertically), planar (free in y, z and pitch)."""
+GAIT_FILE_MODES: tuple[str, ...] = ("cycle", "trial")
+"""A user's gait file (:mod:`biped_pin.gait.files`): one mean cycle replayed periodically, or
+the trial followed in time as measured."""
+EXPORT_FORMATS: tuple[str, ...] = ("npz", "sto", "mot", "mat", "csv")
+"""Files of a run (:mod:`biped_pin.io.export`): the results archive (always written), an
+OpenSim storage of angles and moments, an OpenSim motion, MATLAB, a time-series CSV."""
 
 
 def gait_sources() -> tuple[str, ...]:
