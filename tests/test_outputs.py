@@ -49,8 +49,10 @@ def test_each_figure_is_drawn_once_for_files_and_report(gait_run, biped, tmp_pat
     assert sorted(calls) == sorted(stems)  # once each, for the files and the report
     html = (out / "report.html").read_text()
     embedded = re.findall(r'src="data:image/png;base64,([^"]+)"', html)
-    images = [f.stem for f in figures.FIGURES if f.plot is None]  # Fig. 8: not a time plot
-    assert images == ["fig8_sequence", "fig8_strip"] and len(embedded) == len(images)
+    applied = [f for f in figures.FIGURES if f.applies is None or f.applies(gait_run)]
+    images = [f.stem for f in applied if f.plot is None]  # not time plots: PNG in the report
+    assert images == ["actuator_envelope", "fig8_sequence", "fig8_strip"]  # a geared biped
+    assert len(embedded) == len(images)
     for stem, data in zip(images, embedded, strict=True):  # the report's PNG is the file's
         assert base64.b64decode(data) == (out / f"{stem}.png").read_bytes()
     for stem in stems:
