@@ -20,6 +20,7 @@ __all__ = [
     "GAIT_FILE_MODES",
     "INTEGRATORS",
     "KERNELS",
+    "PELVIS_MODES",
     "check_choice",
     "gait_sources",
     "robots",
@@ -37,6 +38,9 @@ CONTROL_MODES: tuple[str, ...] = ("continuous", "zoh")
 """The law at every integrator stage, or sampled and held (zero-order hold)."""
 KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled", "compiled-tree")
 """Integration paths of :func:`biped_pin.simulate`."""
+PELVIS_MODES: tuple[str, ...] = ("fixed", "treadmill", "planar")
+"""Pelvis of :func:`biped_pin.environment.build_scenario`: fixed (the paper), on a treadmill
+(free vertically), planar (free in y, z and pitch)."""
 GAIT_FILE_MODES: tuple[str, ...] = ("cycle", "trial")
 """A user's gait file (:mod:`biped_pin.gait.files`): one mean cycle replayed periodically, or
 the trial followed in time as measured."""

@@ -167,7 +167,8 @@ class FigureSpec:
     it, ``draw(result, model, cycle) -> Figure`` (``model``: only if ``needs_model``).
     ``plot(result) -> TimePlot``: the figure as data (:mod:`biped_pin.outputs.figure_data`), which
     ``draw`` renders with matplotlib and the report plots in the browser (interactive);
-    a figure without it is shown in the report as its PNG."""
+    a figure without it is shown in the report as its PNG. ``applies(result)``: whether the
+    result has what the figure shows (None: every result)."""
 
     stem: str
     title: str
@@ -175,6 +176,7 @@ class FigureSpec:
     draw: Draw
     needs_model: bool = False
     side: str | None = None  # drawn only when the result has roles on this side
+    applies: Callable[[SimulationResult], bool] | None = None
     plot: Callable[[SimulationResult], TimePlot] | None = None
 
 
@@ -196,6 +198,30 @@ def _strip(result: SimulationResult, model: Any, cycle: Any) -> Any:
     from biped_pin.viz.sequence import plot_frame_strip
 
     return plot_frame_strip(result, model, cycle=cycle)
+
+
+def _operating_points(result: SimulationResult, _model: Any, _cycle: Any) -> Any:
+    from biped_pin.outputs.actuator_figure import plot_operating_points
+
+    return plot_operating_points(result)
+
+
+def _ground_forces(result: SimulationResult, _model: Any, _cycle: Any) -> Any:
+    from biped_pin.outputs.ground_figure import plot_ground_forces
+
+    return plot_ground_forces(result)
+
+
+def _has_contact(result: SimulationResult) -> bool:
+    from biped_pin.outputs.ground_figure import has_ground_contact
+
+    return has_ground_contact(result)
+
+
+def _has_actuator(result: SimulationResult) -> bool:
+    from biped_pin.outputs.actuator_figure import has_actuator
+
+    return has_actuator(result)
 
 
 def _tracking(side: str) -> FigureSpec:
@@ -222,6 +248,25 @@ FIGURES: tuple[FigureSpec, ...] = (
         "Lyapunov function (eq. 29) and its derivative",
         LYAPUNOV_NOTE,
         lyapunov_plot,
+        applies=lambda r: bool(getattr(r.info, "lyapunov_applies", True)),
+    ),
+    FigureSpec(
+        "actuator_envelope",
+        "Actuator operating points",
+        "Motor torque against motor speed at every sample, per joint with an actuator; the "
+        "torque and speed limits dashed, samples outside them black (steady cycles in colour, "
+        "transitions grey).",
+        _operating_points,
+        applies=_has_actuator,
+    ),
+    FigureSpec(
+        "ground_forces",
+        "Ground reaction forces",
+        "Vertical and fore-aft ground reaction of each foot over the steady gait cycles, "
+        "with body weight (and the feet's share under body-weight support); heel strikes and "
+        "toe offs from the vertical force.",
+        _ground_forces,
+        applies=_has_contact,
     ),
     FigureSpec(
         "fig8_sequence",
@@ -256,7 +301,9 @@ def figure_specs(result: SimulationResult, model: Any = None) -> list[FigureSpec
     return [
         f
         for f in FIGURES
-        if (f.side is None or roles_on(result, f.side)) and (model is not None or not f.needs_model)
+        if (f.side is None or roles_on(result, f.side))
+        and (model is not None or not f.needs_model)
+        and (f.applies is None or f.applies(result))
     ]
 
 

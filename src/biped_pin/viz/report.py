@@ -26,6 +26,7 @@ import numpy as np
 from biped_pin.errors import ConfigError
 from biped_pin.model.loader import BipedModel
 from biped_pin.outputs._parallel import Task, run_tasks
+from biped_pin.outputs.actuator_summary import motor_text
 from biped_pin.outputs.summary import CONVENTIONS, Summary, recorded_subject
 from biped_pin.sim.result import SimulationResult
 from biped_pin.viz.animation import (
@@ -117,10 +118,12 @@ def summary_tables(summary: Summary) -> list[str]:
                 "<p>Actuators, per cycle: limb-side torque tau - J N^2 qdd, motor torque and "
                 "motor speed (mean &plusmn; sd over the cycles):</p>",
                 _table(summary.table_cells("motor")),
+                f"<p>{html.escape(motor_text(summary.motor))}</p>",
             ]
             if summary.motor
             else []
         ),
+        *(f"<p>{html.escape(note)}</p>" for note in summary.notes),
     ]
 
 
