@@ -34,7 +34,7 @@ N_GRF = 3
 """Ground reaction per foot: (F_y [N], F_z [N], centre of pressure y [m])."""
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _environment(tr, en, q, v, pose, vel, tau, fext, ch, cv, cf, grf):  # pragma: no cover
     """Add the environment's generalised forces to ``tau`` (support, guidance, resistance)
     and its contact forces to ``fext`` (per body, body frame); GRF per foot into ``grf``
@@ -123,7 +123,7 @@ def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, out, grf):  # pragma: no co
     hint = kn.reference(re.breaks, re.coeffs, re.periodic, t, W, hint)
     forward(tr, q, v, X, pose, vel, bias)
     if en.kind == kn.PD_GRAVITY:
-        gravity(tr, X, g, acc, pA)  # acc, pA: scratch here
+        gravity(tr, pose, g, acc)  # acc: scratch here
     legs = en.legs
     nl = legs.shape[0]
     for i in range(q.shape[0]):

@@ -29,11 +29,13 @@ import math
 
 from numba import njit
 
+from biped_pin.fast.trig import FAST_LIMIT, sincos
+
 REVOLUTE, SLIDE_Y, SLIDE_Z = 0, 1, 2
 """Joint kinds; the kind is also the index of the joint's motion axis in a planar vector."""
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def forward(tr, q, v, X, pose, vel, bias):  # pragma: no cover - compiled
     """Placements ``X`` (n, 4) = (c, s, ry, rz) at q, world poses ``pose`` (n, 4) = (cos,
     sin, y, z) of each body frame, body velocities ``vel`` (n, 3) and velocity-product
@@ -42,7 +44,10 @@ def forward(tr, q, v, X, pose, vel, bias):  # pragma: no cover - compiled
         ct, st, ry, rz = tr.ct[i], tr.st[i], tr.r[i, 0], tr.r[i, 1]
         kind = tr.kind[i]
         if kind == REVOLUTE:
-            cq, sq = math.cos(q[i]), math.sin(q[i])
+            if abs(q[i]) <= FAST_LIMIT:  # the kernels' polynomial sine and cosine
+                sq, cq = sincos(q[i])
+            else:
+                sq, cq = math.sin(q[i]), math.cos(q[i])
             c, s = ct * cq - st * sq, st * cq + ct * sq
         else:
             c, s = ct, st
@@ -92,7 +97,7 @@ def _xt_apply(X, i, f0, f1, f2):  # pragma: no cover - compiled
     return f0 + (s * ry - c * rz) * f1 + (c * ry + s * rz) * f2, c * f1 - s * f2, s * f1 + c * f2
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def aba(tr, X, vel, bias, v, tau, fext, out, IA, pA, acc, du):  # pragma: no cover - compiled
     """Articulated-body algorithm: out = M^-1 (tau + sum J^T f_ext - C v - g) [m/s^2, rad/s^2].
 
@@ -173,32 +178,39 @@ def aba(tr, X, vel, bias, v, tau, fext, out, IA, pA, acc, du):  # pragma: no cov
         acc[i, k] += qdd
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def gravity(tr, X, out, acc, f):  # pragma: no cover - compiled
-    """Generalized gravity g(q) [N, N m] (RNEA at zero velocity and acceleration) from the
-    placements ``X`` of :func:`forward`; scratch ``acc``, ``f`` (n, 3)."""
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def gravity(tr, pose, out, sub):  # pragma: no cover - compiled
+    """Generalized gravity g(q) = dV/dq [N, N m] from the world poses of :func:`forward`.
+
+    With the subtree sums ``sub`` (n, 3) = (M, sum m c_y, sum m c_z) of mass and first mass
+    moments [kg, kg m]: a revolute joint at o turns every centre of mass below it about x,
+    g_i = g_y (M_z - M o_z) - g_z (M_y - M o_y); a slide along the world direction u moves
+    them all, g_i = -M (g . u) (V = -sum m g . c, Pinocchio's potential).
+    """
     n = out.shape[0]
-    I = tr.inertia
+    gy, gz = tr.gravity[1], tr.gravity[2]
     for i in range(n):
-        j = tr.parent[i]
-        if j < 0:
-            a0, a1, a2 = _x_apply(X, i, -tr.gravity[0], -tr.gravity[1], -tr.gravity[2])
-        else:
-            a0, a1, a2 = _x_apply(X, i, acc[j, 0], acc[j, 1], acc[j, 2])
-        acc[i, 0], acc[i, 1], acc[i, 2] = a0, a1, a2
-        for r in range(3):
-            f[i, r] = I[i, r, 0] * a0 + I[i, r, 1] * a1 + I[i, r, 2] * a2
+        c, s, m = pose[i, 0], pose[i, 1], tr.mass[i]
+        sub[i, 0] = m
+        sub[i, 1] = m * (pose[i, 2] + c * tr.com[i, 0] - s * tr.com[i, 1])
+        sub[i, 2] = m * (pose[i, 3] + s * tr.com[i, 0] + c * tr.com[i, 1])
     for i in range(n - 1, -1, -1):
-        out[i] = f[i, tr.kind[i]]
+        m, my, mz = sub[i, 0], sub[i, 1], sub[i, 2]
+        k = tr.kind[i]
+        if k == REVOLUTE:
+            out[i] = gy * (mz - m * pose[i, 3]) - gz * (my - m * pose[i, 2])
+        elif k == SLIDE_Y:  # the body frame's y axis in the world: (c, s)
+            out[i] = -m * (gy * pose[i, 0] + gz * pose[i, 1])
+        else:  # its z axis: (-s, c)
+            out[i] = -m * (-gy * pose[i, 1] + gz * pose[i, 0])
         j = tr.parent[i]
         if j >= 0:
-            f0, f1, f2 = _xt_apply(X, i, f[i, 0], f[i, 1], f[i, 2])
-            f[j, 0] += f0
-            f[j, 1] += f1
-            f[j, 2] += f2
+            sub[j, 0] += m
+            sub[j, 1] += my
+            sub[j, 2] += mz
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def energies(tr, pose, vel, v):  # pragma: no cover - compiled
     """Kinetic (1/2 v'Mv with armature) and potential energy [J] from :func:`forward`'s poses
     and velocities; the potential is Pinocchio's, -sum m g . c (zero at the world origin)."""
