@@ -6,6 +6,9 @@
 (:mod:`biped_pin.fast.tree`). Both give the Pinocchio path's trajectory to rounding (1e-9
 asserted) and raise DivergenceError the same way. When numba cannot be imported, neither
 applies and :func:`biped_pin.simulate` falls back to the Pinocchio path.
+A run with an environment (``"auto"`` or ``"compiled-environment"``): the planar scenario
+kernel of :mod:`biped_pin.fast.environment` (:func:`try_environment`), the result of
+:mod:`biped_pin._environment_path` to rounding.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from biped_pin.control import BoundController, builtin_law
 from biped_pin.model import BipedModel
 from biped_pin.result import RunInfo, SimulationResult
 
-__all__ = ["jacobians", "prepare_planar", "run_planar", "try_tree"]
+__all__ = ["jacobians", "prepare_planar", "run_planar", "try_environment", "try_tree"]
 
 _REC6_KEYS = ("q", "v", "a", "tau", "q_des", "v_des", "a_des", "error", "power")
 _REC1_KEYS = ("t", "V", "Vdot", "kinetic", "potential")
@@ -162,3 +165,89 @@ def _assemble_tree(
     tau, acc, kin, pot, grav_power, sat = tree.terms(tr, co, q_des, v_des, q, v)
     return package(t, q, v, acc, tau, q_des, v_des, a_des, kin, pot, grav_power, bound,
                     sat if limit is not None else None, info)  # fmt: skip
+
+
+def try_environment(job: Job, erun: Any, step_note: str) -> tuple[SimulationResult | None, str]:
+    """The compiled environment kernel for ``job`` in its scenario (``erun``: an
+    :class:`biped_pin._environment_path.EnvironmentRun`): PD + gravity or PD (stance
+    feedforward and torque limits included) tracking a piecewise-quintic reference; else
+    ``(None, reason)``. Same arrays, record and info as :func:`biped_pin._environment_path.run`
+    except ``info.kernel``."""
+    model = job.model
+    try:
+        from biped_pin.fast import environment as fenv
+        from biped_pin.fast import single, structs, tree
+    except ImportError as exc:  # numba missing or broken: the Pinocchio path
+        return None, f"the compiled environment kernel cannot be imported ({exc}); pip install numba"
+    law = builtin_law(job.bound, model)
+    code = None if law is None else tree.CONTROLLERS.get(law.kind)
+    if law is None or code is None:
+        return None, (
+            f"controller {job.bound.kind!r} is not a built-in law bound to this model (the "
+            f"environment kernel runs only {list(tree.CONTROLLERS)} from their gains)"
+        )
+    pw = single.piecewise_of(job.ref, job.n_steps * job.dt)
+    if isinstance(pw, str):
+        return None, pw
+    scn, env = erun.scenario, erun.environment
+    ker, reason = fenv.try_environment(scn, env)
+    if ker is None:
+        return None, reason
+    _note_first_use(job, "environment")
+    assert law.kp is not None and law.kv is not None
+    lim = np.full(model.nq, np.inf) if job.limit is None else np.array(job.limit, dtype=float)
+    co = ker.with_law(code, law.kp, law.kv, lim, stance=erun.stance)
+    grid = structs.steps(job.dt, job.n_steps, 0, job.record_every, job.max_velocity)
+    q0 = scn.q_from_legs(job.q0, erun.root0)
+    v0 = np.zeros(scn.nv)
+    v0[scn.leg_indices] = job.v0
+    raw = fenv.run(ker, co, pw, q0, v0, grid)
+    if job.bar.enabled:
+        job.bar.update(float(raw.t[-1]))
+    return _assemble_environment(job, erun, raw, law, step_note), ""
+
+
+def _assemble_environment(job: Job, erun: Any, raw: Any, law: Any, step_note: str) -> Any:
+    """The :class:`SimulationResult` of an environment run from the kernel's record (the
+    layout of :func:`biped_pin._environment_path.run`)."""
+    from biped_pin._environment_path import LYAPUNOV_NOTE
+    from biped_pin.environment_record import EnvironmentRecord
+    from biped_pin.joint_map import SIDES
+
+    scn = erun.scenario
+    legs, nr = scn.leg_indices, len(scn.root_names)
+    names = dict(enumerate(scn.root_names))
+    names.update(zip((int(i) for i in legs), scn.bm.joint_names, strict=True))
+    failure = None if raw.failure is None else (raw.failure[0], names[raw.failure[1]])
+    info = run_info(job.model, law, job.integrator, job.dt, job.control, None, raw.wall,
+                    failure, job.ref)  # fmt: skip
+    setting = erun.environment.to_dict()
+    setting["scenario"] = {
+        "body_mass": scn.body_mass,
+        "hat_mass": scn.hat_mass,
+        "ground_z": scn.ground_z,
+        "root0": list(erun.root0),
+        "feedforward": "stance" if erun.stance else "none",
+        "step": step_note,
+    }
+    record = EnvironmentRecord(
+        pelvis=scn.pelvis, root_names=scn.root_names, sides=SIDES, body_weight=scn.weight,
+        root_q=raw.q[:, :nr], root_v=raw.v[:, :nr], grf_fy=raw.grf[:, :, 0],
+        grf_fz=raw.grf[:, :, 1], cop_y=raw.grf[:, :, 2], support=raw.support,
+        contact_energy=raw.elastic, work=raw.work,
+    )  # fmt: skip
+    setting["record"] = record.meta()
+    info = dataclasses.replace(info, kernel="compiled-environment", environment=setting,
+                               notes=(*info.notes, LYAPUNOV_NOTE))  # fmt: skip
+    if job.limit is not None:
+        info = dataclasses.replace(info, saturation_counts=tuple(int(x) for x in raw.saturated))
+    ql, vl, tau = raw.q[:, legs], raw.v[:, legs], raw.tau[:, legs]
+    q_des = raw.q_des[:, legs]
+    nan = np.full(len(raw.t), np.nan)
+    result = SimulationResult(
+        t=raw.t, q=ql, v=vl, a=raw.a[:, legs], tau=tau, q_des=q_des, v_des=raw.v_des[:, legs],
+        a_des=raw.a_des[:, legs], error=q_des - ql, power=tau * vl, V=nan, Vdot=nan,
+        kinetic=raw.kinetic, potential=raw.potential, info=info, environment=record,
+    )  # fmt: skip
+    raise_if_diverged(result, failure, job.max_velocity)
+    return result

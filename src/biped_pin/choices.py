@@ -33,7 +33,13 @@ INTEGRATORS: tuple[str, ...] = ("rk4", "rk45", "dop853")
 """Fixed-step RK4 (the paper's) and scipy's adaptive Dormand-Prince pairs."""
 CONTROL_MODES: tuple[str, ...] = ("continuous", "zoh")
 """The law at every integrator stage, or sampled and held (zero-order hold)."""
-KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled", "compiled-tree")
+KERNELS: tuple[str, ...] = (
+    "auto",
+    "pinocchio",
+    "compiled",
+    "compiled-tree",
+    "compiled-environment",
+)
 """Integration paths of :func:`biped_pin.simulate`."""
 
 

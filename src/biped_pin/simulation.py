@@ -15,6 +15,7 @@ from Python (:mod:`biped_pin._pinocchio_path`). All paths return the same
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from typing import Any
@@ -88,7 +89,9 @@ def simulate(
             built-in controller and a piecewise-quintic reference; an error when it does not
             apply), ``"compiled-tree"`` (:mod:`biped_pin.fast.tree`, a compiled ABA over any
             fixed-base revolute tree, PD(+g), continuous control) or ``"auto"`` (the planar
-            kernel, else the tree kernel, else Pinocchio).
+            kernel, else the tree kernel, else Pinocchio); with an environment
+            ``"compiled-environment"`` (:mod:`biped_pin.fast.environment`) or ``"auto"`` (it,
+            else Pinocchio, the reason in ``info.notes``).
         environment: an :class:`~biped_pin.environment.Environment` (pelvis mode, contact,
             belt, body-weight support, guidance, resistance). ``None`` (or one with a fixed
             pelvis and no force at all) is the paper's run, bit for bit. Otherwise the biped
@@ -167,6 +170,11 @@ def simulate(
     stance = getattr(bound, "feedforward", "none") == "stance"
     if environment is not None:
         return _simulate_environment(job, environment, kernel, check_step, stance)
+    if kernel == "compiled-environment":
+        raise ConfigError(
+            "kernel='compiled-environment' runs environments only; this run has none: pass "
+            "environment=Environment(pelvis='treadmill') or use kernel='auto'"
+        )
     if stance:
         raise ConfigError(
             "feedforward='stance' adds the ground reaction's loads, but this run has no "
@@ -210,9 +218,10 @@ def _simulate_environment(
             f"a run with an environment integrates with rk4 and continuous control; got "
             f"integrator={job.integrator!r}, control={job.control!r}"
         )
-    if kernel not in ("auto", "pinocchio"):
+    if kernel not in ("auto", "pinocchio", "compiled-environment"):
         raise ConfigError(
-            f"kernel={kernel!r} does not run environments yet; use kernel='auto' or 'pinocchio'"
+            f"kernel={kernel!r} does not run environments; use kernel='auto', "
+            "'compiled-environment' or 'pinocchio'"
         )
     if stance and env.contact is None:
         raise ConfigError(
@@ -228,6 +237,19 @@ def _simulate_environment(
     if check_step:
         dt_max = _environment_path.check_environment_step(erun, job)
         note = f"dt = {job.dt:g} s, largest stable RK4 step {dt_max:.3g} s (linearised)"
+    if kernel in ("auto", "compiled-environment"):
+        fast, reason = _compiled_path.try_environment(job, erun, note)
+        if fast is not None:
+            return fast
+        if kernel == "compiled-environment":
+            raise ConfigError(
+                f"the compiled environment kernel does not apply: {reason}; use kernel='auto' "
+                "or 'pinocchio'"
+            )
+        result = _environment_path.run(job, erun, note)
+        why = f"compiled environment kernel not used: {reason}"
+        info = dataclasses.replace(result.info, notes=(*result.info.notes, why))
+        return dataclasses.replace(result, info=info)
     return _environment_path.run(job, erun, note)
 
 

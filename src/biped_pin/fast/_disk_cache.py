@@ -28,15 +28,24 @@ _DIR = Path(__file__).resolve().parent
 KERNELS: dict[str, tuple[str, ...]] = {
     "planar": ("loop.run", "kernel.jacobians", "region.ray_limits"),
     "tree": ("_tree_loop.run", "_spatial.aba", "_spatial.gravity"),
+    "environment": ("_env_loop.run",),
 }
 """The entry points a single run of each kernel calls first (``module.function``)."""
 
 
+_LAWS = ("contact.py", "resistance.py")
+"""The modules of :mod:`biped_pin.environment` whose ``njit`` laws the environment kernel
+compiles in: part of the stamp of :mod:`biped_pin.fast`."""
+
+
 def package_stamp(folder: Path = _DIR) -> str:
     """SHA-256 over the name and bytes of every ``.py`` file of ``folder`` (default: the
-    package :mod:`biped_pin.fast`)."""
+    package :mod:`biped_pin.fast`, with the environment laws it compiles in, :data:`_LAWS`)."""
     h = hashlib.sha256()
-    for path in sorted(Path(folder).glob("*.py")):
+    paths = sorted(Path(folder).glob("*.py"))
+    if Path(folder).resolve() == _DIR:
+        paths += [_DIR.parent / "environment" / name for name in _LAWS]
+    for path in paths:
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
 

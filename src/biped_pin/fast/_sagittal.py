@@ -179,16 +179,19 @@ def aba(tr, X, vel, bias, v, tau, fext, out, IA, pA, acc, du):  # pragma: no cov
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def gravity(tr, pose, out, sub):  # pragma: no cover - compiled
-    """Generalized gravity g(q) = dV/dq [N, N m] from the world poses of :func:`forward`.
+def gravity(tr, pose, out, sub, gy, gz):  # pragma: no cover - compiled
+    """Generalized gravity g(q) = dV/dq [N, N m] under the world gravity (0, gy, gz) [m/s^2]
+    from the world poses of :func:`forward`.
 
     With the subtree sums ``sub`` (n, 3) = (M, sum m c_y, sum m c_z) of mass and first mass
     moments [kg, kg m]: a revolute joint at o turns every centre of mass below it about x,
     g_i = g_y (M_z - M o_z) - g_z (M_y - M o_y); a slide along the world direction u moves
-    them all, g_i = -M (g . u) (V = -sum m g . c, Pinocchio's potential).
+    them all, g_i = -M (g . u) (V = -sum m g . c, Pinocchio's potential). The revolute rows
+    depend on the bodies' orientation only through g x d (d = M_c - M o): the rows of a
+    subtree hanging from a body turned by R in the world equal those of the same subtree on a
+    level base under the gravity R g (how the controller's legs-only g is evaluated).
     """
     n = out.shape[0]
-    gy, gz = tr.gravity[1], tr.gravity[2]
     for i in range(n):
         c, s, m = pose[i, 0], pose[i, 1], tr.mass[i]
         sub[i, 0] = m
@@ -208,6 +211,23 @@ def gravity(tr, pose, out, sub):  # pragma: no cover - compiled
             sub[j, 0] += m
             sub[j, 1] += my
             sub[j, 2] += mz
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def project(tr, X, fext, out, f):  # pragma: no cover - compiled
+    """Generalized force [N, N m] of the external body forces ``fext`` (n, 3): out_i = S_i^T
+    (sum over i's subtree of the forces moved to body i), i.e. sum J^T f; scratch ``f``."""
+    n = out.shape[0]
+    for i in range(n):
+        f[i, 0], f[i, 1], f[i, 2] = fext[i, 0], fext[i, 1], fext[i, 2]
+    for i in range(n - 1, -1, -1):
+        out[i] = f[i, tr.kind[i]]
+        j = tr.parent[i]
+        if j >= 0:
+            f0, f1, f2 = _xt_apply(X, i, f[i, 0], f[i, 1], f[i, 2])
+            f[j, 0] += f0
+            f[j, 1] += f1
+            f[j, 2] += f2
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})

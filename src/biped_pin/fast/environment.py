@@ -89,7 +89,10 @@ class EnvLaw(NamedTuple):
     ``lift0`` = fraction x weight [N], ``sk`` [N/m], ``zref`` [m]; guidance at ``iy``: ``gk``
     [N/m], ``gd`` [N s/m]. Passive legs ``pidx``, ``psign``, ``poff`` (P, 3) (hip, knee,
     ankle), ``pscale``; friction on ``fidx`` (``fvisc``, ``fcoul``, ``feps``); spasticity on
-    ``sidx`` with role signs ``ssign`` (``sgain``, ``sthr``, ``sdir``)."""
+    ``sidx`` with role signs ``ssign`` (``sgain``, ``sthr``, ``sdir``). ``stance``: add the
+    stance feedforward -J_legs^T F (:func:`biped_pin.control.stance_feedforward`);
+    ``groot``: the body the legs hang from (-1: the world), whose tilt the controller's
+    legs-only g takes out."""
 
     legs: np.ndarray
     kind: int
@@ -123,6 +126,8 @@ class EnvLaw(NamedTuple):
     sgain: float
     sthr: float
     sdir: int
+    stance: bool
+    groot: int
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,10 +139,13 @@ class EnvKernel:
     law: EnvLaw
     gap: float
 
-    def with_law(self, kind: int, kp: np.ndarray, kv: np.ndarray, lim: np.ndarray) -> EnvLaw:
-        """The :class:`EnvLaw` with the controller ``kind`` (kernel code), gains (6, 6) and
-        torque limits (6,) [N m] (inf: none)."""
+    def with_law(
+        self, kind: int, kp: np.ndarray, kv: np.ndarray, lim: np.ndarray, stance: bool = False
+    ) -> EnvLaw:
+        """The :class:`EnvLaw` with the controller ``kind`` (kernel code), gains (6, 6),
+        torque limits (6,) [N m] (inf: none) and the stance feedforward on or off."""
         return self.law._replace(
+            stance=bool(stance),
             kind=int(kind),
             kp=np.array(kp, dtype=float),
             kv=np.array(kv, dtype=float),
@@ -218,9 +226,12 @@ def _floats(values: Any, shape: tuple[int, ...] = (-1,)) -> np.ndarray:
     return np.array(values, dtype=float).reshape(shape)
 
 
-def _env_law(scn: Scenario, env: Environment, body_of: dict[int, int]) -> EnvLaw:
+def _env_law(
+    scn: Scenario, env: Environment, tree: SagittalTree, body_of: dict[int, int]
+) -> EnvLaw:
     """The environment's parameters as the kernel reads them (forces.py's mapping)."""
     model, roles = scn.model, scn.bm.roles
+    groot = tree.parent[scn.leg_indices[0]]
     cbody, cpoint, cstiff, cside = [], [], [], []
     claw = np.zeros(6)
     if env.contact is not None:
@@ -265,7 +276,8 @@ def _env_law(scn: Scenario, env: Environment, body_of: dict[int, int]) -> EnvLaw
         fcoul=0.0 if fr is None else float(fr.coulomb), feps=1.0 if fr is None else fr.v_eps,
         sidx=_ints(sidx), ssign=_floats(ssign), sgain=0.0 if sp is None else float(sp.gain),
         sthr=0.0 if sp is None else float(sp.threshold),
-        sdir=0 if sp is None else int(sp.direction_code),
+        sdir=0 if sp is None else int(sp.direction_code), stance=False,
+        groot=int(groot),
     )  # fmt: skip
 
 
@@ -317,7 +329,7 @@ def try_environment(scn: Scenario, env: Environment) -> tuple[EnvKernel | None, 
     tree, body_of, reason = sagittal_tree(scn.model)
     out: tuple[EnvKernel | None, str] = (None, reason)
     if tree is not None:
-        ker = EnvKernel(tree, _env_law(scn, env, body_of), 0.0)
+        ker = EnvKernel(tree, _env_law(scn, env, tree, body_of), 0.0)
         gap = _verify(scn, env, ker)
         if gap < TOL:
             out = (EnvKernel(ker.tree, ker.law, gap), "")
@@ -346,9 +358,11 @@ class EnvRun:
     """Output of :func:`run` at N recorded samples (scenario order for (N, nv) arrays):
     ``t`` [s], ``q``, ``v``, ``a``, ``tau`` (actuator torques on the leg coordinates, zero on
     the root), ``q_des``, ``v_des``, ``a_des`` (legs, zero on the root), ``grf`` (N, 2, 3) =
-    (F_y, F_z [N], COP y [m]) per foot in ``SIDES`` order, ``support`` [N], ``contact_power``
-    [W], ``kinetic``, ``potential`` [J]; ``saturated`` counts per leg joint (bm order);
-    ``failure`` (time [s], scenario coordinate) of a divergence or None; ``wall`` [s]."""
+    (F_y, F_z [N], COP y [m]) per foot in ``SIDES`` order, ``support`` [N], ``kinetic``,
+    ``potential``, contact ``elastic`` energy [J], cumulative ``work`` (N, 4) [J] of
+    :data:`biped_pin.environment_record.WORK_TERMS`; ``saturated`` counts per leg joint (bm
+    order); ``failure`` (time [s], scenario coordinate) of a divergence or None; ``wall``
+    [s]."""
 
     t: np.ndarray
     q: np.ndarray
@@ -360,9 +374,10 @@ class EnvRun:
     a_des: np.ndarray
     grf: np.ndarray
     support: np.ndarray
-    contact_power: np.ndarray
     kinetic: np.ndarray
     potential: np.ndarray
+    elastic: np.ndarray
+    work: np.ndarray
     saturated: np.ndarray
     failure: tuple[float, int] | None
     wall: float
@@ -378,12 +393,13 @@ def run(
     n_rec = -(-grid.n_steps // grid.every) + 1
     rec, scal = np.zeros((7, n_rec, n)), np.zeros((5, n_rec))
     grf = np.zeros((n_rec, 2, _env_loop.N_GRF))
+    work = np.zeros((n_rec, _env_loop.N_WORK))
     sat = np.zeros(law.legs.shape[0], dtype=np.int64)
     q, v = np.array(q0, dtype=float), np.array(v0, dtype=float)
     wall = time.perf_counter()
-    row, fail, coord = _env_loop.run(ker.tree, law, re, q, v, grid, rec, scal, grf, sat)
+    row, fail, coord = _env_loop.run(ker.tree, law, re, q, v, grid, rec, scal, grf, work, sat)
     wall = time.perf_counter() - wall
     failure = None if fail < 0 else ((fail + 1) * grid.dt, int(coord))
     r, s = rec[:, :row], scal[:, :row]
-    return EnvRun(s[0], r[0], r[1], r[2], r[3], r[4], r[5], r[6], grf[:row], s[1], s[2], s[3], s[4],
-                  sat, failure, wall)  # fmt: skip
+    return EnvRun(s[0], r[0], r[1], r[2], r[3], r[4], r[5], r[6], grf[:row], s[1], s[2], s[3],
+                  s[4], work[:row], sat, failure, wall)  # fmt: skip
