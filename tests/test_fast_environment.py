@@ -123,13 +123,32 @@ def test_gravity_and_energies_equal_pinocchio(bm: Any, mode: str) -> None:
     for _ in range(20):
         q, v = rng.uniform(-2.0, 2.0, (2, n))
         _sagittal.forward(tree, q, v, X, pose, vel, bias)
-        _sagittal.gravity(tree, pose, g, acc)
+        _sagittal.gravity(tree, pose, g, acc, tree.gravity[1], tree.gravity[2])
         assert np.max(np.abs(g - pin.computeGeneralizedGravity(m, d, q))) < 1e-10
         kin, pot = _sagittal.energies(tree, pose, vel, v)
         M = pin.crba(m, d, q)
         M = np.triu(M) + np.triu(M, 1).T
         assert abs(kin - 0.5 * v @ M @ v) < 1e-10
         assert abs(pot - pin.computePotentialEnergy(m, d, q)) < 1e-10
+
+
+@pytest.mark.parametrize("mode", ["fixed", "treadmill", "planar"])
+def test_the_controllers_gravity_is_the_legs_only_models(bm: Any, mode: str) -> None:
+    """PD + gravity's g in a scenario is the fixed-base legs' g_legs(q_legs) (the Pinocchio
+    path binds the law to bm): equal to pin.computeGeneralizedGravity(bm.model) on the leg
+    rows at any pelvis height, position and tilt."""
+    scn = build_scenario(bm, mode)
+    ker, reason = fe.try_environment(scn, Environment(contact=None))
+    assert ker is not None, reason
+    rng = np.random.default_rng(5)
+    ws = _env_loop._workspace(scn.nv, 0)
+    g = np.empty(scn.nv)
+    for _ in range(20):
+        q = rng.uniform(-1.0, 1.0, scn.nv)
+        _env_loop.legs_gravity(ker.tree, ker.law, q, g, ws)
+        legs = scn.leg_indices
+        truth = pin.computeGeneralizedGravity(bm.model, bm.model.createData(), q[legs])
+        assert np.max(np.abs(g[legs] - truth)) < 1e-10
 
 
 def test_a_non_sagittal_joint_is_refused() -> None:
@@ -158,20 +177,20 @@ def _hold_run(bm: Any, scn: Any, env: Environment, kp: float, kv: float, t: floa
     return fe.run(ker, law, curve, scn.q_from_legs(bm.q_rest, root), np.zeros(scn.nv), grid)
 
 
-@pytest.mark.parametrize("mode", ["treadmill", "planar"])
-def test_a_run_equals_the_python_rk4_of_hold_pose(bm: Any, mode: str) -> None:
+def test_a_run_equals_the_python_rk4_of_hold_pose(bm: Any) -> None:
     """hold_pose: Pinocchio ABA + environment_forces + PD + gravity (the scenario's g on the
-    legs) in Python RK4, the same stage formula; 0.1 s dropped 5 mm onto the moving belt."""
+    legs, = the legs' g on the treadmill) in Python RK4, the same stage formula; 0.1 s
+    dropped 5 mm onto the moving belt."""
+    mode = "treadmill"
     scn = build_scenario(bm, mode)
     env = Environment(
         belt_speed=0.8,
         support=BodyWeightSupport(0.3, 1500.0),
-        guidance=GuidanceSpring(300.0, 20.0) if mode == "planar" else None,
         passive=PassiveMoments(),
         friction=JointFriction(0.3, 0.5),
         spasticity=Spasticity(2.0, 0.2, ["right_ankle", "left_knee"]),
     )
-    root = (0.005,) if mode == "treadmill" else (0.0, 0.005, 0.0)
+    root = (0.005,)
     fast = _hold_run(bm, scn, env, 900.0, 60.0, 0.1, 1e-3, root)
     slow = hold_pose(scn, env, bm.q_rest, kp=900.0, kv=60.0, duration=0.1, dt=1e-3, root=root)
     assert fast.failure is None and fast.t[-1] == pytest.approx(0.1)
@@ -199,3 +218,70 @@ def test_standing_on_the_stopped_belt_carries_the_rest_of_body_weight(
     fz = out.grf[-1, :, 1].sum()
     assert fz + out.support[-1] == pytest.approx(scn.weight, rel=5e-3)
     assert fz == pytest.approx((1.0 - fraction) * scn.weight, rel=5e-3)
+
+
+ARRAYS = ("t", "q", "v", "a", "tau", "q_des", "v_des", "a_des", "error", "power", "kinetic",
+          "potential")  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("mode", "feedforward", "saturate"),
+    [("treadmill", "stance", False), ("treadmill", "none", True), ("planar", "stance", False)],
+)
+def test_simulate_compiled_equals_the_pinocchio_path(
+    bm: Any, mode: str, feedforward: str, saturate: bool
+) -> None:
+    """simulate(environment=...) under kernel='auto' (the compiled kernel) against
+    kernel='pinocchio' (biped_pin._environment_path: Pinocchio ABA, environment_forces, the
+    law bound to bm): every array, the environment record and the run info, 0.25 s of gait
+    from rest at the static pelvis height (heel strike, stance loads)."""
+    from biped_pin import simulate
+    from biped_pin.environment_record import RECORD_KEYS
+    from biped_pin.gait import gait_reference
+
+    ref = gait_reference(bm, period=1.1, cycles=1, transition_time=0.2)
+    env = Environment(
+        pelvis=mode, belt_speed=1.15, support=BodyWeightSupport(0.3), passive=PassiveMoments(),
+        friction=JointFriction(0.2, 0.3),
+        guidance=GuidanceSpring(500.0, 50.0) if mode == "planar" else None,
+    )  # fmt: skip
+    ctrl = PDGravity(1600.0, 80.0, feedforward=feedforward)
+    kw: dict[str, Any] = {"environment": env, "duration": 0.25, "check_step": False}
+    if saturate:
+        kw["saturate"] = True  # the URDF's effort limits: 120, 100, 60 N m
+    fast = simulate(bm, ref, ctrl, **kw)
+    slow = simulate(bm, ref, ctrl, kernel="pinocchio", **kw)
+    assert fast.info.kernel == "compiled-environment" and slow.info.kernel == "pinocchio"
+    for name in ARRAYS:
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert a.shape == b.shape, name
+        scale = 1.0 + float(np.max(np.abs(b)))
+        assert float(np.max(np.abs(a - b))) < 1e-9 * scale, name
+    for key in RECORD_KEYS:
+        a, b = getattr(fast.environment, key), getattr(slow.environment, key)
+        assert a.shape == b.shape and np.array_equal(np.isnan(a), np.isnan(b)), key
+        if a.size:
+            scale = 1.0 + float(np.nanmax(np.abs(b)))
+            assert float(np.nanmax(np.abs(a - b))) < 1e-9 * scale, key
+    assert float(np.max(fast.environment.grf_fz)) > 100.0  # stance happened
+    assert fast.info.environment == slow.info.environment
+    assert fast.info.notes == slow.info.notes
+    assert fast.info.saturation_counts == slow.info.saturation_counts
+
+
+def test_a_law_the_kernel_does_not_run_falls_back_with_the_reason(bm: Any) -> None:
+    from biped_pin import simulate
+    from biped_pin.control import ComputedTorque
+    from biped_pin.errors import ConfigError
+
+    env = Environment(pelvis="treadmill", support=BodyWeightSupport(0.3))
+    ref = SetPoint(bm.q_rest)
+    res = simulate(bm, ref, ComputedTorque(100.0, 20.0), environment=env, duration=0.01)
+    assert res.info.kernel == "pinocchio"
+    assert any("compiled environment kernel not used" in n and "computed-torque" in n
+               for n in res.info.notes)  # fmt: skip
+    with pytest.raises(ConfigError, match="compiled environment kernel does not apply"):
+        simulate(bm, ref, ComputedTorque(100.0, 20.0), environment=env, duration=0.01,
+                 kernel="compiled-environment")  # fmt: skip
+    with pytest.raises(ConfigError, match="runs environments only"):
+        simulate(bm, ref, PDGravity(100.0, 20.0), duration=0.01, kernel="compiled-environment")

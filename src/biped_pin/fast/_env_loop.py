@@ -112,15 +112,17 @@ def _environment(tr, en, q, v, pose, vel, tau, fext, ch, cv, cf, grf):  # pragma
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def accel(tr, en, q, v, tau, out, grf, ws):  # pragma: no cover - compiled
-    """Accelerations ``out`` at (q, v) under the generalised actuator force ``tau`` (n,)
-    plus the environment (``tau`` is overwritten with the total); GRF into ``grf`` (2, 3);
-    ``ws`` from :func:`_workspace`. Returns (support force [N], contact power [W])."""
-    X, pose, vel, bias, IA, pA, acc, du, fext, ch, cv, cf = ws
-    forward(tr, q, v, X, pose, vel, bias)
-    lift, _, _, p_con = _environment(tr, en, q, v, pose, vel, tau, fext, ch, cv, cf, grf)
-    aba(tr, X, vel, bias, v, tau, fext, out, IA, pA, acc, du)
-    return lift, p_con
+def accel(tr, en, re, q, v, tau0, out, grf):  # pragma: no cover - compiled
+    """Accelerations ``out`` at (q, v), t = 0, of the closed loop plus the generalised force
+    ``tau0`` (n,) (the stage of :func:`run`; with zero gains, the dynamics under ``tau0``);
+    GRF into ``grf`` (2, 3). Returns (support force [N], contact power [W])."""
+    n = q.shape[0]
+    ws = _workspace(n, en.cbody.shape[0])
+    W = np.zeros((kn.NW, max(n, 1)))
+    pw = np.zeros(N_WORK)
+    _, lift = _stage(tr, en, re, 0.0, q, v, W, 0, ws, np.zeros(n), np.zeros(n), tau0, out, grf,
+                     pw)  # fmt: skip
+    return lift, pw[3]
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -150,15 +152,15 @@ def _workspace(n, nc):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, out, grf, pw):  # pragma: no cover
-    """Closed-loop acceleration at (t, q, v): reference into W, leg torques into W[W_TAU]
-    (law + stance feedforward, clipped; bm order), GRF, powers ``pw`` (4,) of
-    :data:`N_WORK`; returns (hint, support force [N])."""
+def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pragma: no cover
+    """Closed-loop acceleration at (t, q, v) plus the generalised force ``tau0``: reference
+    into W, leg torques into W[W_TAU] (law + stance feedforward, clipped; bm order), GRF,
+    powers ``pw`` (4,) of :data:`N_WORK`; returns (hint, support force [N])."""
     X, pose, vel, bias, IA, pA, acc, du, fext, ch, cv, cf = ws
     hint = kn.reference(re.breaks, re.coeffs, re.periodic, t, W, hint)
     forward(tr, q, v, X, pose, vel, bias)
     for i in range(q.shape[0]):
-        tau[i] = 0.0
+        tau[i] = tau0[i]
     lift, pw[1], pw[2], pw[3] = _environment(tr, en, q, v, pose, vel, tau, fext, ch, cv, cf,
                                              grf)  # fmt: skip
     if en.kind == kn.PD_GRAVITY:
@@ -210,13 +212,15 @@ def run(tr, en, re, q, v, grid, rec, scal, grf_rec, work_rec, sat):  # pragma: n
     Q, V, A = np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
     P = np.zeros((4, N_WORK))
     work = np.zeros(N_WORK)
+    tau0 = np.zeros(n)
     half, sixth = 0.5 * dt, dt / 6.0
     hint, row = 0, 0
     for k in range(n_steps + 1):
         t = k * dt
         for i in range(n):
             Q[0, i], V[0, i] = q[i], v[i]
-        hint, lift = _stage(tr, en, re, t, Q[0], V[0], W, hint, ws, g, tau, A[0], grf, P[0])
+        hint, lift = _stage(tr, en, re, t, Q[0], V[0], W, hint, ws, g, tau, tau0, A[0], grf,
+                            P[0])  # fmt: skip
         if k % every == 0 or k == n_steps:
             kin, pot = energies(tr, ws[1], ws[2], v)
             elastic = 0.0
@@ -247,8 +251,8 @@ def run(tr, en, re, q, v, grid, rec, scal, grf_rec, work_rec, sat):  # pragma: n
             for i in range(n):
                 Q[st, i] = q[i] + hs * V[st - 1, i]
                 V[st, i] = v[i] + hs * A[st - 1, i]
-            hint, lift = _stage(tr, en, re, t + hs, Q[st], V[st], W, hint, ws, g, tau, A[st],
-                                grf, P[st])  # fmt: skip
+            hint, lift = _stage(tr, en, re, t + hs, Q[st], V[st], W, hint, ws, g, tau, tau0,
+                                A[st], grf, P[st])  # fmt: skip
         for i in range(n):
             q[i] = q[i] + sixth * (V[0, i] + 2.0 * V[1, i] + 2.0 * V[2, i] + V[3, i])
             v[i] = v[i] + sixth * (A[0, i] + 2.0 * A[1, i] + 2.0 * A[2, i] + A[3, i])

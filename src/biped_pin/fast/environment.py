@@ -58,6 +58,7 @@ _N_CHECK = 24
 _CACHE: dict[bytes, tuple[EnvKernel | None, str]] = new_cache("environment")
 
 
+
 class SagittalTree(NamedTuple):
     """The scenario's bodies in the y-z plane (conventions of :mod:`biped_pin.fast._sagittal`),
     one per coordinate (a composite root joint gives massless bodies but its last): ``parent``
@@ -344,12 +345,14 @@ def accelerations(
 ) -> tuple[np.ndarray, np.ndarray, float, float]:
     """At (q, v) under the generalised actuator force ``tau`` (scenario order): the
     accelerations, the ground reaction per foot (2, 3) = (F_y [N], F_z [N], COP y [m]) in
-    ``SIDES`` order, the support force [N] and the contact power [W]."""
+    ``SIDES`` order, the support force [N] and the contact power [W]. Evaluated by the run's
+    own compiled stage (:func:`biped_pin.fast._env_loop.accel`) with the gains zero."""
     n = ker.tree.parent.size
     out, grf = np.empty(n), np.zeros((2, _env_loop.N_GRF))
-    ws = _env_loop._workspace(n, ker.law.cbody.shape[0])
-    lift, power = _env_loop.accel(ker.tree, ker.law, np.asarray(q, float), np.asarray(v, float),
-                                  np.array(tau, dtype=float), out, grf, ws)  # fmt: skip
+    still = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, ker.law.legs.size)), False)  # unused
+    lift, power = _env_loop.accel(ker.tree, ker.law, still, np.asarray(q, float),
+                                  np.asarray(v, float), np.array(tau, dtype=float), out,
+                                  grf)  # fmt: skip
     return out, grf, float(lift), float(power)
 
 
