@@ -24,7 +24,7 @@ __all__ = [
 ]
 
 CONTROLLERS: tuple[str, ...] = ("pd-gravity", "pd", "computed-torque")
-"""Built-in torque laws (:mod:`biped_pin.control`): the paper's PD + gravity (eq. 27), PD,
+"""Built-in torque laws (:mod:`biped_pin.control.laws`): the paper's PD + gravity (eq. 27), PD,
 computed torque."""
 FEEDFORWARDS: tuple[str, ...] = ("none", "stance")
 """Feedforward terms a built-in law adds (:mod:`biped_pin.control`): none, or the stance loads
@@ -45,14 +45,14 @@ KERNELS: tuple[str, ...] = (
 
 def gait_sources() -> tuple[str, ...]:
     """Names of the shipped gait tables; the first, ``"opensim"``, is the default."""
-    from biped_pin.gait_data import gait_sources as shipped
+    from biped_pin.gait.tables import gait_sources as shipped
 
     return shipped()
 
 
 def robots() -> tuple[str, ...]:
     """Names of the shipped robots (:func:`biped_pin.load_robot`)."""
-    from biped_pin.robot_files import list_robots
+    from biped_pin.model.robot_files import list_robots
 
     return list_robots()
 
