@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 import biped_pin
-from biped_pin.control import PDGravity
+from biped_pin.control.laws import PDGravity
 from biped_pin.environment import (
     BodyWeightSupport,
     Environment,
@@ -27,8 +27,8 @@ from biped_pin.environment import (
 from biped_pin.fast import _env_loop, _sagittal, single, structs
 from biped_pin.fast import environment as fe
 from biped_pin.fast import kernel as kn
-from biped_pin.joint_map import SIDES
-from biped_pin.reference import SetPoint
+from biped_pin.gait.reference import SetPoint
+from biped_pin.model.joint_map import SIDES
 
 GEARED = biped_pin.Actuator(100.0, 5e-6)  # 0.05 kg m^2 reflected: RK4 holds contact at 1 ms
 
@@ -237,7 +237,7 @@ def test_simulate_compiled_equals_the_pinocchio_path(
     from rest at the static pelvis height (heel strike, stance loads)."""
     from biped_pin import simulate
     from biped_pin.environment_record import RECORD_KEYS
-    from biped_pin.gait import gait_reference
+    from biped_pin.gait.normative import gait_reference
 
     ref = gait_reference(bm, period=1.1, cycles=1, transition_time=0.2)
     env = Environment(
@@ -271,7 +271,7 @@ def test_simulate_compiled_equals_the_pinocchio_path(
 
 def test_a_law_the_kernel_does_not_run_falls_back_with_the_reason(bm: Any) -> None:
     from biped_pin import simulate
-    from biped_pin.control import ComputedTorque
+    from biped_pin.control.laws import ComputedTorque
     from biped_pin.errors import ConfigError
 
     env = Environment(pelvis="treadmill", support=BodyWeightSupport(0.3))

@@ -7,7 +7,7 @@ model ``bm`` (so ``PDGravity``'s g is the legs' gravity torque g_legs(q) of the 
 model: for ``treadmill`` it equals the scenario's leg rows exactly, a vertical translation of
 the pelvis does not change how the legs' potential depends on their angles; for ``planar`` it
 is exact at zero pelvis tilt). The stance loads that the ground puts on the legs are not in
-g_legs: a ``feedforward="stance"`` law adds :func:`biped_pin.control.stance_feedforward` of
+g_legs: a ``feedforward="stance"`` law adds :func:`biped_pin.control.laws.stance_feedforward` of
 the contact's generalised force on the legs.
 
 Per RK4 stage: the law's torque (+ the stance feedforward, clipped at the effort limits when
@@ -26,15 +26,15 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from biped_pin._job import Job, raise_if_diverged, run_info
-from biped_pin.control import stance_feedforward
+from biped_pin.control.laws import stance_feedforward
 from biped_pin.environment.contact import hertz_energy
 from biped_pin.environment.forces import Environment, EnvironmentForces, environment_forces
 from biped_pin.environment.scenario import Scenario
 from biped_pin.environment_record import EnvironmentRecord
 from biped_pin.errors import StepSizeError
-from biped_pin.joint_map import SIDES
-from biped_pin.result import SimulationResult
+from biped_pin.model.joint_map import SIDES
+from biped_pin.sim._job import Job, raise_if_diverged, run_info
+from biped_pin.sim.result import SimulationResult
 
 __all__ = [
     "CONTACT_DT",
@@ -145,7 +145,7 @@ def check_environment_step(run: EnvironmentRun, job: Job, *, samples: int = 12) 
     (1.5 c F per point) and the friction's slope at zero slip (F_n (mu_s / v_t + mu_v)) are
     largest for the pose's load (docs/environment.md, "Step size").
     """
-    from biped_pin.stability import rk4_max_stable_step
+    from biped_pin.control.stability import rk4_max_stable_step
 
     scn = run.scenario
     still = replace(run.environment, belt_speed=0.0)

@@ -27,7 +27,7 @@ CONTROLLERS: tuple[str, ...] = ("pd-gravity", "pd", "computed-torque")
 """Built-in torque laws (:mod:`biped_pin.control.laws`): the paper's PD + gravity (eq. 27), PD,
 computed torque."""
 FEEDFORWARDS: tuple[str, ...] = ("none", "stance")
-"""Feedforward terms a built-in law adds (:mod:`biped_pin.control`): none, or the stance loads
+"""Feedforward terms a built-in law adds (:mod:`biped_pin.control.laws`): none, or the stance loads
 -J_legs^T F of the measured ground reaction (runs with foot contact)."""
 INTEGRATORS: tuple[str, ...] = ("rk4", "rk45", "dop853")
 """Fixed-step RK4 (the paper's) and scipy's adaptive Dormand-Prince pairs."""

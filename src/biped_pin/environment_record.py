@@ -1,6 +1,6 @@
 """The environment's record of a run: root motion, ground reaction per foot, support, work.
 
-A :class:`~biped_pin.result.SimulationResult` of a run with an
+A :class:`~biped_pin.sim.result.SimulationResult` of a run with an
 :class:`~biped_pin.environment.Environment` carries an :class:`EnvironmentRecord` (``None``
 for the paper's fixed run). Arrays (read-only), N samples, the result's sample times:
 
@@ -22,7 +22,7 @@ work               (N, 4)    J      cumulative work since t = 0 of ``WORK_TERMS`
 
 The work is integrated with the run's own RK4 stages (the quadrature of an augmented state),
 so the energy balance ``sum(work) = change of kinetic + potential energy`` of the whole body
-(:attr:`SimulationResult.kinetic <biped_pin.result.SimulationResult>` and ``potential`` are the
+(:attr:`SimulationResult.kinetic <biped_pin.sim.result.SimulationResult>` and ``potential`` are the
 whole body's in an environment run) holds to the integration's accuracy. The contact's
 dissipation up to a sample is ``-(work[:, 3] + contact_energy - contact_energy[0])`` (with the
 belt stopped; a moving belt also works on the feet).

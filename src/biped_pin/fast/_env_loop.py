@@ -37,7 +37,6 @@ N_WORK = 4
 guidance), resistance, contact."""
 
 
-
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _environment(tr, en, q, v, pose, vel, tau, fext, ch, cv, cf, grf):  # pragma: no cover
     """Add the environment's generalised forces to ``tau`` (support, guidance, resistance)
@@ -180,7 +179,7 @@ def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pra
             dv += en.kv[i, k] * W[kn.W_DE, k]
         raw = kn.pd_law(en.kind, pe, dv, g[legs[i]])
         if en.stance:
-            raw -= W[kn.W_G, legs[i]]  # biped_pin.control.stance_feedforward: -J_legs^T F
+            raw -= W[kn.W_G, legs[i]]  # biped_pin.control.laws.stance_feedforward: -J_legs^T F
         W[kn.W_SAT, i] = 1.0 if abs(raw) > en.lim[i] else 0.0
         tl = kn.clip(raw, en.lim[i])
         W[kn.W_TAU, i] = tl

@@ -35,7 +35,7 @@ from biped_pin.fast import kernel as kn
 from biped_pin.fast._cache import content_key, new_cache
 from biped_pin.fast._sagittal import REVOLUTE, SLIDE_Y, SLIDE_Z
 from biped_pin.fast.structs import Curve, Steps
-from biped_pin.joint_map import SIDES
+from biped_pin.model.joint_map import SIDES
 
 __all__ = [
     "TOL",
@@ -56,7 +56,6 @@ TOL = 1e-9
 _KINDS = {"JointModelRX": REVOLUTE, "JointModelPY": SLIDE_Y, "JointModelPZ": SLIDE_Z}
 _N_CHECK = 24
 _CACHE: dict[bytes, tuple[EnvKernel | None, str]] = new_cache("environment")
-
 
 
 class SagittalTree(NamedTuple):
@@ -91,7 +90,7 @@ class EnvLaw(NamedTuple):
     [N/m], ``gd`` [N s/m]. Passive legs ``pidx``, ``psign``, ``poff`` (P, 3) (hip, knee,
     ankle), ``pscale``; friction on ``fidx`` (``fvisc``, ``fcoul``, ``feps``); spasticity on
     ``sidx`` with role signs ``ssign`` (``sgain``, ``sthr``, ``sdir``). ``stance``: add the
-    stance feedforward -J_legs^T F (:func:`biped_pin.control.stance_feedforward`);
+    stance feedforward -J_legs^T F (:func:`biped_pin.control.laws.stance_feedforward`);
     ``groot``: the body the legs hang from (-1: the world), whose tilt the controller's
     legs-only g takes out."""
 

@@ -178,7 +178,10 @@ def try_environment(job: Job, erun: Any, step_note: str) -> tuple[SimulationResu
         from biped_pin.fast import environment as fenv
         from biped_pin.fast import single, structs, tree
     except ImportError as exc:  # numba missing or broken: the Pinocchio path
-        return None, f"the compiled environment kernel cannot be imported ({exc}); pip install numba"
+        return (
+            None,
+            f"the compiled environment kernel cannot be imported ({exc}); pip install numba",
+        )
     law = builtin_law(job.bound, model)
     code = None if law is None else tree.CONTROLLERS.get(law.kind)
     if law is None or code is None:
@@ -212,7 +215,7 @@ def _assemble_environment(job: Job, erun: Any, raw: Any, law: Any, step_note: st
     layout of :func:`biped_pin._environment_path.run`)."""
     from biped_pin._environment_path import LYAPUNOV_NOTE
     from biped_pin.environment_record import EnvironmentRecord
-    from biped_pin.joint_map import SIDES
+    from biped_pin.model.joint_map import SIDES
 
     scn = erun.scenario
     legs, nr = scn.leg_indices, len(scn.root_names)
