@@ -18,7 +18,8 @@ import pinocchio as pin
 import pytest
 
 import biped_pin
-from biped_pin.control import ComputedTorque, PDGravity
+from biped_pin.control.laws import ComputedTorque, PDGravity
+from biped_pin.control.lyapunov import lyapunov_certificate
 from biped_pin.environment import (
     FOOT_GROUND,
     BodyWeightSupport,
@@ -30,9 +31,8 @@ from biped_pin.environment import (
 from biped_pin.environment.resistance import riener_edrich
 from biped_pin.environment_record import WORK_TERMS
 from biped_pin.errors import ConfigError, StepSizeError
-from biped_pin.gait import gait_reference
-from biped_pin.lyapunov import lyapunov_certificate
-from biped_pin.result import SimulationResult
+from biped_pin.gait.normative import gait_reference
+from biped_pin.sim.result import SimulationResult
 
 KP = 1600.0  # [N m/rad] a stiff exoskeleton joint; Kv critically damped per joint
 

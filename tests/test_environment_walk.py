@@ -30,9 +30,9 @@ import pytest
 
 import biped_pin
 from biped_pin.config import bandwidth_gains
-from biped_pin.control import PDGravity
+from biped_pin.control.laws import PDGravity
 from biped_pin.environment import Environment, gait_belt_speed
-from biped_pin.gait import gait_reference
+from biped_pin.gait.normative import gait_reference
 from biped_pin.inverse.normative import load_moment_power_band
 
 PERIOD = 1.1
