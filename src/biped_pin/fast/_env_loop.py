@@ -44,66 +44,72 @@ def _environment(tr, en, q, v, pose, vel, tau, fext, ch, cv, cf, grf):  # pragma
     (2, 3). Returns (support force [N], and the power [W] of support + guidance, of the
     resistance and of the contact)."""
     n = q.shape[0]
+    # every array field read once: numba counts references per access inside loops
+    cbody, cpoint, cside, cstiff, claw = en.cbody, en.cpoint, en.cside, en.cstiff, en.claw
+    ground = en.ground
     for i in range(n):
         fext[i, 0], fext[i, 1], fext[i, 2] = 0.0, 0.0, 0.0
-    for s in range(2):
-        grf[s, 0], grf[s, 1], grf[s, 2] = 0.0, 0.0, 0.0
+    for f in range(2):  # (a name of one type only: numba unifies a reused name's types)
+        grf[f, 0], grf[f, 1], grf[f, 2] = 0.0, 0.0, 0.0
     p_con = 0.0
-    nc = en.cbody.shape[0]
-    if nc:
-        for p in range(nc):
-            b = en.cbody[p]
-            c, s = pose[b, 0], pose[b, 1]
-            py, pz = en.cpoint[p, 0], en.cpoint[p, 1]
-            ch[p] = pose[b, 3] + s * py + c * pz - en.ground
-            ly, lz = vel[b, 1] - vel[b, 0] * pz, vel[b, 2] + vel[b, 0] * py
-            cv[p, 0], cv[p, 1] = c * ly - s * lz, s * ly + c * lz
-        law = en.claw
-        contact_forces(ch, cv, en.belt, en.cstiff, law[0], law[1], law[2], law[3], law[4],
-                       law[5], cf)  # fmt: skip
-        for p in range(nc):
-            b = en.cbody[p]
-            c, s = pose[b, 0], pose[b, 1]
-            fy, fz = cf[p, 0], cf[p, 1]
-            ly, lz = c * fy + s * fz, -s * fy + c * fz
-            py, pz = en.cpoint[p, 0], en.cpoint[p, 1]
-            fext[b, 0] += py * lz - pz * ly
-            fext[b, 1] += ly
-            fext[b, 2] += lz
-            p_con += cv[p, 0] * fy + cv[p, 1] * fz
-            side = en.cside[p]
-            y = pose[b, 2] + c * py - s * pz
-            grf[side, 0] += fy
-            grf[side, 1] += fz
-            grf[side, 2] += y * fz - ch[p] * fy  # the moment; divided by F_z below
-        for s in range(2):
-            grf[s, 2] = grf[s, 2] / grf[s, 1] if grf[s, 1] > 0.0 else math.nan
+    nc = cbody.shape[0]
+    for p in range(nc):
+        b = cbody[p]
+        c, s = pose[b, 0], pose[b, 1]
+        py, pz = cpoint[p, 0], cpoint[p, 1]
+        ch[p] = pose[b, 3] + s * py + c * pz - ground
+        ly, lz = vel[b, 1] - vel[b, 0] * pz, vel[b, 2] + vel[b, 0] * py
+        cv[p, 0], cv[p, 1] = c * ly - s * lz, s * ly + c * lz
+    contact_forces(ch, cv, en.belt, cstiff, claw[0], claw[1], claw[2], claw[3], claw[4],
+                   claw[5], cf)  # fmt: skip
+    for p in range(nc):
+        b = cbody[p]
+        c, s = pose[b, 0], pose[b, 1]
+        fy, fz = cf[p, 0], cf[p, 1]
+        ly, lz = c * fy + s * fz, -s * fy + c * fz
+        py, pz = cpoint[p, 0], cpoint[p, 1]
+        fext[b, 0] += py * lz - pz * ly
+        fext[b, 1] += ly
+        fext[b, 2] += lz
+        p_con += cv[p, 0] * fy + cv[p, 1] * fz
+        side = cside[p]
+        y = pose[b, 2] + c * py - s * pz
+        grf[side, 0] += fy
+        grf[side, 1] += fz
+        grf[side, 2] += y * fz - ch[p] * fy  # the moment; divided by F_z below
+    for f in range(2):
+        grf[f, 2] = grf[f, 2] / grf[f, 1] if grf[f, 1] > 0.0 else math.nan
     lift, p_sup = 0.0, 0.0
-    if en.iz >= 0:
-        lift = max(en.lift0 + en.sk * (en.zref - q[en.iz]), 0.0)  # a harness never pushes
-        tau[en.iz] += lift
-        p_sup += lift * v[en.iz]
-    if en.iy >= 0:
-        fg = -en.gk * q[en.iy] - en.gd * v[en.iy]
-        tau[en.iy] += fg
-        p_sup += fg * v[en.iy]
+    iz, iy = en.iz, en.iy
+    if iz >= 0:
+        lift = max(en.lift0 + en.sk * (en.zref - q[iz]), 0.0)  # a harness never pushes
+        tau[iz] += lift
+        p_sup += lift * v[iz]
+    if iy >= 0:
+        fg = -en.gk * q[iy] - en.gd * v[iy]
+        tau[iy] += fg
+        p_sup += fg * v[iy]
     p_res = 0.0
-    for p in range(en.pidx.shape[0]):
-        i0, i1, i2 = en.pidx[p, 0], en.pidx[p, 1], en.pidx[p, 2]
-        s0, s1, s2 = en.psign[p, 0], en.psign[p, 1], en.psign[p, 2]
-        m0, m1, m2 = riener_edrich(s0 * (q[i0] - en.poff[p, 0]), s1 * (q[i1] - en.poff[p, 1]),
-                                   s2 * (q[i2] - en.poff[p, 2]))  # fmt: skip
-        m0, m1, m2 = en.pscale * s0 * m0, en.pscale * s1 * m1, en.pscale * s2 * m2
+    pidx, psign, poff, pscale = en.pidx, en.psign, en.poff, en.pscale
+    for p in range(pidx.shape[0]):
+        i0, i1, i2 = pidx[p, 0], pidx[p, 1], pidx[p, 2]
+        s0, s1, s2 = psign[p, 0], psign[p, 1], psign[p, 2]
+        m0, m1, m2 = riener_edrich(s0 * (q[i0] - poff[p, 0]), s1 * (q[i1] - poff[p, 1]),
+                                   s2 * (q[i2] - poff[p, 2]))  # fmt: skip
+        m0, m1, m2 = pscale * s0 * m0, pscale * s1 * m1, pscale * s2 * m2
         tau[i0] += m0
         tau[i1] += m1
         tau[i2] += m2
         p_res += m0 * v[i0] + m1 * v[i1] + m2 * v[i2]
-    for i in en.fidx:
+    fidx = en.fidx
+    for k in range(fidx.shape[0]):
+        i = fidx[k]
         m = joint_friction(v[i], en.fvisc, en.fcoul, en.feps)
         tau[i] += m
         p_res += m * v[i]
-    for k in range(en.sidx.shape[0]):
-        i, sg = en.sidx[k], en.ssign[k]
+    sidx, ssign = en.sidx, en.ssign
+    for k in range(sidx.shape[0]):
+        i, sg = sidx[k], ssign[k]
         m = sg * stretch_reflex(sg * v[i], en.sgain, en.sthr, en.sdir)
         tau[i] += m
         p_res += m * v[i]
@@ -126,10 +132,12 @@ def accel(tr, en, re, q, v, tau0, out, grf):  # pragma: no cover - compiled
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _legs_gravity(tr, en, pose, g, sub):  # pragma: no cover - compiled
-    gy, gz = tr.gravity[1], tr.gravity[2]
-    if en.groot >= 0:  # the base of the legs turned by (c, s) in the world: R g
-        c, s = pose[en.groot, 0], pose[en.groot, 1]
-        gy, gz = c * gy - s * gz, s * gy + c * gz
+    # the base of the legs turned by (c, s) in the world: R g (branch-free: a branch on the
+    # base index here made the inlined gravity loops 10x slower)
+    b, w = en.gbase, en.gweight
+    c, s = w * pose[b, 0] + (1.0 - w), w * pose[b, 1]
+    gy0, gz0 = tr.gravity[1], tr.gravity[2]
+    gy, gz = c * gy0 - s * gz0, s * gy0 + c * gz0
     gravity(tr, pose, g, sub, gy, gz)
 
 
@@ -156,17 +164,15 @@ def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pra
     into W, leg torques into W[W_TAU] (law + stance feedforward, clipped; bm order), GRF,
     powers ``pw`` (4,) of :data:`N_WORK`; returns (hint, support force [N])."""
     X, pose, vel, bias, IA, pA, acc, du, fext, ch, cv, cf = ws
-    hint = kn.reference(re.breaks, re.coeffs, re.periodic, t, W, hint)
+    hint = kn.reference(re.breaks, re.coeffs, re.periodic, t, W, hint)  # kernel.py's
     forward(tr, q, v, X, pose, vel, bias)
     for i in range(q.shape[0]):
         tau[i] = tau0[i]
     lift, pw[1], pw[2], pw[3] = _environment(tr, en, q, v, pose, vel, tau, fext, ch, cv, cf,
                                              grf)  # fmt: skip
-    if en.kind == kn.PD_GRAVITY:
-        _legs_gravity(tr, en, pose, g, acc)  # acc: scratch here
-    if en.stance:  # the contact's generalised force into W[W_G] (scenario order)
-        project(tr, X, fext, W[kn.W_G], pA)
-    legs = en.legs
+    _legs_gravity(tr, en, pose, g, acc)  # acc: scratch here; pd_law drops it for PD
+    project(tr, X, fext, W[kn.W_G], pA)  # contact's generalised force (stance feedforward)
+    legs, kp, kv, lim, stance, kind = en.legs, en.kp, en.kv, en.lim, en.stance, en.kind
     nl = legs.shape[0]
     for i in range(nl):
         W[kn.W_E, i] = W[kn.W_QD, i] - q[legs[i]]
@@ -175,13 +181,12 @@ def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pra
     for i in range(nl):
         pe, dv = 0.0, 0.0
         for k in range(nl):
-            pe += en.kp[i, k] * W[kn.W_E, k]
-            dv += en.kv[i, k] * W[kn.W_DE, k]
-        raw = kn.pd_law(en.kind, pe, dv, g[legs[i]])
-        if en.stance:
-            raw -= W[kn.W_G, legs[i]]  # biped_pin.control.laws.stance_feedforward: -J_legs^T F
-        W[kn.W_SAT, i] = 1.0 if abs(raw) > en.lim[i] else 0.0
-        tl = kn.clip(raw, en.lim[i])
+            pe += kp[i, k] * W[kn.W_E, k]
+            dv += kv[i, k] * W[kn.W_DE, k]
+        # + biped_pin.control.stance_feedforward: -J_legs^T F, when on
+        raw = kn.pd_law(kind, pe, dv, g[legs[i]]) - stance * W[kn.W_G, legs[i]]
+        W[kn.W_SAT, i] = 1.0 if abs(raw) > lim[i] else 0.0
+        tl = kn.clip(raw, lim[i])
         W[kn.W_TAU, i] = tl
         tau[legs[i]] += tl
         p_act += tl * v[legs[i]]
@@ -204,6 +209,7 @@ def run(tr, en, re, q, v, grid, rec, scal, grf_rec, work_rec, sat):  # pragma: n
     nl = en.legs.shape[0]
     nc = en.cbody.shape[0]
     ws = _workspace(n, nc)
+    ch, cstiff, exponent, legs = ws[9], en.cstiff, en.claw[0], en.legs
     W = np.zeros((kn.NW, max(n, 1)))
     g = np.zeros(n)
     tau = np.zeros(n)
@@ -224,11 +230,11 @@ def run(tr, en, re, q, v, grid, rec, scal, grf_rec, work_rec, sat):  # pragma: n
             kin, pot = energies(tr, ws[1], ws[2], v)
             elastic = 0.0
             for p in range(nc):
-                elastic += hertz_energy(-ws[9][p], en.cstiff[p], en.claw[0])
+                elastic += hertz_energy(-ch[p], cstiff[p], exponent)
             for i in range(n):
                 rec[0, row, i], rec[1, row, i], rec[2, row, i] = q[i], v[i], A[0, i]
             for i in range(nl):
-                j = en.legs[i]
+                j = legs[i]
                 rec[3, row, j] = W[kn.W_TAU, i]
                 rec[4, row, j] = W[kn.W_QD, i]
                 rec[5, row, j] = W[kn.W_VD, i]

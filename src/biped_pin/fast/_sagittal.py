@@ -40,9 +40,10 @@ def forward(tr, q, v, X, pose, vel, bias):  # pragma: no cover - compiled
     """Placements ``X`` (n, 4) = (c, s, ry, rz) at q, world poses ``pose`` (n, 4) = (cos,
     sin, y, z) of each body frame, body velocities ``vel`` (n, 3) and velocity-product
     accelerations ``bias`` (n, 3) = vel x (S qd), for joint positions q and velocities v."""
-    for i in range(q.shape[0]):
-        ct, st, ry, rz = tr.ct[i], tr.st[i], tr.r[i, 0], tr.r[i, 1]
-        kind = tr.kind[i]
+    tct, tst, tr_r, tkind, tparent = tr.ct, tr.st, tr.r, tr.kind, tr.parent  # hoisted: no
+    for i in range(q.shape[0]):  # reference counting per access in the loop
+        ct, st, ry, rz = tct[i], tst[i], tr_r[i, 0], tr_r[i, 1]
+        kind = tkind[i]
         if kind == REVOLUTE:
             if abs(q[i]) <= FAST_LIMIT:  # the kernels' polynomial sine and cosine
                 sq, cq = sincos(q[i])
@@ -58,7 +59,7 @@ def forward(tr, q, v, X, pose, vel, bias):  # pragma: no cover - compiled
                 ry -= q[i] * st
                 rz += q[i] * ct
         X[i, 0], X[i, 1], X[i, 2], X[i, 3] = c, s, ry, rz
-        j = tr.parent[i]
+        j = tparent[i]
         if j < 0:
             pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3] = c, s, ry, rz
             w, vy, vz = 0.0, 0.0, 0.0
@@ -106,7 +107,8 @@ def aba(tr, X, vel, bias, v, tau, fext, out, IA, pA, acc, du):  # pragma: no cov
     ``pA``, ``acc`` (n, 3), ``du`` (n, 2). Armature ``tr.armature`` adds to each joint's D.
     """
     n = v.shape[0]
-    I = tr.inertia
+    I, kind, parent, arm = tr.inertia, tr.kind, tr.parent, tr.armature
+    g0, g1, g2 = -tr.gravity[0], -tr.gravity[1], -tr.gravity[2]
     for i in range(n):
         w, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
         h1 = I[i, 1, 0] * w + I[i, 1, 1] * vy + I[i, 1, 2] * vz
@@ -119,11 +121,11 @@ def aba(tr, X, vel, bias, v, tau, fext, out, IA, pA, acc, du):  # pragma: no cov
             for k in range(3):
                 IA[i, r, k] = I[i, r, k]
     for i in range(n - 1, -1, -1):
-        k = tr.kind[i]  # S = e_k: U = IA[:, k], D = IA[k, k] + armature, u = tau - pA[k]
-        d = IA[i, k, k] + tr.armature[i]
+        k = kind[i]  # S = e_k: U = IA[:, k], D = IA[k, k] + armature, u = tau - pA[k]
+        d = IA[i, k, k] + arm[i]
         u = tau[i] - pA[i, k]
         du[i, 0], du[i, 1] = d, u
-        j = tr.parent[i]
+        j = parent[i]
         if j < 0:
             continue
         U0, U1, U2 = IA[i, 0, k], IA[i, 1, k], IA[i, 2, k]
@@ -163,15 +165,15 @@ def aba(tr, X, vel, bias, v, tau, fext, out, IA, pA, acc, du):  # pragma: no cov
         IA[j, 2, 0] = IA[j, 0, 2]
         IA[j, 2, 1] = IA[j, 1, 2]
     for i in range(n):
-        j = tr.parent[i]
+        j = parent[i]
         if j < 0:  # the world's acceleration: -gravity (gravity as a fictitious lift)
-            a0, a1, a2 = _x_apply(X, i, -tr.gravity[0], -tr.gravity[1], -tr.gravity[2])
+            a0, a1, a2 = _x_apply(X, i, g0, g1, g2)
         else:
             a0, a1, a2 = _x_apply(X, i, acc[j, 0], acc[j, 1], acc[j, 2])
         a0 += bias[i, 0]
         a1 += bias[i, 1]
         a2 += bias[i, 2]
-        k = tr.kind[i]
+        k = kind[i]
         qdd = (du[i, 1] - IA[i, 0, k] * a0 - IA[i, 1, k] * a1 - IA[i, 2, k] * a2) / du[i, 0]
         out[i] = qdd
         acc[i, 0], acc[i, 1], acc[i, 2] = a0, a1, a2
@@ -192,21 +194,22 @@ def gravity(tr, pose, out, sub, gy, gz):  # pragma: no cover - compiled
     level base under the gravity R g (how the controller's legs-only g is evaluated).
     """
     n = out.shape[0]
+    mass, com, kind, parent = tr.mass, tr.com, tr.kind, tr.parent
     for i in range(n):
-        c, s, m = pose[i, 0], pose[i, 1], tr.mass[i]
+        c, s, m = pose[i, 0], pose[i, 1], mass[i]
         sub[i, 0] = m
-        sub[i, 1] = m * (pose[i, 2] + c * tr.com[i, 0] - s * tr.com[i, 1])
-        sub[i, 2] = m * (pose[i, 3] + s * tr.com[i, 0] + c * tr.com[i, 1])
+        sub[i, 1] = m * (pose[i, 2] + c * com[i, 0] - s * com[i, 1])
+        sub[i, 2] = m * (pose[i, 3] + s * com[i, 0] + c * com[i, 1])
     for i in range(n - 1, -1, -1):
         m, my, mz = sub[i, 0], sub[i, 1], sub[i, 2]
-        k = tr.kind[i]
+        k = kind[i]
         if k == REVOLUTE:
             out[i] = gy * (mz - m * pose[i, 3]) - gz * (my - m * pose[i, 2])
         elif k == SLIDE_Y:  # the body frame's y axis in the world: (c, s)
             out[i] = -m * (gy * pose[i, 0] + gz * pose[i, 1])
         else:  # its z axis: (-s, c)
             out[i] = -m * (-gy * pose[i, 1] + gz * pose[i, 0])
-        j = tr.parent[i]
+        j = parent[i]
         if j >= 0:
             sub[j, 0] += m
             sub[j, 1] += my
@@ -218,11 +221,12 @@ def project(tr, X, fext, out, f):  # pragma: no cover - compiled
     """Generalized force [N, N m] of the external body forces ``fext`` (n, 3): out_i = S_i^T
     (sum over i's subtree of the forces moved to body i), i.e. sum J^T f; scratch ``f``."""
     n = out.shape[0]
+    kind, parent = tr.kind, tr.parent
     for i in range(n):
         f[i, 0], f[i, 1], f[i, 2] = fext[i, 0], fext[i, 1], fext[i, 2]
     for i in range(n - 1, -1, -1):
-        out[i] = f[i, tr.kind[i]]
-        j = tr.parent[i]
+        out[i] = f[i, kind[i]]
+        j = parent[i]
         if j >= 0:
             f0, f1, f2 = _xt_apply(X, i, f[i, 0], f[i, 1], f[i, 2])
             f[j, 0] += f0
@@ -235,14 +239,15 @@ def energies(tr, pose, vel, v):  # pragma: no cover - compiled
     """Kinetic (1/2 v'Mv with armature) and potential energy [J] from :func:`forward`'s poses
     and velocities; the potential is Pinocchio's, -sum m g . c (zero at the world origin)."""
     ke, pe = 0.0, 0.0
-    I = tr.inertia
+    I, arm, mass, com = tr.inertia, tr.armature, tr.mass, tr.com
+    gy, gz = tr.gravity[1], tr.gravity[2]
     for i in range(v.shape[0]):
         for r in range(3):
             ke += vel[i, r] * (I[i, r, 0] * vel[i, 0] + I[i, r, 1] * vel[i, 1]
                                + I[i, r, 2] * vel[i, 2])  # fmt: skip
-        ke += tr.armature[i] * v[i] * v[i]
+        ke += arm[i] * v[i] * v[i]
         c, s = pose[i, 0], pose[i, 1]
-        cy = pose[i, 2] + c * tr.com[i, 0] - s * tr.com[i, 1]
-        cz = pose[i, 3] + s * tr.com[i, 0] + c * tr.com[i, 1]
-        pe -= tr.mass[i] * (tr.gravity[1] * cy + tr.gravity[2] * cz)
+        cy = pose[i, 2] + c * com[i, 0] - s * com[i, 1]
+        cz = pose[i, 3] + s * com[i, 0] + c * com[i, 1]
+        pe -= mass[i] * (gy * cy + gz * cz)
     return 0.5 * ke, pe

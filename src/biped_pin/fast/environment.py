@@ -126,8 +126,9 @@ class EnvLaw(NamedTuple):
     sgain: float
     sthr: float
     sdir: int
-    stance: bool
-    groot: int
+    stance: float
+    gbase: int
+    gweight: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,7 +146,7 @@ class EnvKernel:
         """The :class:`EnvLaw` with the controller ``kind`` (kernel code), gains (6, 6),
         torque limits (6,) [N m] (inf: none) and the stance feedforward on or off."""
         return self.law._replace(
-            stance=bool(stance),
+            stance=1.0 if stance else 0.0,
             kind=int(kind),
             kp=np.array(kp, dtype=float),
             kv=np.array(kv, dtype=float),
@@ -276,8 +277,8 @@ def _env_law(
         fcoul=0.0 if fr is None else float(fr.coulomb), feps=1.0 if fr is None else fr.v_eps,
         sidx=_ints(sidx), ssign=_floats(ssign), sgain=0.0 if sp is None else float(sp.gain),
         sthr=0.0 if sp is None else float(sp.threshold),
-        sdir=0 if sp is None else int(sp.direction_code), stance=False,
-        groot=int(groot),
+        sdir=0 if sp is None else int(sp.direction_code), stance=0.0,
+        gbase=max(int(groot), 0), gweight=1.0 if groot >= 0 else 0.0,
     )  # fmt: skip
 
 
