@@ -12,7 +12,9 @@ run. Target 4 fits wall time against duration and batch size and measures peak m
 Target 5 times ``biped-pin simulate --out DIR`` (every output) as a user runs it: fresh
 processes after a warm-up (``--end-to-end``: this target alone). Target 6 times the first
 ``biped-pin simulate --no-report --no-figures`` with an empty numba cache folder and the
-second one with the cache it wrote (``--first-run``: this target alone).
+second one with the cache it wrote (``--first-run``: this target alone). Target 7 runs a 10 s
+treadmill walking run with contact against MuJoCo (``tools/_bench_treadmill.py``;
+``--treadmill``: this target alone).
 Agreement: compiled vs Pinocchio path (all arrays), and biped_pin vs MuJoCo final states in
 the same controller discretisation.
 """
@@ -483,7 +485,14 @@ def main() -> int:
     ap.add_argument("--no-scaling", action="store_true", help="skip target 4 (cost vs size)")
     ap.add_argument("--end-to-end", action="store_true", help="only target 5 (the CLI's wall)")
     ap.add_argument("--first-run", action="store_true", help="only target 6 (compile, cache)")
+    ap.add_argument("--treadmill", action="store_true", help="only target 7 (environment run)")
     args = ap.parse_args()
+    if args.treadmill:
+        from _bench_treadmill import print_target
+
+        print("| target | value | needed | result |\n|---|---|---|---|")
+        print_target(max(5, args.repeats))
+        return 0
     if args.end_to_end or args.first_run:
         print(f"machine: {os.cpu_count()} cores, Python {platform.python_version()}, load "
               f"average {os.getloadavg()[0]:.1f}")  # fmt: skip
@@ -603,6 +612,9 @@ def main() -> int:
             print(f"| {name} | {value:.3f} | <= {bound:g} | {'PASS' if ok else 'FAIL'} |")
     _print_end_to_end(R)
     _print_first_run()
+    from _bench_treadmill import print_target
+
+    print_target(R)
     print("\nagreement (max abs difference):")
     print(f"  compiled vs Pinocchio path, all {len(ARRAY_KEYS)} arrays: {diff_arrays:.2e}")
     d_tree = max(float(np.max(np.abs(getattr(tree, k) - getattr(slow, k)))) for k in ARRAY_KEYS)
