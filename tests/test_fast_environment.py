@@ -117,7 +117,7 @@ def test_gravity_and_energies_equal_pinocchio(bm: Any, mode: str) -> None:
     m, d = scn.model, scn.data
     rng = np.random.default_rng(11)
     n = m.nv
-    ws = _env_loop._workspace(n, 0)
+    ws = _env_loop.workspace(n, 0)
     X, pose, vel, bias, _, _, acc, _, _, _, _, _ = ws
     g = np.empty(n)
     for _ in range(20):
@@ -141,7 +141,7 @@ def test_the_controllers_gravity_is_the_legs_only_models(bm: Any, mode: str) -> 
     ker, reason = fe.try_environment(scn, Environment(contact=None))
     assert ker is not None, reason
     rng = np.random.default_rng(5)
-    ws = _env_loop._workspace(scn.nv, 0)
+    ws = _env_loop.workspace(scn.nv, 0)
     g = np.empty(scn.nv)
     for _ in range(20):
         q = rng.uniform(-1.0, 1.0, scn.nv)

@@ -187,19 +187,25 @@ def print_target(repeats: int) -> None:
     """The treadmill rows of the bench's target table, then what was measured."""
     t, facts = measure(repeats)
     rt = DURATION / t["simulate"]
-    print(f"| 7  treadmill {DURATION:g} s walking run (contact, 30 % support, GRF), "
-          f"simulate x real time | {rt:.0f} | >= 100 | {'PASS' if rt >= 100 else 'FAIL'} |")
+    print(
+        f"| 7  treadmill {DURATION:g} s walking run (contact, 30 % support, GRF), "
+        f"simulate x real time | {rt:.0f} | >= 100 | {'PASS' if rt >= 100 else 'FAIL'} |"
+    )
     rt = DURATION / t["no_check"]
-    print(f"| 7a the same, check_step=False, x real time | {rt:.0f} | >= 100 | "
-          f"{'PASS' if rt >= 100 else 'FAIL'} |")
+    print(
+        f"| 7a the same, check_step=False, x real time | {rt:.0f} | >= 100 | "
+        f"{'PASS' if rt >= 100 else 'FAIL'} |"
+    )
     print(f"| 7b the same vs MuJoCo rollout, same scenario (ratio) | "
           f"{t['mujoco'] / t['no_check']:.2f} | (printed) | - |")  # fmt: skip
-    print(f"\ntreadmill ({facts['kernel']}, dt {CONTACT_DT * 1e3:g} ms, {facts['samples']} samples):"
-          f" simulate {t['simulate'] * 1e3:.0f} ms, check_step=False {t['no_check'] * 1e3:.0f} "
-          f"ms, compiled loop alone {t['kernel'] * 1e3:.0f} ms, MuJoCo rollout "
-          f"{t['mujoco'] * 1e3:.0f} ms; first call in this process {facts['first']:.2f} s; "
-          f"vertical GRF peak {facts['fz_peak']:.2f} W; pelvis travel {facts['pelvis_range']:.3f}"
-          f" m (MuJoCo {facts['mj_pelvis_range']:.3f} m)")  # fmt: skip
+    ms = {k: f"{v * 1e3:.0f} ms" for k, v in t.items()}
+    print(
+        f"\ntreadmill ({facts['kernel']}, dt {CONTACT_DT * 1e3:g} ms, {facts['samples']} "
+        f"samples): simulate {ms['simulate']}, check_step=False {ms['no_check']}, compiled "
+        f"loop alone {ms['kernel']}, MuJoCo rollout {ms['mujoco']}; first call in this "
+        f"process {facts['first']:.2f} s; vertical GRF peak {facts['fz_peak']:.2f} W; pelvis "
+        f"travel {facts['pelvis_range']:.3f} m (MuJoCo {facts['mj_pelvis_range']:.3f} m)"
+    )
 
 
 if __name__ == "__main__":

@@ -28,7 +28,7 @@ from biped_pin.environment.resistance import joint_friction, riener_edrich, stre
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._sagittal import aba, energies, forward, gravity, project
 
-__all__ = ["N_GRF", "N_WORK", "accel", "legs_gravity", "run"]
+__all__ = ["N_GRF", "N_WORK", "accel", "legs_gravity", "run", "workspace"]
 
 N_GRF = 3
 """Ground reaction per foot: (F_y [N], F_z [N], centre of pressure y [m])."""
@@ -117,16 +117,19 @@ def _environment(tr, en, q, v, pose, vel, tau, fext, ch, cv, cf, grf):  # pragma
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def accel(tr, en, re, q, v, tau0, out, grf):  # pragma: no cover - compiled
+def accel(tr, en, re, q, v, tau0, out, grf, ws):  # pragma: no cover - compiled
     """Accelerations ``out`` at (q, v), t = 0, of the closed loop plus the generalised force
-    ``tau0`` (n,) (the stage of :func:`run`; with zero gains, the dynamics under ``tau0``);
-    GRF into ``grf`` (2, 3). Returns (support force [N], contact power [W])."""
+    ``tau0`` (n,) (the stage of :func:`run`, the same compiled code: with zero gains, the
+    dynamics under ``tau0``); GRF into ``grf`` (2, 3); ``ws`` from :func:`workspace`.
+    Returns (support force [N], contact power [W])."""
     n = q.shape[0]
-    ws = _workspace(n, en.cbody.shape[0])
     W = np.zeros((kn.NW, max(n, 1)))
     pw = np.zeros(N_WORK)
-    _, lift = _stage(tr, en, re, 0.0, q, v, W, 0, ws, np.zeros(n), np.zeros(n), tau0, out, grf,
-                     pw)  # fmt: skip
+    hint = np.int64(0)
+    t = 0.0
+    for _ in range(1):  # the types of run's call (hint, t as loop variables there)
+        hint, lift = _stage(tr, en, re, t, q, v, W, hint, ws, np.zeros(n), np.zeros(n), tau0,
+                            out, grf, pw)  # fmt: skip
     return lift, pw[3]
 
 
@@ -146,13 +149,16 @@ def legs_gravity(tr, en, q, out, ws):  # pragma: no cover - compiled
     """The controller's g [N m] at q (scenario order; read the leg rows): the legs-only
     (fixed-base) model's g_legs(q_legs), the pelvis's tilt taken out (see
     :func:`biped_pin.fast._sagittal.gravity`)."""
-    X, pose, vel, bias, IA, pA, acc, du, fext, ch, cv, cf = ws
+    X, pose, vel, bias, acc = ws[0], ws[1], ws[2], ws[3], ws[6]
     forward(tr, q, q, X, pose, vel, bias)
     _legs_gravity(tr, en, pose, out, acc)
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _workspace(n, nc):  # pragma: no cover - compiled
+def workspace(n: int, nc: int) -> tuple[np.ndarray, ...]:
+    """Scratch arrays of a stage for n bodies and nc contact points (made in Python: numba
+    spends seconds compiling a tuple of fresh arrays): placements, poses, velocities, bias
+    accelerations (n, 4), (n, 4), (n, 3), (n, 3); ABA's IA (n, 3, 3), pA, acc (n, 3), D and u
+    (n, 2); external forces (n, 3); contact heights (nc,), velocities and forces (nc, 2)."""
     return (np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 3)), np.zeros((n, 3)),
             np.zeros((n, 3, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 2)),
             np.zeros((n, 3)), np.zeros(nc), np.zeros((nc, 2)), np.zeros((nc, 2)))  # fmt: skip
@@ -196,19 +202,19 @@ def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pra
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def run(tr, en, re, q, v, grid, rec, scal, grf_rec, work_rec, sat):  # pragma: no cover
+def run(tr, en, re, q, v, grid, rec, scal, grf_rec, work_rec, sat, ws):  # pragma: no cover
     """RK4 from (q, v) at t = 0 over ``grid`` (continuous control), recording every
     ``grid.every``-th sample and the last: ``rec`` (7, N, nv) = q, v, a, tau (leg torques in
     their scenario slots, zero on the root), q_des, v_des, a_des (legs in their slots);
     ``scal`` (5, N) = t, support force [N], kinetic, potential, contact elastic energy [J];
     ``grf_rec`` (N, 2, 3) per foot (right, left); ``work_rec`` (N, 4) cumulative work [J] of
-    :data:`N_WORK` (RK4-weighted stage powers); ``sat`` (n_legs,) saturated-sample counts.
-    Returns (rows written, failed step or -1, failed coordinate)."""
+    :data:`N_WORK` (RK4-weighted stage powers); ``sat`` (n_legs,) saturated-sample counts;
+    ``ws`` from :func:`workspace`. Returns (rows written, failed step or -1, failed
+    coordinate)."""
     dt, n_steps, every, vmax = grid.dt, grid.n_steps, grid.every, grid.vmax
     n = q.shape[0]
     nl = en.legs.shape[0]
     nc = en.cbody.shape[0]
-    ws = _workspace(n, nc)
     ch, cstiff, exponent, legs = ws[9], en.cstiff, en.claw[0], en.legs
     W = np.zeros((kn.NW, max(n, 1)))
     g = np.zeros(n)

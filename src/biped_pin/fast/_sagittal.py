@@ -107,19 +107,19 @@ def aba(tr, X, vel, bias, v, tau, fext, out, IA, pA, acc, du):  # pragma: no cov
     ``pA``, ``acc`` (n, 3), ``du`` (n, 2). Armature ``tr.armature`` adds to each joint's D.
     """
     n = v.shape[0]
-    I, kind, parent, arm = tr.inertia, tr.kind, tr.parent, tr.armature
+    Ib, kind, parent, arm = tr.inertia, tr.kind, tr.parent, tr.armature
     g0, g1, g2 = -tr.gravity[0], -tr.gravity[1], -tr.gravity[2]
     for i in range(n):
         w, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
-        h1 = I[i, 1, 0] * w + I[i, 1, 1] * vy + I[i, 1, 2] * vz
-        h2 = I[i, 2, 0] * w + I[i, 2, 1] * vy + I[i, 2, 2] * vz
+        h1 = Ib[i, 1, 0] * w + Ib[i, 1, 1] * vy + Ib[i, 1, 2] * vz
+        h2 = Ib[i, 2, 0] * w + Ib[i, 2, 1] * vy + Ib[i, 2, 2] * vz
         # pA = vel x* (I vel) - f_ext with crf(vel) = [[0, -vz, vy], [0, 0, -w], [0, w, 0]]
         pA[i, 0] = -vz * h1 + vy * h2 - fext[i, 0]
         pA[i, 1] = -w * h2 - fext[i, 1]
         pA[i, 2] = w * h1 - fext[i, 2]
         for r in range(3):
             for k in range(3):
-                IA[i, r, k] = I[i, r, k]
+                IA[i, r, k] = Ib[i, r, k]
     for i in range(n - 1, -1, -1):
         k = kind[i]  # S = e_k: U = IA[:, k], D = IA[k, k] + armature, u = tau - pA[k]
         d = IA[i, k, k] + arm[i]
@@ -239,12 +239,12 @@ def energies(tr, pose, vel, v):  # pragma: no cover - compiled
     """Kinetic (1/2 v'Mv with armature) and potential energy [J] from :func:`forward`'s poses
     and velocities; the potential is Pinocchio's, -sum m g . c (zero at the world origin)."""
     ke, pe = 0.0, 0.0
-    I, arm, mass, com = tr.inertia, tr.armature, tr.mass, tr.com
+    Ib, arm, mass, com = tr.inertia, tr.armature, tr.mass, tr.com
     gy, gz = tr.gravity[1], tr.gravity[2]
     for i in range(v.shape[0]):
         for r in range(3):
-            ke += vel[i, r] * (I[i, r, 0] * vel[i, 0] + I[i, r, 1] * vel[i, 1]
-                               + I[i, r, 2] * vel[i, 2])  # fmt: skip
+            ke += vel[i, r] * (Ib[i, r, 0] * vel[i, 0] + Ib[i, r, 1] * vel[i, 1]
+                               + Ib[i, r, 2] * vel[i, 2])  # fmt: skip
         ke += arm[i] * v[i] * v[i]
         c, s = pose[i, 0], pose[i, 1]
         cy = pose[i, 2] + c * com[i, 0] - s * com[i, 1]

@@ -171,7 +171,10 @@ def sagittal_tree(model: Any) -> tuple[SagittalTree | None, dict[int, int], str]
     if abs(grav[0]) > 0.0:
         return None, {}, f"gravity {grav.tolist()} leaves the y-z plane"
     rows: list[tuple[int, int, float, float, float]] = []  # parent, kind, angle, ry, rz
-    inertia, mass, com, body_of = [], [], [], {}
+    inertia: list[np.ndarray] = []
+    mass: list[float] = []
+    com: list[tuple[float, float]] = []
+    body_of: dict[int, int] = {}
     for j in range(1, model.njoints):
         jm = model.joints[j]
         name = jm.shortname()
@@ -350,9 +353,10 @@ def accelerations(
     n = ker.tree.parent.size
     out, grf = np.empty(n), np.zeros((2, _env_loop.N_GRF))
     still = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, ker.law.legs.size)), False)  # unused
-    lift, power = _env_loop.accel(ker.tree, ker.law, still, np.asarray(q, float),
-                                  np.asarray(v, float), np.array(tau, dtype=float), out,
-                                  grf)  # fmt: skip
+    ws = _env_loop.workspace(n, ker.law.cbody.shape[0])
+    lift, power = _env_loop.accel(ker.tree, ker.law, still, np.array(q, dtype=float),
+                                  np.array(v, dtype=float), np.array(tau, dtype=float), out,
+                                  grf, ws)  # fmt: skip
     return out, grf, float(lift), float(power)
 
 
@@ -400,7 +404,9 @@ def run(
     sat = np.zeros(law.legs.shape[0], dtype=np.int64)
     q, v = np.array(q0, dtype=float), np.array(v0, dtype=float)
     wall = time.perf_counter()
-    row, fail, coord = _env_loop.run(ker.tree, law, re, q, v, grid, rec, scal, grf, work, sat)
+    ws = _env_loop.workspace(n, law.cbody.shape[0])
+    row, fail, coord = _env_loop.run(ker.tree, law, re, q, v, grid, rec, scal, grf, work, sat,
+                                     ws)  # fmt: skip
     wall = time.perf_counter() - wall
     failure = None if fail < 0 else ((fail + 1) * grid.dt, int(coord))
     r, s = rec[:, :row], scal[:, :row]
