@@ -232,12 +232,12 @@ def test_simulate_compiled_equals_the_pinocchio_path(
     bm: Any, mode: str, feedforward: str, saturate: bool
 ) -> None:
     """simulate(environment=...) under kernel='auto' (the compiled kernel) against
-    kernel='pinocchio' (biped_pin._environment_path: Pinocchio ABA, environment_forces, the
+    kernel='pinocchio' (biped_pin.sim._environment_path: Pinocchio ABA, environment_forces, the
     law bound to bm): every array, the environment record and the run info, 0.25 s of gait
     from rest at the static pelvis height (heel strike, stance loads)."""
     from biped_pin import simulate
-    from biped_pin.environment_record import RECORD_KEYS
     from biped_pin.gait.normative import gait_reference
+    from biped_pin.sim.environment_record import RECORD_KEYS
 
     ref = gait_reference(bm, period=1.1, cycles=1, transition_time=0.2)
     env = Environment(

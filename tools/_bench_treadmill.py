@@ -34,10 +34,10 @@ import numpy as np
 from mujoco import rollout
 
 import biped_pin
-from biped_pin._environment_path import CONTACT_DT
 from biped_pin.control.laws import PDGravity
 from biped_pin.environment import BodyWeightSupport, Environment, build_scenario, gait_belt_speed
 from biped_pin.gait.normative import gait_reference
+from biped_pin.sim._environment_path import CONTACT_DT
 from biped_pin.sim.closed_loop import simulate
 
 KP, KV, SUPPORT, DURATION, RADIUS = 1600.0, 80.0, 0.3, 10.0, 0.005

@@ -33,7 +33,7 @@ __all__ = ["N_GRF", "N_WORK", "accel", "legs_gravity", "run", "workspace"]
 N_GRF = 3
 """Ground reaction per foot: (F_y [N], F_z [N], centre of pressure y [m])."""
 N_WORK = 4
-"""Work terms (:data:`biped_pin.environment_record.WORK_TERMS`): actuators, support (+
+"""Work terms (:data:`biped_pin.sim.environment_record.WORK_TERMS`): actuators, support (+
 guidance), resistance, contact."""
 
 
@@ -189,7 +189,7 @@ def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pra
         for k in range(nl):
             pe += kp[i, k] * W[kn.W_E, k]
             dv += kv[i, k] * W[kn.W_DE, k]
-        # + biped_pin.control.stance_feedforward: -J_legs^T F, when on
+        # + biped_pin.control.laws.stance_feedforward: -J_legs^T F, when on
         raw = kn.pd_law(kind, pe, dv, g[legs[i]]) - stance * W[kn.W_G, legs[i]]
         W[kn.W_SAT, i] = 1.0 if abs(raw) > lim[i] else 0.0
         tl = kn.clip(raw, lim[i])

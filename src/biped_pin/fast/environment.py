@@ -367,7 +367,7 @@ class EnvRun:
     the root), ``q_des``, ``v_des``, ``a_des`` (legs, zero on the root), ``grf`` (N, 2, 3) =
     (F_y, F_z [N], COP y [m]) per foot in ``SIDES`` order, ``support`` [N], ``kinetic``,
     ``potential``, contact ``elastic`` energy [J], cumulative ``work`` (N, 4) [J] of
-    :data:`biped_pin.environment_record.WORK_TERMS`; ``saturated`` counts per leg joint (bm
+    :data:`biped_pin.sim.environment_record.WORK_TERMS`; ``saturated`` counts per leg joint (bm
     order); ``failure`` (time [s], scenario coordinate) of a divergence or None; ``wall``
     [s]."""
 

@@ -8,7 +8,7 @@ asserted) and raise DivergenceError the same way. When numba cannot be imported,
 applies and :func:`biped_pin.simulate` falls back to the Pinocchio path.
 A run with an environment (``"auto"`` or ``"compiled-environment"``): the planar scenario
 kernel of :mod:`biped_pin.fast.environment` (:func:`try_environment`), the result of
-:mod:`biped_pin._environment_path` to rounding.
+:mod:`biped_pin.sim._environment_path` to rounding.
 """
 
 from __future__ import annotations
@@ -169,9 +169,9 @@ def _assemble_tree(
 
 def try_environment(job: Job, erun: Any, step_note: str) -> tuple[SimulationResult | None, str]:
     """The compiled environment kernel for ``job`` in its scenario (``erun``: an
-    :class:`biped_pin._environment_path.EnvironmentRun`): PD + gravity or PD (stance
+    :class:`biped_pin.sim._environment_path.EnvironmentRun`): PD + gravity or PD (stance
     feedforward and torque limits included) tracking a piecewise-quintic reference; else
-    ``(None, reason)``. Same arrays, record and info as :func:`biped_pin._environment_path.run`
+    ``(None, reason)``. Same arrays, record and info as :func:`biped_pin.sim._environment_path.run`
     except ``info.kernel``."""
     model = job.model
     try:
@@ -212,10 +212,10 @@ def try_environment(job: Job, erun: Any, step_note: str) -> tuple[SimulationResu
 
 def _assemble_environment(job: Job, erun: Any, raw: Any, law: Any, step_note: str) -> Any:
     """The :class:`SimulationResult` of an environment run from the kernel's record (the
-    layout of :func:`biped_pin._environment_path.run`)."""
-    from biped_pin._environment_path import LYAPUNOV_NOTE
-    from biped_pin.environment_record import EnvironmentRecord
+    layout of :func:`biped_pin.sim._environment_path.run`)."""
     from biped_pin.model.joint_map import SIDES
+    from biped_pin.sim._environment_path import LYAPUNOV_NOTE
+    from biped_pin.sim.environment_record import EnvironmentRecord
 
     scn = erun.scenario
     legs, nr = scn.leg_indices, len(scn.root_names)
