@@ -125,11 +125,8 @@ def accel(tr, en, re, q, v, tau0, out, grf, ws):  # pragma: no cover - compiled
     n = q.shape[0]
     W = np.zeros((kn.NW, max(n, 1)))
     pw = np.zeros(N_WORK)
-    hint = np.int64(0)
-    t = 0.0
-    for _ in range(1):  # the types of run's call (hint, t as loop variables there)
-        hint, lift = _stage(tr, en, re, t, q, v, W, hint, ws, np.zeros(n), np.zeros(n), tau0,
-                            out, grf, pw)  # fmt: skip
+    _, lift = _stage(tr, en, re, 0.0, q, v, W, np.int64(0), ws, np.zeros(n), np.zeros(n),
+                     tau0, out, grf, pw)  # fmt: skip
     return lift, pw[3]
 
 
@@ -225,7 +222,7 @@ def run(tr, en, re, q, v, grid, rec, scal, grf_rec, work_rec, sat, ws):  # pragm
     work = np.zeros(N_WORK)
     tau0 = np.zeros(n)
     half, sixth = 0.5 * dt, dt / 6.0
-    hint, row = 0, 0
+    hint, row = np.int64(0), 0  # int64, not Literal[int](0): one compiled _stage
     for k in range(n_steps + 1):
         t = k * dt
         for i in range(n):
