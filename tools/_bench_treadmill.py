@@ -24,6 +24,7 @@ Hunt-Crossley force law; its control is held over a step): the ratio compares co
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 from collections.abc import Callable
@@ -135,13 +136,19 @@ def mujoco_run(bm: Any, ref: Any, env: Environment, root0: float) -> tuple[Calla
 
 
 def _median_rounds(fns: dict[str, Callable[[], Any]], repeats: int) -> dict[str, float]:
+    """Median wall [s] per function (key) and median CPU time of this process (``key_cpu``):
+    on a shared machine the CPU time is the comparable number."""
     times: dict[str, list[float]] = {k: [] for k in fns}
+    cpu: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeats):
         for key, fn in fns.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             fn()
             times[key].append(time.perf_counter() - t0)
-    return {k: statistics.median(v) for k, v in times.items()}
+            cpu[key].append(time.process_time() - c0)
+    out = {k: statistics.median(v) for k, v in times.items()}
+    out.update({f"{k}_cpu": statistics.median(v) for k, v in cpu.items()})
+    return out
 
 
 def measure(repeats: int) -> tuple[dict[str, float], dict[str, Any]]:
@@ -198,11 +205,20 @@ def print_target(repeats: int) -> None:
     )
     print(f"| 7b the same vs MuJoCo rollout, same scenario (ratio) | "
           f"{t['mujoco'] / t['no_check']:.2f} | (printed) | - |")  # fmt: skip
+    rt = DURATION / t["no_check_cpu"]
+    print(
+        f"| 7c check_step=False, x real time in CPU time (load average "
+        f"{os.getloadavg()[0]:.1f}) | {rt:.0f} | >= 100 | {'PASS' if rt >= 100 else 'FAIL'} |"
+    )
+    print(f"| 7d the same vs MuJoCo rollout in CPU time (ratio) | "
+          f"{t['mujoco_cpu'] / t['no_check_cpu']:.2f} | (printed) | - |")  # fmt: skip
     ms = {k: f"{v * 1e3:.0f} ms" for k, v in t.items()}
     print(
         f"\ntreadmill ({facts['kernel']}, dt {CONTACT_DT * 1e3:g} ms, {facts['samples']} "
         f"samples): simulate {ms['simulate']}, check_step=False {ms['no_check']}, compiled "
-        f"loop alone {ms['kernel']}, MuJoCo rollout {ms['mujoco']}; first call in this "
+        f"loop alone {ms['kernel']}, MuJoCo rollout {ms['mujoco']} (CPU: simulate "
+        f"{ms['simulate_cpu']}, check_step=False {ms['no_check_cpu']}, MuJoCo "
+        f"{ms['mujoco_cpu']}); first call in this "
         f"process {facts['first']:.2f} s; vertical GRF peak {facts['fz_peak']:.2f} W; pelvis "
         f"travel {facts['pelvis_range']:.3f} m (MuJoCo {facts['mj_pelvis_range']:.3f} m)"
     )
