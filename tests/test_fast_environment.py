@@ -285,3 +285,16 @@ def test_a_law_the_kernel_does_not_run_falls_back_with_the_reason(bm: Any) -> No
                  kernel="compiled-environment")  # fmt: skip
     with pytest.raises(ConfigError, match="runs environments only"):
         simulate(bm, ref, PDGravity(100.0, 20.0), duration=0.01, kernel="compiled-environment")
+
+
+def test_the_numba_stamp_covers_the_environment_laws(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernel compiles the laws of environment/contact.py and resistance.py in: an edit
+    of either must recompile it, so both are part of the package stamp."""
+    from biped_pin.fast import _disk_cache
+
+    with_laws = _disk_cache.package_stamp()
+    monkeypatch.setattr(_disk_cache, "_LAWS", ("contact.py",))
+    only_contact = _disk_cache.package_stamp()
+    monkeypatch.setattr(_disk_cache, "_LAWS", ())
+    without = _disk_cache.package_stamp()
+    assert len({with_laws, only_contact, without}) == 3
