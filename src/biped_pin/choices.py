@@ -15,7 +15,9 @@ from biped_pin.errors import ConfigError
 __all__ = [
     "CONTROLLERS",
     "CONTROL_MODES",
+    "EXPORT_FORMATS",
     "FEEDFORWARDS",
+    "GAIT_FILE_MODES",
     "INTEGRATORS",
     "KERNELS",
     "check_choice",
@@ -41,6 +43,13 @@ KERNELS: tuple[str, ...] = (
     "compiled-environment",
 )
 """Integration paths of :func:`biped_pin.simulate`."""
+GAIT_FILE_MODES: tuple[str, ...] = ("cycle", "trial")
+"""A user's gait file (:mod:`biped_pin.gait.normative.files`): one mean cycle replayed
+periodically, or
+the trial followed in time as measured."""
+EXPORT_FORMATS: tuple[str, ...] = ("npz", "sto", "mot", "mat", "csv")
+"""Files of a run (:mod:`biped_pin.io.export`): the results archive (always written), an
+OpenSim storage of angles and moments, an OpenSim motion, MATLAB, a time-series CSV."""
 
 
 def gait_sources() -> tuple[str, ...]:

@@ -21,11 +21,17 @@ Every table and key is optional; unknown keys and bad values are errors naming t
 
     [gait]
     source = "opensim"      # opensim | schwartz2008 | winter2009
-    period = 1.1            # [s] per gait cycle
+    period = 1.1            # [s] per gait cycle; "file": a time-based gait file's own
     cycles = 3
     waypoints = 4.0         # step [% of cycle], "events", or a list of percentages
     phase_shift = 0.5       # left leg behind the right, fraction of a cycle
-    transition_time = 1.1   # [s] rest <-> gait; default one period
+    transition_time = 1.1   # [s] rest <-> gait; default one period (a trial file: 0.3)
+    file = "patient.mot"    # a user's gait instead of source: CSV or OpenSim .mot/.sto
+    file_mode = "cycle"     # cycle (one mean cycle, periodic) | trial (followed in time)
+    heel_strikes = [0.62, 1.85]  # [s] right heel strikes cutting a trial into cycles
+
+    [output]
+    formats = ["sto", "mat", "csv"]  # files besides results.npz: npz | sto | mot | mat | csv
 
     [controller]
     kind = "pd-gravity"     # pd-gravity | pd | computed-torque
@@ -58,9 +64,17 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin._checks import positive
+from biped_pin._checks import finite, positive
 from biped_pin._toml import read_toml
-from biped_pin.choices import CONTROL_MODES, CONTROLLERS, INTEGRATORS, KERNELS, check_choice
+from biped_pin.choices import (
+    CONTROL_MODES,
+    CONTROLLERS,
+    EXPORT_FORMATS,
+    GAIT_FILE_MODES,
+    INTEGRATORS,
+    KERNELS,
+    check_choice,
+)
 from biped_pin.errors import ConfigError
 from biped_pin.model.actuator import Actuator
 from biped_pin.model.subject import Subject
@@ -73,6 +87,7 @@ __all__ = [
     "ControllerConfig",
     "GaitConfig",
     "ModelConfig",
+    "OutputConfig",
     "RunConfig",
     "SimulationConfig",
     "SubjectConfig",
@@ -141,16 +156,32 @@ class GaitConfig:
     """The gait reference (see :func:`biped_pin.gait.normative.gait_reference`)."""
 
     source: str = "opensim"
-    period: float = 1.1
+    period: float | str = 1.1
+    """[s] per cycle; ``"file"``: the mean measured cycle of a time-based gait ``file``."""
     cycles: int = 3
     waypoints: float | str | tuple[float, ...] = 4.0
     phase_shift: float = 0.5
     transition_time: float | None = None
-    """[s] of each rest <-> gait transition; ``None``: one period (as gait_reference)."""
+    """[s] of each rest <-> gait transition; ``None``: one period (as gait_reference), for a
+    trial file :data:`biped_pin.gait.normative.trial.TRIAL_TRANSITION_TIME`."""
+    file: str | None = None
+    """A user's gait file (``docs/gait.md``, section 7) used instead of ``source``."""
+    file_mode: str = "cycle"
+    """``cycle``: the file's (mean) cycle, repeated ``cycles`` times; ``trial``: the file
+    followed in time (:mod:`biped_pin.gait.normative.files`)."""
+    heel_strikes: tuple[float, ...] | None = None
+    """Right heel strikes [s] cutting a time file into cycles (else its header's, or the
+    file is one cycle)."""
 
     @property
     def duration(self) -> float:
-        """The run's length [s]: rest -> transition -> ``cycles`` periods -> transition."""
+        """The run's length [s]: rest -> transition -> ``cycles`` periods -> transition
+        (a gait file: known once it is read, :attr:`GaitReference.duration`)."""
+        if isinstance(self.period, str):
+            raise ConfigError(
+                f"[gait] period = {self.period!r}: the run's length is known once the gait "
+                "file is read; give the period in s"
+            )
         ramp = self.period if self.transition_time is None else self.transition_time
         return 2.0 * ramp + self.cycles * self.period
 
@@ -213,6 +244,20 @@ class SimulationConfig:
 
 
 @dataclass(frozen=True)
+class OutputConfig:
+    """Files ``biped-pin simulate`` writes besides the summary, figures and report:
+    ``formats`` from :data:`biped_pin.choices.EXPORT_FORMATS` (``None``: ``npz`` only, as
+    before; ``npz`` is always written, the report and ``animate`` read it)."""
+
+    formats: tuple[str, ...] | None = None
+
+    def resolved(self) -> tuple[str, ...]:
+        """The formats to write, ``npz`` first, each once."""
+        given = tuple(self.formats or ())
+        return ("npz", *(f for f in dict.fromkeys(given) if f != "npz"))
+
+
+@dataclass(frozen=True)
 class RunConfig:
     """A whole run: model, gait, controller, simulation."""
 
@@ -222,6 +267,7 @@ class RunConfig:
     gait: GaitConfig = field(default_factory=GaitConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str = "config") -> RunConfig:
@@ -269,8 +315,10 @@ class RunConfig:
         return {k: data[k] for k in ("model", "subject", "actuator")}
 
     def digest(self) -> str:
-        """A stable hash of the configuration (keys sorted): the identity of a run."""
-        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """A stable hash of the configuration (keys sorted): the identity of a run (the
+        ``[output]`` files are not part of it)."""
+        data = {k: v for k, v in self.to_dict().items() if k != "output"}
+        text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def validate(self) -> None:
@@ -286,13 +334,26 @@ class RunConfig:
             positive("[simulation] control_period", sim.control_period)
         if sim.record_every < 1:
             raise ConfigError(f"[simulation] record_every = {sim.record_every} must be >= 1")
-        positive("[gait] period", gait.period)
+        if isinstance(gait.period, str):
+            if gait.period != "file" or gait.file is None:
+                raise ConfigError(
+                    f'[gait] period = {gait.period!r}: give a number [s], or "file" together '
+                    "with [gait] file (its measured cycle)"
+                )
+        else:
+            positive("[gait] period", gait.period)
         if gait.transition_time is not None:
             positive("[gait] transition_time", gait.transition_time)
         if gait.cycles < 1:
             raise ConfigError(f"[gait] cycles = {gait.cycles} must be >= 1")
         if not 0.0 <= gait.phase_shift < 1.0:
             raise ConfigError(f"[gait] phase_shift = {gait.phase_shift} must be in [0, 1)")
+        check_choice("[gait] file_mode", gait.file_mode, GAIT_FILE_MODES)
+        if gait.heel_strikes is not None:
+            for x in gait.heel_strikes:
+                finite("[gait] heel_strikes", x)
+        for fmt in self.output.formats or ():
+            check_choice("[output] formats", fmt, EXPORT_FORMATS)
         for key in ("kp", "kv"):
             if getattr(ctl, key) is not None:
                 _check_gain(f"[controller] {key}", getattr(ctl, key))
@@ -325,6 +386,7 @@ _SECTIONS: dict[str, type] = {
     "gait": GaitConfig,
     "controller": ControllerConfig,
     "simulation": SimulationConfig,
+    "output": OutputConfig,
 }
 
 _TYPES: dict[str, tuple[type, ...]] = {
@@ -342,7 +404,7 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "bandwidth": (float, int),
     "damping": (float, int),
     "source": (str,),
-    "period": (float, int),
+    "period": (float, int, str),
     "cycles": (int,),
     "waypoints": (float, int, str, list, tuple),
     "phase_shift": (float, int),
@@ -359,6 +421,10 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "rtol": (float, int),
     "atol": (float, int),
     "kernel": (str,),
+    "file": (str,),
+    "file_mode": (str,),
+    "heel_strikes": (list, tuple),
+    "formats": (list, tuple),
 }
 
 
@@ -439,20 +505,23 @@ def resolve_path(text: str, base_dir: str | Path) -> str:
 
 
 def resolve_model_paths(table: Mapping[str, Any], base_dir: str | Path) -> dict[str, Any]:
-    """A copy of a run table whose ``[model]`` paths are absolute, relative ones taken
-    relative to ``base_dir`` (the folder of the file that names them)."""
+    """A copy of a run table whose ``[model]`` paths and ``[gait] file`` are absolute,
+    relative ones taken relative to ``base_dir`` (the folder of the file that names them)."""
     out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in table.items()}
     model = out.get("model")
     if isinstance(model, dict):
         for key in MODEL_PATH_KEYS:
             if isinstance(model.get(key), str):
                 model[key] = resolve_path(model[key], base_dir)
+    gait = out.get("gait")
+    if isinstance(gait, dict) and isinstance(gait.get("file"), str):
+        gait["file"] = resolve_path(gait["file"], base_dir)
     return out
 
 
 def load_config(path: str | Path | None) -> RunConfig:
-    """Read a run TOML file (``None``: all defaults); relative ``[model]`` paths are relative
-    to the file's folder and stored absolute."""
+    """Read a run TOML file (``None``: all defaults); relative ``[model]`` paths and
+    ``[gait] file`` are relative to the file's folder and stored absolute."""
     if path is None:
         return RunConfig()
     data = read_toml(

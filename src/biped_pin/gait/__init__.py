@@ -1,4 +1,5 @@
-"""Desired motions: quintic trajectories, normative gait references and their tables.
+"""Desired motions: quintic trajectories, normative gait references and their tables, a
+user's gait file (:mod:`~biped_pin.gait.normative.files`, :mod:`~biped_pin.gait.normative.trial`).
 
 The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily
 (:mod:`biped_pin._lazy`); the modules hold the rest.
@@ -19,6 +20,10 @@ if TYPE_CHECKING:
     from biped_pin.gait.normative import gait_reference as gait_reference
     from biped_pin.gait.normative import gait_sources as gait_sources
     from biped_pin.gait.normative import load_gait_table as load_gait_table
+    from biped_pin.gait.normative.files import GaitFile as GaitFile
+    from biped_pin.gait.normative.files import read_gait_file as read_gait_file
+    from biped_pin.gait.normative.trial import TrialReference as TrialReference
+    from biped_pin.gait.normative.trial import file_reference as file_reference
     from biped_pin.gait.reference import SetPoint as SetPoint
     from biped_pin.gait.reference import as_reference as as_reference
 
