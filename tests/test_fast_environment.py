@@ -234,7 +234,7 @@ def test_simulate_compiled_equals_the_pinocchio_path(
     """simulate(environment=...) under kernel='auto' (the compiled kernel) against
     kernel='pinocchio' (biped_pin.sim._environment_path: Pinocchio ABA, environment_forces, the
     law bound to bm): every array, the environment record and the run info, 0.25 s of gait
-    from rest at the static pelvis height (heel strike, stance loads)."""
+    from rest at the static pelvis height (heel strike, stance loads); one case decimated."""
     from biped_pin import simulate
     from biped_pin.gait.normative import gait_reference
     from biped_pin.sim.environment_record import RECORD_KEYS
@@ -249,6 +249,7 @@ def test_simulate_compiled_equals_the_pinocchio_path(
     kw: dict[str, Any] = {"environment": env, "duration": 0.25, "check_step": False}
     if saturate:
         kw["saturate"] = True  # the URDF's effort limits: 120, 100, 60 N m
+        kw["record_every"] = 7  # and a decimated record (501 steps: the last sample too)
     fast = simulate(bm, ref, ctrl, **kw)
     slow = simulate(bm, ref, ctrl, kernel="pinocchio", **kw)
     assert fast.info.kernel == "compiled-environment" and slow.info.kernel == "pinocchio"
