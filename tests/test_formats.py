@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from biped_pin.gait.normative.files import read_gait_file
-from biped_pin.gait.normative.trial import TrialReference, file_fit_rms, file_reference
 
 from biped_pin.cli import main
 from biped_pin.config import RunConfig, load_config
 from biped_pin.errors import ConfigError, DataFileError
+from biped_pin.gait.files import read_gait_file
 from biped_pin.gait.normative import gait_reference, load_gait_table
+from biped_pin.gait.trial import TrialReference, file_fit_rms, file_reference
 from biped_pin.inverse.commands import example_paths
 from biped_pin.run import build_reference, run_config
 from biped_pin.sim.result import SimulationResult

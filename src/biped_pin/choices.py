@@ -44,8 +44,7 @@ KERNELS: tuple[str, ...] = (
 )
 """Integration paths of :func:`biped_pin.simulate`."""
 GAIT_FILE_MODES: tuple[str, ...] = ("cycle", "trial")
-"""A user's gait file (:mod:`biped_pin.gait.normative.files`): one mean cycle replayed
-periodically, or
+"""A user's gait file (:mod:`biped_pin.gait.files`): one mean cycle replayed periodically, or
 the trial followed in time as measured."""
 EXPORT_FORMATS: tuple[str, ...] = ("npz", "sto", "mot", "mat", "csv")
 """Files of a run (:mod:`biped_pin.io.export`): the results archive (always written), an

@@ -148,7 +148,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     record_outputs(out, paths)
     print(result.summary().to_text())
     if "gait_file" in result.info.extra:
-        from biped_pin.gait.normative.trial import describe_gait_file
+        from biped_pin.gait.trial import describe_gait_file
 
         print(describe_gait_file(result.info.extra["gait_file"]))
     written = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))

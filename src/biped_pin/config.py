@@ -163,12 +163,12 @@ class GaitConfig:
     phase_shift: float = 0.5
     transition_time: float | None = None
     """[s] of each rest <-> gait transition; ``None``: one period (as gait_reference), for a
-    trial file :data:`biped_pin.gait.normative.trial.TRIAL_TRANSITION_TIME`."""
+    trial file :data:`biped_pin.gait.trial.TRIAL_TRANSITION_TIME`."""
     file: str | None = None
     """A user's gait file (``docs/gait.md``, section 7) used instead of ``source``."""
     file_mode: str = "cycle"
     """``cycle``: the file's (mean) cycle, repeated ``cycles`` times; ``trial``: the file
-    followed in time (:mod:`biped_pin.gait.normative.files`)."""
+    followed in time (:mod:`biped_pin.gait.files`)."""
     heel_strikes: tuple[float, ...] | None = None
     """Right heel strikes [s] cutting a time file into cycles (else its header's, or the
     file is one cycle)."""

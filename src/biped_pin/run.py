@@ -59,8 +59,8 @@ def build_reference(config: RunConfig, model: BipedModel) -> Any:
     g = config.gait
     waypoints = list(g.waypoints) if isinstance(g.waypoints, tuple) else g.waypoints
     if g.file is not None:
-        from biped_pin.gait.normative.files import read_gait_file
-        from biped_pin.gait.normative.trial import file_reference
+        from biped_pin.gait.files import read_gait_file
+        from biped_pin.gait.trial import file_reference
 
         data = read_gait_file(g.file, mode=g.file_mode, heel_strikes=g.heel_strikes)
         return file_reference(
@@ -137,13 +137,13 @@ def run_config(
 
 def with_gait_file_record(result: SimulationResult, reference: Any) -> SimulationResult:
     """``result`` with ``info.extra["gait_file"]`` (file, hash, timing, fit RMS per role
-    [deg]: :func:`biped_pin.gait.normative.trial.gait_file_record`) when the reference came from a
+    [deg]: :func:`biped_pin.gait.trial.gait_file_record`) when the reference came from a
     user's gait file; else ``result`` itself."""
     if getattr(reference, "source_file", None) is None:
         return result
     from dataclasses import replace
 
-    from biped_pin.gait.normative.trial import gait_file_record
+    from biped_pin.gait.trial import gait_file_record
 
     extra = {**result.info.extra, "gait_file": gait_file_record(reference)}
     return replace(result, info=replace(result.info, extra=extra))
@@ -161,7 +161,7 @@ def write_outputs(
 ) -> list[Path]:
     """Write results.npz, the other ``[output] formats`` (``results.<format>``:
     :mod:`biped_pin.io.export`), summary.csv, summary.json, config.json, gait_file.json (a
-    user's gait file: :func:`biped_pin.gait.normative.trial.gait_file_record`), the figures (every
+    user's gait file: :func:`biped_pin.gait.trial.gait_file_record`), the figures (every
     entry of :data:`biped_pin.outputs.figures.FIGURES`, PNG and SVG) and, with ``report``,
     report.html.
 

@@ -41,7 +41,7 @@ _TITLES = {
     "run": "Run",
 }
 _ANIMATION_HEIGHT = 520  # [px]
-_GAIT_SUFFIXES = (".csv", ".mot", ".sto")  # what biped_pin.gait.normative.files reads
+_GAIT_SUFFIXES = (".csv", ".mot", ".sto")  # what biped_pin.gait.files reads
 
 
 def require_panel() -> Any:
@@ -228,7 +228,7 @@ class BipedApp:
             for n in out.warnings
         )
         if "gait_file" in i.extra:
-            from biped_pin.gait.normative.trial import describe_gait_file
+            from biped_pin.gait.trial import describe_gait_file
 
             text = html.escape(describe_gait_file(i.extra["gait_file"])).replace("\n", "<br>")
             notes += f'<p class="biped-gait-file">{text}</p>'

@@ -210,8 +210,7 @@ class GaitReference(RoleTrajectory):
     transition_time: float
     left_cycle: QuinticSpline | None = None
     source_file: Any = None
-    """The :class:`biped_pin.gait.normative.files.GaitFile` the cycle came from (None: a shipped
-    table)."""
+    """The :class:`biped_pin.gait.files.GaitFile` the cycle came from (None: a shipped table)."""
 
     @property
     def cycle_start(self) -> float:
@@ -302,8 +301,7 @@ def gait_reference(
     """Gait reference for ``model`` (with ``.joint_names`` and ``.roles``) or a role mapping.
 
     ``source``: a shipped table's name or a :class:`GaitTable` (a user's cycle,
-    :mod:`biped_pin.gait.normative.files`); ``left_table``: the left leg's own cycle on the same
-    clock
+    :mod:`biped_pin.gait.files`); ``left_table``: the left leg's own cycle on the same clock
     (then ``phase_shift`` is not used), fitted at the same waypoints.
     ``period`` [s] of a cycle. ``waypoints``: a step [% of the cycle] (dividing 100, a multiple
     of 2), ``"events"`` (heel strike and every curve's extrema, plus fill-ins so that gaps are

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from biped_pin.errors import DataFileError, TrajectoryError
+from biped_pin.gait.files import GaitFile
 from biped_pin.gait.normative import (
     GaitReference,
     RoleTrajectory,
@@ -28,7 +29,6 @@ from biped_pin.gait.normative import (
     gait_reference,
     role_table,
 )
-from biped_pin.gait.normative.files import GaitFile
 from biped_pin.gait.tables import read_only
 from biped_pin.gait.trajectory import QuinticSegment, QuinticSpline, concatenate
 
