@@ -92,9 +92,9 @@ def test_the_cache_key_covers_every_source_of_the_package(tmp_path: Path) -> Non
     assert _disk_cache.package_stamp(copy) != stamp
     sealed = _disk_cache.dispatchers()
     assert len(sealed) >= 20
-    for disp in sealed:
+    for disp in sealed:  # the package's sources and the environment laws compiled in
         key = disp._cache._cache_file._source_stamp
-        assert key[1] == stamp, disp.py_func.__qualname__
+        assert key[1] == _disk_cache.kernel_stamp(), disp.py_func.__qualname__
 
 
 def test_the_eta_leaves_out_the_time_before_stepping(monkeypatch: Any, capsys: Any) -> None:

@@ -293,9 +293,9 @@ def test_the_numba_stamp_covers_the_environment_laws(monkeypatch: pytest.MonkeyP
     of either must recompile it, so both are part of the package stamp."""
     from biped_pin.fast import _disk_cache
 
-    with_laws = _disk_cache.package_stamp()
+    with_laws = _disk_cache.kernel_stamp()
     monkeypatch.setattr(_disk_cache, "_LAWS", ("contact.py",))
-    only_contact = _disk_cache.package_stamp()
+    only_contact = _disk_cache.kernel_stamp()
     monkeypatch.setattr(_disk_cache, "_LAWS", ())
-    without = _disk_cache.package_stamp()
+    without = _disk_cache.kernel_stamp()
     assert len({with_laws, only_contact, without}) == 3

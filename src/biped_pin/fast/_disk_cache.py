@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["KERNELS", "dispatchers", "first_use", "package_stamp", "seal"]
+__all__ = ["KERNELS", "dispatchers", "first_use", "kernel_stamp", "package_stamp", "seal"]
 
 _PACKAGE = "biped_pin.fast"
 _DIR = Path(__file__).resolve().parent
@@ -40,13 +40,20 @@ compiles in: part of the stamp of :mod:`biped_pin.fast`."""
 
 def package_stamp(folder: Path = _DIR) -> str:
     """SHA-256 over the name and bytes of every ``.py`` file of ``folder`` (default: the
-    package :mod:`biped_pin.fast`, with the environment laws it compiles in, :data:`_LAWS`)."""
+    package :mod:`biped_pin.fast`)."""
     h = hashlib.sha256()
-    paths = sorted(Path(folder).glob("*.py"))
-    if Path(folder).resolve() == _DIR:
-        paths += [_DIR.parent / "environment" / name for name in _LAWS]
-    for path in paths:
+    for path in sorted(Path(folder).glob("*.py")):
         h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def kernel_stamp() -> str:
+    """The key :func:`seal` adds: :func:`package_stamp` and the environment laws the kernels
+    compile in (:data:`_LAWS`)."""
+    h = hashlib.sha256(package_stamp().encode())
+    for name in _LAWS:
+        path = _DIR.parent / "environment" / name
+        h.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
 
 
@@ -69,8 +76,8 @@ def dispatchers() -> list[Any]:
 
 
 def seal() -> None:
-    """Key every kernel's cached code by :func:`package_stamp` as well as numba's own stamp."""
-    stamp = package_stamp()
+    """Key every kernel's cached code by :func:`kernel_stamp` as well as numba's own stamp."""
+    stamp = kernel_stamp()
     for disp in dispatchers():
         cache_file = disp._cache._cache_file
         own = getattr(cache_file, "_own_stamp", cache_file._source_stamp)
