@@ -64,14 +64,16 @@ def test_edited_model_is_reverified_by_every_compiled_kernel(kernel: str, edit: 
 
 def test_one_clear_cache_forgets_every_verified_model() -> None:
     from biped_pin import fast
-    from biped_pin.fast import planar, tree
+    from biped_pin.environment import Environment, build_scenario
+    from biped_pin.fast import environment, planar, tree
 
     bm = biped_pin.load_model()
     planar.try_planar_biped(bm)
     tree.try_tree(bm)
-    assert fast.cache_sizes()["planar"] > 0 and fast.cache_sizes()["tree"] > 0
+    environment.try_environment(build_scenario(bm, "treadmill"), Environment(contact=None))
+    assert all(n > 0 for n in fast.cache_sizes().values())
     fast.clear_cache()
-    assert fast.cache_sizes() == {"planar": 0, "tree": 0}
+    assert fast.cache_sizes() == {"planar": 0, "tree": 0, "environment": 0}
 
 
 def _drifting(bm: Any) -> BoundController:
