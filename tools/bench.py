@@ -16,7 +16,9 @@ processes after a warm-up (``--end-to-end``: this target alone). Target 6 times 
 second one with the cache it wrote, and (6c) adds a run with every output and an empty
 matplotlib cache to that compilation: the first run end to end (``--first-run``: this target
 alone). Target 7 compares the compiled tree kernel with MuJoCo's rollout on three URDFs
-(``tools/_bench_tree.py``; ``--tree``: this target alone).
+(``tools/_bench_tree.py``; ``--tree``: this target alone). Target 8 runs a 10 s treadmill
+walking run with contact against MuJoCo (``tools/_bench_treadmill.py``; ``--treadmill``: this
+target alone).
 Agreement: compiled vs Pinocchio path (all arrays), and biped_pin vs MuJoCo final states in
 the same controller discretisation.
 """
@@ -522,9 +524,16 @@ def main() -> int:
     ap.add_argument("--end-to-end", action="store_true", help="only target 5 (the CLI's wall)")
     ap.add_argument("--first-run", action="store_true", help="only target 6 (compile, cache)")
     ap.add_argument("--tree", action="store_true", help="only target 7 (tree kernel, any URDF)")
+    ap.add_argument("--treadmill", action="store_true", help="only target 8 (environment run)")
     args = ap.parse_args()
     if args.tree:
         return _tree(args.repeats, args.duration)
+    if args.treadmill:
+        from _bench_treadmill import print_target
+
+        print("| target | value | needed | result |\n|---|---|---|---|")
+        print_target(max(5, args.repeats))
+        return 0
     if args.end_to_end or args.first_run:
         print(f"machine: {os.cpu_count()} cores, Python {platform.python_version()}, load "
               f"average {os.getloadavg()[0]:.1f}")  # fmt: skip
@@ -644,6 +653,9 @@ def main() -> int:
             print(f"| {name} | {value:.3f} | <= {bound:g} | {'PASS' if ok else 'FAIL'} |")
     _print_end_to_end(R)
     _print_first_run()
+    from _bench_treadmill import print_target
+
+    print_target(R)
     print("\nagreement (max abs difference):")
     print(f"  compiled vs Pinocchio path, all {len(ARRAY_KEYS)} arrays: {diff_arrays:.2e}")
     d_tree = max(float(np.max(np.abs(getattr(tree, k) - getattr(slow, k)))) for k in ARRAY_KEYS)

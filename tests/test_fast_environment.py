@@ -1,0 +1,301 @@
+"""The compiled environment kernel (biped_pin.fast.environment) against Pinocchio and the
+Python environment: accelerations = pin.aba(tau + environment_forces(...).total) on every
+option, gravity and energies, a closed-loop run = the Python RK4 of hold_pose, statics."""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import biped_pin
+from biped_pin.control.laws import PDGravity
+from biped_pin.environment import (
+    BodyWeightSupport,
+    Environment,
+    GuidanceSpring,
+    JointFriction,
+    PassiveMoments,
+    Spasticity,
+    build_scenario,
+    environment_forces,
+    hold_pose,
+)
+from biped_pin.fast import _env_loop, _sagittal, single, structs
+from biped_pin.fast import environment as fe
+from biped_pin.fast import kernel as kn
+from biped_pin.gait.reference import SetPoint
+from biped_pin.model.joint_map import SIDES
+
+GEARED = biped_pin.Actuator(100.0, 5e-6)  # 0.05 kg m^2 reflected: RK4 holds contact at 1 ms
+
+
+@pytest.fixture(scope="module")
+def bm() -> Any:
+    return biped_pin.load_model(actuator=GEARED)
+
+
+RESISTANCE: dict[str, dict[str, Any]] = {
+    "none": {},
+    "passive": {"passive": PassiveMoments(1.3)},
+    "friction": {"friction": JointFriction(0.8, 1.5, 0.05)},
+    "spasticity": {"spasticity": Spasticity(3.0, 0.4, ["right_knee", "left_ankle"])},
+    "spasticity+": {"spasticity": Spasticity(2.0, 0.1, ["right_ankle"], "positive")},
+    "all": {
+        "passive": PassiveMoments(),
+        "friction": JointFriction(0.5, 1.0),
+        "spasticity": Spasticity(2.0, 0.5, ["right_knee", "left_knee"], "negative"),
+    },
+}
+SUPPORT = {
+    "none": None,
+    "force": BodyWeightSupport(0.3),
+    "spring": BodyWeightSupport(0.6, 2000.0, 0.01),
+}
+CASES = [
+    (mode, contact, res, sup)
+    for mode, contact, res, sup in itertools.product(
+        ("treadmill", "planar"), (True, False), RESISTANCE, SUPPORT
+    )
+    if contact or res in ("none", "all")
+]
+
+
+def _env(mode: str, contact: bool, res: str, sup: str) -> Environment:
+    extra: dict[str, Any] = dict(RESISTANCE[res])
+    if mode == "planar" and sup != "none":
+        extra["guidance"] = GuidanceSpring(400.0, 30.0)
+    if not contact:
+        extra["contact"] = None
+    return Environment(belt_speed=1.15, support=SUPPORT[sup], **extra)
+
+
+@pytest.mark.parametrize(("mode", "contact", "res", "sup"), CASES)
+def test_accelerations_equal_pinocchio_with_the_environment(
+    bm: Any, mode: str, contact: bool, res: str, sup: str
+) -> None:
+    """Independent truth: Pinocchio's 6-D ABA on the scenario model with the Python
+    environment's generalised force; GRF, COP and support from environment_forces."""
+    scn = build_scenario(bm, mode)
+    env = _env(mode, contact, res, sup)
+    ker, reason = fe.try_environment(scn, env)
+    assert ker is not None, reason
+    rng = np.random.default_rng(7)
+    loaded = 0
+    for _ in range(30):
+        q, v = fe.random_state(scn, rng)
+        tau = rng.uniform(-80.0, 80.0, scn.nv)
+        f = environment_forces(scn, env, q, v)
+        truth = pin.aba(scn.model, scn.data, q, v, tau + f.total)
+        a, grf, lift, power = fe.accelerations(ker, q, v, tau)
+        assert np.max(np.abs(a - truth) / (1.0 + np.abs(truth))) < 1e-10
+        assert abs(lift - f.support_force) < 1e-9
+        assert abs(power - f.contact_power) < 1e-9 * (1.0 + abs(f.contact_power))
+        for s, side in enumerate(SIDES):
+            if not contact:
+                assert not f.reactions and np.all(grf[s, :2] == 0.0)
+                continue
+            r = f.reactions[side]
+            assert np.allclose(grf[s, :2], (r.fy, r.fz), rtol=1e-12, atol=1e-9)
+            if r.fz > 0.0:
+                loaded += 1
+                assert abs(grf[s, 2] - r.cop_y) < 1e-10
+            else:
+                assert np.isnan(grf[s, 2]) and np.isnan(r.cop_y)
+    if contact:  # the states load the feet, so the contact terms are exercised
+        assert loaded > 20
+
+
+@pytest.mark.parametrize("mode", ["fixed", "treadmill", "planar"])
+def test_gravity_and_energies_equal_pinocchio(bm: Any, mode: str) -> None:
+    scn = build_scenario(bm, mode)
+    tree, _, reason = fe.sagittal_tree(scn.model)
+    assert tree is not None, reason
+    m, d = scn.model, scn.data
+    rng = np.random.default_rng(11)
+    n = m.nv
+    ws = _env_loop.workspace(n, 0)
+    X, pose, vel, bias, _, _, acc, _, _, _, _, _ = ws
+    g = np.empty(n)
+    for _ in range(20):
+        q, v = rng.uniform(-2.0, 2.0, (2, n))
+        _sagittal.forward(tree, q, v, X, pose, vel, bias)
+        _sagittal.gravity(tree, pose, g, acc, tree.gravity[1], tree.gravity[2])
+        assert np.max(np.abs(g - pin.computeGeneralizedGravity(m, d, q))) < 1e-10
+        kin, pot = _sagittal.energies(tree, pose, vel, v)
+        M = pin.crba(m, d, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        assert abs(kin - 0.5 * v @ M @ v) < 1e-10
+        assert abs(pot - pin.computePotentialEnergy(m, d, q)) < 1e-10
+
+
+@pytest.mark.parametrize("mode", ["fixed", "treadmill", "planar"])
+def test_the_controllers_gravity_is_the_legs_only_models(bm: Any, mode: str) -> None:
+    """PD + gravity's g in a scenario is the fixed-base legs' g_legs(q_legs) (the Pinocchio
+    path binds the law to bm): equal to pin.computeGeneralizedGravity(bm.model) on the leg
+    rows at any pelvis height, position and tilt."""
+    scn = build_scenario(bm, mode)
+    ker, reason = fe.try_environment(scn, Environment(contact=None))
+    assert ker is not None, reason
+    rng = np.random.default_rng(5)
+    ws = _env_loop.workspace(scn.nv, 0)
+    g = np.empty(scn.nv)
+    for _ in range(20):
+        q = rng.uniform(-1.0, 1.0, scn.nv)
+        _env_loop.legs_gravity(ker.tree, ker.law, q, g, ws)
+        legs = scn.leg_indices
+        truth = pin.computeGeneralizedGravity(bm.model, bm.model.createData(), q[legs])
+        assert np.max(np.abs(g[legs] - truth)) < 1e-10
+
+
+def test_a_non_sagittal_joint_is_refused() -> None:
+    m = pin.Model()
+    j = m.addJoint(0, pin.JointModelRY(), pin.SE3.Identity(), "abduction")
+    m.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
+    tree, _, reason = fe.sagittal_tree(m)
+    assert tree is None and "JointModelRY" in reason
+    m2 = pin.Model()
+    tilted = pin.SE3(pin.utils.rotate("z", 0.3), np.zeros(3))
+    j = m2.addJoint(0, pin.JointModelRX(), tilted, "tilted")
+    m2.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
+    tree, _, reason = fe.sagittal_tree(m2)
+    assert tree is None and "rotation not about x" in reason
+
+
+def _hold_run(bm: Any, scn: Any, env: Environment, kp: float, kv: float, t: float, dt: float,
+              root: tuple[float, ...]) -> fe.EnvRun:  # fmt: skip
+    ker, reason = fe.try_environment(scn, env)
+    assert ker is not None, reason
+    bound = PDGravity(kp, kv).bind(bm)
+    law = ker.with_law(kn.PD_GRAVITY, bound.kp, bound.kv, np.full(bm.nq, np.inf))
+    curve = single.piecewise_of(SetPoint(bm.q_rest), t)
+    assert not isinstance(curve, str)
+    grid = structs.steps(dt, round(t / dt), 0, 10, 1e3)
+    return fe.run(ker, law, curve, scn.q_from_legs(bm.q_rest, root), np.zeros(scn.nv), grid)
+
+
+def test_a_run_equals_the_python_rk4_of_hold_pose(bm: Any) -> None:
+    """hold_pose: Pinocchio ABA + environment_forces + PD + gravity (the scenario's g on the
+    legs, = the legs' g on the treadmill) in Python RK4, the same stage formula; 0.1 s
+    dropped 5 mm onto the moving belt."""
+    mode = "treadmill"
+    scn = build_scenario(bm, mode)
+    env = Environment(
+        belt_speed=0.8,
+        support=BodyWeightSupport(0.3, 1500.0),
+        passive=PassiveMoments(),
+        friction=JointFriction(0.3, 0.5),
+        spasticity=Spasticity(2.0, 0.2, ["right_ankle", "left_knee"]),
+    )
+    root = (0.005,)
+    fast = _hold_run(bm, scn, env, 900.0, 60.0, 0.1, 1e-3, root)
+    slow = hold_pose(scn, env, bm.q_rest, kp=900.0, kv=60.0, duration=0.1, dt=1e-3, root=root)
+    assert fast.failure is None and fast.t[-1] == pytest.approx(0.1)
+    assert np.max(np.abs(fast.q[-1] - slow.q)) < 1e-11
+    assert np.max(np.abs(fast.v[-1] - slow.v)) < 1e-9
+    legs = scn.leg_indices
+    assert np.max(np.abs(fast.tau[-1, legs] - slow.actuator[legs])) < 1e-8
+    for s, side in enumerate(SIDES):
+        r = slow.forces.reactions[side]
+        assert np.allclose(fast.grf[-1, s, :2], (r.fy, r.fz), rtol=0.0, atol=1e-7)
+    assert fast.support[-1] == pytest.approx(slow.forces.support_force, abs=1e-8)
+    assert float(np.max(fast.grf[:, :, 1])) > 50.0  # the feet did land
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.3, 0.6])
+def test_standing_on_the_stopped_belt_carries_the_rest_of_body_weight(
+    bm: Any, fraction: float
+) -> None:
+    """Statics, after settling (1.5 s): sum of vertical GRF + support = body weight to 0.5 %,
+    the support the set fraction of it."""
+    scn = build_scenario(bm, "treadmill")
+    env = Environment(support=BodyWeightSupport(fraction) if fraction else None)
+    out = _hold_run(bm, scn, env, 1600.0, 80.0, 1.5, 1e-3, (0.0,))
+    assert out.failure is None
+    fz = out.grf[-1, :, 1].sum()
+    assert fz + out.support[-1] == pytest.approx(scn.weight, rel=5e-3)
+    assert fz == pytest.approx((1.0 - fraction) * scn.weight, rel=5e-3)
+
+
+ARRAYS = ("t", "q", "v", "a", "tau", "q_des", "v_des", "a_des", "error", "power", "kinetic",
+          "potential")  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("mode", "feedforward", "saturate"),
+    [("treadmill", "stance", False), ("treadmill", "none", True), ("planar", "stance", False)],
+)
+def test_simulate_compiled_equals_the_pinocchio_path(
+    bm: Any, mode: str, feedforward: str, saturate: bool
+) -> None:
+    """simulate(environment=...) under kernel='auto' (the compiled kernel) against
+    kernel='pinocchio' (biped_pin.sim._environment_path: Pinocchio ABA, environment_forces, the
+    law bound to bm): every array, the environment record and the run info, 0.25 s of gait
+    from rest at the static pelvis height (heel strike, stance loads); one case decimated."""
+    from biped_pin import simulate
+    from biped_pin.gait.normative import gait_reference
+    from biped_pin.sim.environment_record import RECORD_KEYS
+
+    ref = gait_reference(bm, period=1.1, cycles=1, transition_time=0.2)
+    env = Environment(
+        pelvis=mode, belt_speed=1.15, support=BodyWeightSupport(0.3), passive=PassiveMoments(),
+        friction=JointFriction(0.2, 0.3),
+        guidance=GuidanceSpring(500.0, 50.0) if mode == "planar" else None,
+    )  # fmt: skip
+    ctrl = PDGravity(1600.0, 80.0, feedforward=feedforward)
+    kw: dict[str, Any] = {"environment": env, "duration": 0.25, "check_step": False}
+    if saturate:
+        kw["saturate"] = True  # the URDF's effort limits: 120, 100, 60 N m
+        kw["record_every"] = 7  # and a decimated record (501 steps: the last sample too)
+    fast = simulate(bm, ref, ctrl, **kw)
+    slow = simulate(bm, ref, ctrl, kernel="pinocchio", **kw)
+    assert fast.info.kernel == "compiled-environment" and slow.info.kernel == "pinocchio"
+    for name in ARRAYS:
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert a.shape == b.shape, name
+        scale = 1.0 + float(np.max(np.abs(b)))
+        assert float(np.max(np.abs(a - b))) < 1e-9 * scale, name
+    for key in RECORD_KEYS:
+        a, b = getattr(fast.environment, key), getattr(slow.environment, key)
+        assert a.shape == b.shape and np.array_equal(np.isnan(a), np.isnan(b)), key
+        if a.size:
+            scale = 1.0 + float(np.nanmax(np.abs(b)))
+            assert float(np.nanmax(np.abs(a - b))) < 1e-9 * scale, key
+    assert float(np.max(fast.environment.grf_fz)) > 100.0  # stance happened
+    assert fast.info.environment == slow.info.environment
+    assert fast.info.notes == slow.info.notes
+    assert fast.info.saturation_counts == slow.info.saturation_counts
+
+
+def test_a_law_the_kernel_does_not_run_falls_back_with_the_reason(bm: Any) -> None:
+    from biped_pin import simulate
+    from biped_pin.control.laws import ComputedTorque
+    from biped_pin.errors import ConfigError
+
+    env = Environment(pelvis="treadmill", support=BodyWeightSupport(0.3))
+    ref = SetPoint(bm.q_rest)
+    res = simulate(bm, ref, ComputedTorque(100.0, 20.0), environment=env, duration=0.01)
+    assert res.info.kernel == "pinocchio"
+    assert any("compiled environment kernel not used" in n and "computed-torque" in n
+               for n in res.info.notes)  # fmt: skip
+    with pytest.raises(ConfigError, match="compiled environment kernel does not apply"):
+        simulate(bm, ref, ComputedTorque(100.0, 20.0), environment=env, duration=0.01,
+                 kernel="compiled-environment")  # fmt: skip
+    with pytest.raises(ConfigError, match="runs environments only"):
+        simulate(bm, ref, PDGravity(100.0, 20.0), duration=0.01, kernel="compiled-environment")
+
+
+def test_the_numba_stamp_covers_the_environment_laws(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernel compiles the laws of environment/contact.py and resistance.py in: an edit
+    of either must recompile it, so both are part of the package stamp."""
+    from biped_pin.fast import _disk_cache
+
+    with_laws = _disk_cache.kernel_stamp()
+    monkeypatch.setattr(_disk_cache, "_LAWS", ("contact.py",))
+    only_contact = _disk_cache.kernel_stamp()
+    monkeypatch.setattr(_disk_cache, "_LAWS", ())
+    without = _disk_cache.kernel_stamp()
+    assert len({with_laws, only_contact, without}) == 3
