@@ -200,10 +200,10 @@ def print_target(repeats: int) -> None:
     )
     rt = DURATION / t["no_check"]
     print(
-        f"| 7a the same, check_step=False, x real time | {rt:.0f} | >= 100 | "
+        f"| 8a the same, check_step=False, x real time | {rt:.0f} | >= 100 | "
         f"{'PASS' if rt >= 100 else 'FAIL'} |"
     )
-    print(f"| 7b the same vs MuJoCo rollout, same scenario (ratio) | "
+    print(f"| 8b the same vs MuJoCo rollout, same scenario (ratio) | "
           f"{t['mujoco'] / t['no_check']:.2f} | (printed) | - |")  # fmt: skip
     rt = DURATION / t["no_check_cpu"]
     print(
