@@ -299,3 +299,28 @@ def test_pelvis_tilt_guidance_and_foot_points(bm):
     assert f.support[scn.index("pelvis_y")] == pytest.approx(-100.0 * 0.02 + 10.0 * 0.1, rel=1e-14)
     with pytest.raises(ConfigError, match="heel"):
         Environment(foot_points=("toe",))
+
+
+def test_contact_run_without_dt_takes_a_stable_round_step_the_check_chooses(bm):
+    """The default run of `biped-pin simulate --pelvis treadmill --support 0.3` (bandwidth gains,
+    no actuator): its fastest mode needs a step below 0.5 ms. With dt unset the run takes the
+    largest of 1, 2, 2.5, 5 x 10^k within 0.8 of the largest stable step (stated in the note),
+    and 1.25 x the largest stable step is refused (RK4's region, eq. of the linearised loop)."""
+    from biped_pin.config import bandwidth_gains
+    from biped_pin.sim._environment_path import contact_step
+
+    assert contact_step(2.78e-3) == 5e-4  # capped at CONTACT_DT
+    assert contact_step(0.27e-3) == 2e-4  # 0.8 x 0.27 ms = 0.216 ms -> 0.2 ms
+    assert contact_step(0.30e-3) == 2e-4 and contact_step(0.32e-3) == 2.5e-4
+    kp, kv = bandwidth_gains(bm)
+    env = Environment(pelvis="treadmill", support=BodyWeightSupport(0.3))
+    ref = gait_reference(bm, cycles=1)
+    r = biped_pin.simulate(bm, ref, PDGravity(kp, kv), duration=0.3, environment=env)
+    note = r.info.environment["scenario"]["step"]
+    assert "chosen by the step check" in note
+    dt_max = float(note.split("largest stable RK4 step ")[1].split(" s")[0])
+    assert r.info.dt == contact_step(dt_max) <= 0.8 * dt_max
+    assert np.isfinite(r.q).all() and np.abs(r.error).max() < 0.2
+    with pytest.raises(StepSizeError, match="largest stable step"):
+        biped_pin.simulate(bm, ref, PDGravity(kp, kv), duration=0.3, dt=round(1.25 * dt_max, 6),
+                           environment=env)  # fmt: skip

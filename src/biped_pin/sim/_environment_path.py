@@ -19,6 +19,7 @@ at rest, the pelvis at the height where the vertical forces balance (:func:`init
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
 from typing import Any
@@ -41,6 +42,8 @@ __all__ = [
     "LYAPUNOV_NOTE",
     "EnvironmentRun",
     "check_environment_step",
+    "contact_step",
+    "environment_max_step",
     "initial_root",
     "run",
 ]
@@ -144,7 +147,34 @@ def initial_root(scn: Scenario, env: Environment, q_legs: np.ndarray) -> tuple[f
 
 def check_environment_step(run: EnvironmentRun, job: Job, *, samples: int = 12) -> float:
     """Refuse (StepSizeError) an RK4 step outside the stability region of the loop with its
-    environment; return the largest stable step [s].
+    environment; return the largest stable step [s] (:func:`environment_max_step`)."""
+    dt_max, fastest = environment_max_step(run, job, samples=samples)
+    if job.dt > dt_max:
+        raise StepSizeError(
+            f"dt = {job.dt:g} s is outside RK4's stability region for this environment run: "
+            f"the fastest eigenvalue of the loop with contact is {fastest.real:.4g}"
+            f"{fastest.imag:+.4g}j 1/s (the light foot on the contact's damping and friction), "
+            f"so the largest stable step is {dt_max:.3g} s; use dt <= {0.8 * dt_max:.2g} s "
+            "or leave dt unset (a contact run then takes the step this check chooses)"
+        )
+    return dt_max
+
+
+def contact_step(dt_max: float) -> float:
+    """The step [s] of a contact run whose dt is not given: the largest of 1, 2, 2.5, 5 x 10^k
+    at most 0.8 of the largest stable step ``dt_max`` [s] (a 25 % margin), and at most
+    :data:`CONTACT_DT`."""
+    bound = min(CONTACT_DT, 0.8 * dt_max)
+    e = math.floor(math.log10(bound))
+    steps = [m * 10.0**k for k in (e, e - 1) for m in (5.0, 2.5, 2.0, 1.0)]
+    return max(s for s in steps if s <= bound * (1 + 1e-12))
+
+
+def environment_max_step(
+    run: EnvironmentRun, job: Job, *, samples: int = 12
+) -> tuple[float, complex]:
+    """The largest stable RK4 step [s] of the loop with its environment and its fastest
+    eigenvalue [1/s].
 
     The closed loop x' = (v, a(t, x)) of the scenario is linearised by central differences
     at the initial state and at ``samples`` reference poses, each at rest on a stopped belt
@@ -177,17 +207,7 @@ def check_environment_step(run: EnvironmentRun, job: Job, *, samples: int = 12) 
             J[n:, k] = (ap - am) / (2 * h)
         eig.append(np.linalg.eigvals(J))
     lam = np.concatenate(eig)
-    dt_max = rk4_max_stable_step(lam)
-    if job.dt > dt_max:
-        fastest = complex(lam[np.argmax(np.abs(lam))])
-        raise StepSizeError(
-            f"dt = {job.dt:g} s is outside RK4's stability region for this environment run: "
-            f"the fastest eigenvalue of the loop with contact is {fastest.real:.4g}"
-            f"{fastest.imag:+.4g}j 1/s (the light foot on the contact's damping and friction), "
-            f"so the largest stable step is {dt_max:.3g} s; use dt <= {0.8 * dt_max:.2g} s "
-            "(the default for contact runs is 0.5 ms)"
-        )
-    return dt_max
+    return float(rk4_max_stable_step(lam)), complex(lam[np.argmax(np.abs(lam))])
 
 
 def _bad(q: np.ndarray, v: np.ndarray, vmax: float) -> int | None:

@@ -75,8 +75,10 @@ def simulate(
             callable ``tau = f(t, q, v, q_des, v_des, a_des)``.
         duration: simulated time [s]; default: the reference's ``duration``.
         dt: RK4 step and recording period [s] (adaptive integrators record on this grid);
-            default 1 ms, :data:`~biped_pin.sim._environment_path.CONTACT_DT` = 0.5 ms for a run
-            with foot contact (docs/environment.md, "Step size").
+            default 1 ms; a run with foot contact takes the largest round step within 0.8 of
+            the largest stable one and at most
+            :data:`~biped_pin.sim._environment_path.CONTACT_DT` = 0.5 ms (its note says which;
+            docs/environment.md, "Step size").
         integrator: ``"rk4"``, ``"rk45"`` or ``"dop853"``.
         control: ``"continuous"`` or ``"zoh"`` (torque held over ``control_period`` [s]).
         q0, v0: initial state [rad], [rad/s]; default: the reference at t = 0.
@@ -134,8 +136,9 @@ def simulate(
         )
     if environment is not None and environment.is_empty:
         environment = None  # a fixed pelvis without any force: the paper's run
+    auto_step = dt is None and environment is not None and environment.contact is not None
     if dt is None:
-        dt = CONTACT_DT if environment is not None and environment.contact is not None else 1e-3
+        dt = CONTACT_DT if auto_step else 1e-3
     dt = positive("dt", dt)
     ref = as_reference(reference, model.nq)
     if duration is None:
@@ -170,7 +173,7 @@ def simulate(
               integrator=integrator, control=control, bar=bar)  # fmt: skip
     stance = getattr(bound, "feedforward", "none") == "stance"
     if environment is not None:
-        return _simulate_environment(job, environment, kernel, check_step, stance)
+        return _simulate_environment(job, environment, kernel, check_step, stance, auto_step)
     if kernel == "compiled-environment":
         raise ConfigError(
             "kernel='compiled-environment' runs environments only; this run has none: pass "
@@ -211,7 +214,7 @@ def simulate(
 
 
 def _simulate_environment(
-    job: Job, env: Environment, kernel: str, check_step: bool, stance: bool
+    job: Job, env: Environment, kernel: str, check_step: bool, stance: bool, auto_step: bool
 ) -> SimulationResult:
     """Check and run ``job`` in the scenario of ``env`` (:mod:`biped_pin.sim._environment_path`)."""
     if job.integrator != "rk4" or job.control != "continuous":
@@ -235,7 +238,16 @@ def _simulate_environment(
         scn, env, _environment_path.initial_root(scn, env, job.q0), stance
     )
     note = f"dt = {job.dt:g} s, not checked"
-    if check_step:
+    if auto_step:  # dt not given: the step the linearised loop allows, with a margin
+        dt_max, _ = _environment_path.environment_max_step(erun, job)
+        dt = _environment_path.contact_step(dt_max)
+        T = job.n_steps * job.dt
+        job = dataclasses.replace(job, dt=dt, n_steps=max(1, round(T / dt)))
+        note = (
+            f"dt = {dt:g} s chosen by the step check (dt not given): largest stable RK4 step "
+            f"{dt_max:.3g} s (linearised), 0.8 of it rounded down, at most {CONTACT_DT:g} s"
+        )
+    elif check_step:
         dt_max = _environment_path.check_environment_step(erun, job)
         note = f"dt = {job.dt:g} s, largest stable RK4 step {dt_max:.3g} s (linearised)"
     if kernel in ("auto", "compiled-environment"):
