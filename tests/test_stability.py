@@ -11,7 +11,7 @@ import pytest
 
 import biped_pin
 from biped_pin.config import RunConfig
-from biped_pin.control import PDGravity
+from biped_pin.control import PD, ComputedTorque, PDGravity
 from biped_pin.errors import StepSizeError
 from biped_pin.gait import gait_reference
 from biped_pin.run import prepare
@@ -119,3 +119,101 @@ def test_bandwidth_gains_are_inertia_times_w_squared(human) -> None:
     geared = biped_pin.load_model(actuator=biped_pin.actuator.Actuator(100.0, 5e-6))
     kp_g, _ = bandwidth_gains(geared, 40.0, 1.0)
     assert kp_g["right_ankle"] - kp["right_ankle"] == pytest.approx(0.05 * 40.0**2)
+
+
+def _planar_prep(bm, ref, bound, lim):
+    """The planar kernel's inputs for a run of ``bm`` (the compiled path's own)."""
+    from biped_pin import _compiled_path
+    from biped_pin._job import Job, Progress
+
+    q0, v0, _ = ref(0.0)
+    job = Job(bm, ref, bound, lim, q0, v0, 1e-3, 100, 0, 1, 1e3, "rk4", "continuous",
+              Progress(False, 0.1))  # fmt: skip
+    prep, reason = _compiled_path.prepare_planar(job)
+    assert prep is not None, reason
+    return prep
+
+
+_GAINS = np.random.default_rng(5).normal(size=(6, 6))
+_FULL = (1500.0 * np.eye(6) + 20.0 * (_GAINS + _GAINS.T), 70.0 * np.eye(6) + _GAINS @ _GAINS.T)
+
+
+@pytest.mark.parametrize(
+    "ctrl, saturate",
+    [(PDGravity(1600.0, 80.0), False), (PD(900.0, 60.0), False),
+     (ComputedTorque(400.0, 40.0), False), (PDGravity(*_FULL), False),
+     (PDGravity(1600.0, 80.0), True), (ComputedTorque(900.0, 60.0), True)],
+    ids=["pd-g", "pd", "ct", "pd-g-full-gains", "pd-g-sat", "ct-sat"],
+)  # fmt: skip
+def test_compiled_step_doubling_equals_the_pinocchio_one(biped, short, ctrl, saturate) -> None:
+    """The step check's RK4 windows in the planar kernel (``_compiled_path.windows``) = the
+    Python/Pinocchio reference (``pinocchio_windows``), step by step, for every law, full gain
+    matrices and torque limits; and so the estimate of ``rk4_torque_error`` (defined once)."""
+    from functools import partial
+
+    from biped_pin import _compiled_path
+    from biped_pin.control import bind_controller
+    from biped_pin.stability import pinocchio_windows, rk4_torque_error
+
+    bound = bind_controller(ctrl, biped)
+    lim = biped.effort_limit * 0.05 if saturate else None  # some joints saturate
+    prep = _planar_prep(biped, short, bound, lim)
+    fast = partial(_compiled_path.windows, prep)
+    slow = pinocchio_windows(biped, bound, short, lim)
+    rng = np.random.default_rng(11)
+    qd, vd, _ = short(0.55)
+    q, v = qd + 0.05 * rng.normal(size=6), vd + 0.5 * rng.normal(size=6)
+    for h, steps, every in ((1e-3, 40, 1), (5e-4, 80, 2), (2.5e-4, 24, 24)):
+        tau_f, (q_f, v_f) = fast(0.55, q, v, h, steps, every)
+        tau_s, (q_s, v_s) = slow(0.55, q, v, h, steps, every)
+        assert tau_f.shape == tau_s.shape == (steps // every + 1, 6)
+        assert np.max(np.abs(tau_f - tau_s)) <= 1e-9 * np.max(np.abs(tau_s))
+        assert np.max(np.abs(q_f - q_s)) <= 1e-11 and np.max(np.abs(v_f - v_s)) <= 1e-9
+    if saturate:
+        assert np.any(np.isclose(np.abs(tau_s), lim))  # the limits were really active
+    dt_max = min(check_rk4_step(biped, ctrl, bound, short, 1e-4, DUR, saturate=lim).dt_max, 0.01)
+    for frac, t0, settle in ((0.9, 0.55, 0.0), (0.9, 0.55, 0.012), (0.5, 0.2, 0.2)):
+        dt = frac * dt_max
+        e_f = rk4_torque_error(biped, bound, short, dt, t0, settle=settle, integrate=fast)
+        e_s = rk4_torque_error(biped, bound, short, dt, t0, settle=settle, saturate=lim)
+        assert 1e-9 < e_s < np.inf and e_f == pytest.approx(e_s, rel=1e-6)
+
+
+def test_compiled_step_doubling_of_a_diverging_window_is_infinite(human, short) -> None:
+    """A step far outside RK4's region (dt = 5 ms on the human foot's -Kv/I pole): both
+    integrators report the blow-up, the estimate is inf on both."""
+    from functools import partial
+
+    from biped_pin import _compiled_path
+    from biped_pin.control import bind_controller
+    from biped_pin.stability import pinocchio_windows, rk4_torque_error
+
+    bound = bind_controller(PDGravity(1600.0, 80.0), human)
+    prep = _planar_prep(human, short, bound, None)
+    q, v, _ = short(0.3)
+    fast, slow = partial(_compiled_path.windows, prep), pinocchio_windows(human, bound, short)
+    for integrate in (fast, slow):
+        tau, _ = integrate(0.3, q, v, 5e-3, 400, 1)
+        assert tau is None
+        assert rk4_torque_error(human, bound, short, 5e-3, 0.3, integrate=integrate) == np.inf
+
+
+def test_step_check_says_the_same_on_the_compiled_and_the_pinocchio_path(human, short) -> None:
+    """simulate's check through the kernel (auto) and through Pinocchio: the same refusal
+    text (largest stable step, suggested accurate step and its error) and the same warning."""
+    ctrl = PDGravity(1600.0, 80.0)
+    texts = []
+    for kernel in ("auto", "pinocchio"):
+        with pytest.raises(StepSizeError) as info:
+            simulate(human, short, ctrl, dt=1e-3, duration=DUR, kernel=kernel)
+        texts.append(str(info.value))
+    assert texts[0] == texts[1]
+    end = short.duration
+    dt = 0.97 * check_rk4_step(human, ctrl, ctrl.bind(human), short, 1e-4, end).dt_max
+    warned = []
+    for kernel in ("auto", "pinocchio"):
+        with pytest.warns(AccuracyWarning) as rec:
+            res = simulate(human, short, ctrl, dt=dt, kernel=kernel)
+        warned.append(str(rec[0].message))
+        assert res.info.kernel == ("compiled" if kernel == "auto" else "pinocchio")
+    assert warned[0] == warned[1]

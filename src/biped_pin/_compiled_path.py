@@ -20,7 +20,7 @@ from biped_pin.control import BoundController, builtin_law
 from biped_pin.model import BipedModel
 from biped_pin.result import RunInfo, SimulationResult
 
-__all__ = ["jacobians", "prepare_planar", "run_planar", "try_tree"]
+__all__ = ["jacobians", "prepare_planar", "run_planar", "try_tree", "windows"]
 
 _REC6_KEYS = ("q", "v", "a", "tau", "q_des", "v_des", "a_des", "error", "power")
 _REC1_KEYS = ("t", "V", "Vdot", "kinetic", "potential")
@@ -69,6 +69,30 @@ def jacobians(prep: Any, states: np.ndarray) -> np.ndarray:
     out = np.empty((len(states), 12, 12))
     kernel.jacobians(prep.mo, prep.co, np.ascontiguousarray(states, float), _JACOBIAN_STEP, out)
     return out
+
+
+def windows(
+    prep: Any, ts: float, q: np.ndarray, v: np.ndarray, h: float, steps: int, every: int
+) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray]]:
+    """The step check's RK4 windows (:data:`biped_pin.stability.WindowIntegrator`) in the
+    planar kernel: ``steps`` steps of ``h`` [s] from (q [rad], v [rad/s]) at ``ts`` [s]
+    through :func:`biped_pin.fast.loop.run` (the loop of every planar run: continuous control,
+    the law and torque limits of ``prep``), with the reference shifted so that the kernel's
+    time 0 is ``ts``. ``steps`` must be a multiple of ``every``."""
+    from biped_pin.fast import kernel, loop, structs
+
+    if steps % every:
+        raise ValueError(f"steps = {steps} is not a multiple of every = {every}")
+    n_rec = steps // every + 1
+    rec6, rec1, sat = np.empty((9, n_rec, 6)), np.empty((5, n_rec)), np.zeros(6, np.int64)
+    W, Mp = kernel.workspace()
+    W[kernel.W_Q], W[kernel.W_V] = q, v
+    re = prep.re._replace(breaks=prep.re.breaks - float(ts))
+    grid = structs.steps(h, steps, 0, every, np.inf)
+    out = loop.record_outputs(rec6, rec1, sat)
+    _, fail, _, _ = loop.run(prep.mo, re, prep.co, grid, out, W, Mp, 0, steps, 0, 0)
+    end = (W[kernel.W_Q].copy(), W[kernel.W_V].copy())
+    return (None if fail >= 0 else rec6[3].copy()), end
 
 
 def run_planar(job: Job, prep: Any) -> SimulationResult:

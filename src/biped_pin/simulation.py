@@ -142,10 +142,12 @@ def simulate(
     if kernel in ("auto", "compiled"):
         prep, reason = _compiled_path.prepare_planar(job)
     if integrator == "rk4" and check_step:
-        jac = None if prep is None else functools.partial(_compiled_path.jacobians, prep)
-        check_rk4_step(
-            model, controller, bound, ref, dt, n_steps * dt, saturate=limit, jacobians=jac
-        )
+        jac = win = None
+        if prep is not None:  # the check's linearisation and RK4 windows in the kernel
+            jac = functools.partial(_compiled_path.jacobians, prep)
+            win = functools.partial(_compiled_path.windows, prep)
+        check_rk4_step(model, controller, bound, ref, dt, n_steps * dt, saturate=limit,
+                       jacobians=jac, integrate=win)  # fmt: skip
     if hold and check_step:
         check_zoh_period(model, bound, ref, hold * dt, n_steps * dt)
     if prep is not None:

@@ -36,10 +36,12 @@ __all__ = [
     "TORQUE_RTOL",
     "AccuracyWarning",
     "StepCheck",
+    "WindowIntegrator",
     "check_rk4_step",
     "check_zoh_period",
     "closed_loop_eigenvalues",
     "closed_loop_jacobians",
+    "pinocchio_windows",
     "rk4_max_stable_step",
     "rk4_torque_error",
 ]
@@ -151,24 +153,27 @@ class StepCheck:
     torque_error: float = float("nan")
 
 
-def rk4_torque_error(
+WindowIntegrator = Callable[
+    [float, np.ndarray, np.ndarray, float, int, int],
+    tuple["np.ndarray | None", tuple[np.ndarray, np.ndarray]],
+]
+"""``integrate(ts, q, v, h, steps, every) -> (tau, (q, v))``: classic RK4 of the closed loop
+(continuous control, the law's torque limits) over ``steps`` steps of ``h`` [s] from the state
+(q [rad], v [rad/s]) at time ``ts`` [s]; ``tau`` (steps // every + 1, n) [N m] is the torque at
+ts and after every ``every``-th step (``None`` once the state is not finite), (q, v) the final
+state. :func:`pinocchio_windows` is the reference; :func:`biped_pin.fast.single.windows`
+runs the same steps in the compiled planar kernel."""
+
+
+def pinocchio_windows(
     bm: BipedModel,
     law: Callable[..., np.ndarray],
     reference: Any,
-    dt: float,
-    t0: float,
-    window: float = ACCURACY_WINDOW,
-    settle: float = 0.0,
-    *,
     saturate: np.ndarray | None = None,
-) -> float:
-    """Estimated RK4 torque error at step ``dt`` [s]: max over joints of
-    |tau_dt - tau_dt/2| * 16/15 / max(peak |tau|, TORQUE_FLOOR) over ``window`` [s] from ``t0``
-    (continuous control; step doubling, module docstring). Both runs start from the state
-    reached at ``t0`` by RK4 at dt/4 over ``settle`` [s] from the reference state at
-    ``t0 - settle``: a start on the reference itself would excite the fast poles, whose
-    transient the real run never has."""
-    n, model, data = bm.nq, bm.model, bm.data
+) -> WindowIntegrator:
+    """The reference :data:`WindowIntegrator`: RK4 in Python with Pinocchio's ABA, the stages
+    of the Pinocchio path of :func:`biped_pin.simulate` (``q2 = q + h/2 v``, ...)."""
+    model, data = bm.model, bm.data
 
     def torque(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         qd, vd, ad = reference(t)
@@ -178,10 +183,9 @@ def rk4_torque_error(
     def accel(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         return np.asarray(pin.aba(model, data, q, v, torque(t, q, v)))
 
-    def run(
-        ts: float, x: tuple[np.ndarray, np.ndarray], h: float, steps: int, every: int
-    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
-        q, v = x
+    def integrate(
+        ts: float, q: np.ndarray, v: np.ndarray, h: float, steps: int, every: int
+    ) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray]]:
         out = [torque(ts, q, v)]
         for k in range(steps):
             t = ts + k * h
@@ -195,20 +199,50 @@ def rk4_torque_error(
             q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
             v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-                return np.full((steps // every + 1, n), np.inf), (q, v)
+                return None, (q, v)
             if (k + 1) % every == 0:
                 out.append(torque(t + h, q, v))
         return np.array(out), (q, v)
 
+    return integrate
+
+
+def rk4_torque_error(
+    bm: BipedModel,
+    law: Callable[..., np.ndarray],
+    reference: Any,
+    dt: float,
+    t0: float,
+    window: float = ACCURACY_WINDOW,
+    settle: float = 0.0,
+    *,
+    saturate: np.ndarray | None = None,
+    integrate: WindowIntegrator | None = None,
+) -> float:
+    """Estimated RK4 torque error at step ``dt`` [s]: max over joints of
+    |tau_dt - tau_dt/2| * 16/15 / max(peak |tau|, TORQUE_FLOOR) over ``window`` [s] from ``t0``
+    (continuous control; step doubling, module docstring). Both runs start from the state
+    reached at ``t0`` by RK4 at dt/4 over ``settle`` [s] from the reference state at
+    ``t0 - settle``: a start on the reference itself would excite the fast poles, whose
+    transient the real run never has. ``inf`` when a run diverges.
+
+    The estimate is defined here once; ``integrate`` only runs the RK4 steps it asks for
+    (default :func:`pinocchio_windows`; the compiled path passes the planar kernel's, equal
+    to rounding: ``tests/test_stability.py``)."""
+    if integrate is None:
+        integrate = pinocchio_windows(bm, law, reference, saturate)
     qd, vd, _ = reference(t0 - settle)
-    start = (np.array(qd, dtype=float), np.array(vd, dtype=float))
+    q, v = np.array(qd, dtype=float), np.array(vd, dtype=float)
     if settle > 0.0:
         pre = max(4, math.ceil(settle / (0.25 * dt)))
-        _, start = run(t0 - settle, start, settle / pre, pre, pre)
+        settled, (q, v) = integrate(t0 - settle, q, v, settle / pre, pre, pre)
+        if settled is None:
+            return float("inf")
     steps = max(4, math.ceil(window / dt))
-    coarse, _ = run(t0, start, dt, steps, 1)
-    fine, _ = run(t0, start, 0.5 * dt, 2 * steps, 2)
-    if not (np.all(np.isfinite(coarse)) and np.all(np.isfinite(fine))):
+    coarse, _ = integrate(t0, q, v, dt, steps, 1)
+    fine, _ = integrate(t0, q, v, 0.5 * dt, 2 * steps, 2)
+    if coarse is None or fine is None or not (np.all(np.isfinite(coarse))
+                                              and np.all(np.isfinite(fine))):  # fmt: skip
         return float("inf")
     err = np.abs(coarse - fine).max(axis=0) * 16.0 / 15.0
     return float(np.max(err / np.maximum(np.abs(fine).max(axis=0), TORQUE_FLOOR)))
@@ -226,6 +260,7 @@ def check_rk4_step(
     samples: int = 12,
     raise_error: bool = True,
     jacobians: Callable[[np.ndarray], np.ndarray] | None = None,
+    integrate: WindowIntegrator | None = None,
 ) -> StepCheck:
     """Check dt against RK4's stability region along the reference, and its torque error.
 
@@ -233,8 +268,12 @@ def check_rk4_step(
     a round step that is stable and accurate (:data:`TORQUE_RTOL`). A stable step larger than
     a quarter of the largest stable one has its torque error estimated (module docstring) and
     raises an :class:`AccuracyWarning` above the tolerance. ``jacobians``: see
-    :func:`closed_loop_eigenvalues`; ``controller`` is unused (kept for callers).
+    :func:`closed_loop_eigenvalues`; ``integrate``: the RK4 of the estimate
+    (:func:`rk4_torque_error`; default Pinocchio in Python); ``controller`` is unused (kept
+    for callers).
     """
+    if integrate is None:
+        integrate = pinocchio_windows(bm, law, reference, saturate)
     del controller
     times = np.linspace(0.0, max(t_end, 0.0), samples)
     eig = closed_loop_eigenvalues(bm, law, reference, times, saturate=saturate, jacobians=jacobians)
@@ -246,13 +285,13 @@ def check_rk4_step(
         return StepCheck(dt=dt, dt_max=dt_max, fastest=fastest, stable=True)
     # the window starts where the reference accelerates most: the forcing drives the error
     spans = _windows(reference, times, t_end, fastest)
-    error = _worst_error(bm, law, reference, dt, spans, saturate) if stable else float("inf")
+    error = _worst_error(bm, law, reference, dt, spans, integrate) if stable else float("inf")
     check = StepCheck(dt=dt, dt_max=dt_max, fastest=fastest, stable=stable, torque_error=error)
     if stable and error <= TORQUE_RTOL:
         return check
     if not raise_error:
         return check
-    good, good_error = _accurate_step(bm, law, reference, min(dt, dt_max), spans, saturate)
+    good, good_error = _accurate_step(bm, law, reference, min(dt, dt_max), spans, integrate)
     advice = (
         f"use dt <= {good:.3g} s (estimated torque error {100 * good_error:.2g} % of the peak, "
         f"tolerance {100 * TORQUE_RTOL:g} %) or an adaptive integrator (rk45, dop853)"
@@ -301,9 +340,9 @@ def _worst_error(
     reference: Any,
     dt: float,
     spans: list[tuple[float, float, float]],
-    saturate: np.ndarray | None,
+    integrate: WindowIntegrator,
 ) -> float:
-    return max(rk4_torque_error(bm, law, reference, dt, *s, saturate=saturate) for s in spans)
+    return max(rk4_torque_error(bm, law, reference, dt, *s, integrate=integrate) for s in spans)
 
 
 def _round_down(x: float) -> float:
@@ -321,14 +360,14 @@ def _accurate_step(
     reference: Any,
     start: float,
     spans: list[tuple[float, float, float]],
-    saturate: np.ndarray | None,
+    integrate: WindowIntegrator,
 ) -> tuple[float, float]:
     """The largest round step (1, 2, 2.5, 5 x 10^k) <= 0.9 ``start`` [s] meeting TORQUE_RTOL
     (at most 10 tried, downwards), with its estimated error; the last one tried if none does."""
     h = _round_down(0.9 * start)
     error = float("inf")
     for _ in range(10):
-        error = _worst_error(bm, law, reference, h, spans, saturate)
+        error = _worst_error(bm, law, reference, h, spans, integrate)
         if error <= TORQUE_RTOL:
             break
         h = _round_down(0.99 * h)
