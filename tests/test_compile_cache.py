@@ -92,9 +92,68 @@ def test_the_cache_key_covers_every_source_of_the_package(tmp_path: Path) -> Non
     assert _disk_cache.package_stamp(copy) != stamp
     sealed = _disk_cache.dispatchers()
     assert len(sealed) >= 20
+    folder = str(_disk_cache.cache_folder(stamp))
     for disp in sealed:
-        key = disp._cache._cache_file._source_stamp
-        assert key[1] == stamp, disp.py_func.__qualname__
+        assert disp._cache._cache_file._source_stamp == stamp, disp.py_func.__qualname__
+        assert disp._cache._cache_path == folder, disp.py_func.__qualname__
+
+
+_SMALL = r"""
+import json, sys
+import numpy as np
+from numba.core import event
+
+compiled = []
+class _Count(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__module__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", _Count())
+import biped_pin.fast
+from biped_pin.fast import region
+region.ray_limits(np.array([-1.0, 0.0]), np.array([0.0, 1.0]))
+print(json.dumps({"file": region.__file__, "compiled": compiled}))
+"""
+
+
+def _install(tmp_path: Path, name: str) -> Path:
+    """A copy of the package at its own path with fresh modification times (an install)."""
+    src = Path(_disk_cache.__file__).parents[2]
+    dest = tmp_path / name
+    shutil.copytree(src / "biped_pin", dest / "biped_pin",
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    for path in dest.rglob("*.py"):
+        os.utime(path, None)
+    return dest
+
+
+def test_a_fresh_install_of_the_same_sources_loads_the_cache(tmp_path: Path) -> None:
+    """Two installs of the same package (other paths, other modification times: a fresh
+    virtual environment, a fresh Dask worker) share one cache folder: the second compiles
+    nothing; an edit of a source compiles again (in a folder of its own)."""
+    cache = tmp_path / "cache"
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_DISABLE")}
+    env["NUMBA_CACHE_DIR"] = str(cache)
+
+    def run(root: Path) -> dict[str, Any]:
+        out = subprocess.run([sys.executable, "-c", _SMALL], capture_output=True, text=True,
+                             env={**env, "PYTHONPATH": str(root)}, check=True)  # fmt: skip
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    first, second = _install(tmp_path, "venv1"), _install(tmp_path, "venv2")
+    a, b = run(first), run(second)
+    assert a["file"].startswith(str(first)) and b["file"].startswith(str(second))
+    assert "biped_pin.fast.region" in a["compiled"]
+    assert b["compiled"] == []
+    ours = [p for p in cache.iterdir() if p.name.startswith("biped_pin-")]
+    assert [p.name for p in ours] == [f"biped_pin-{_disk_cache.package_stamp()[:16]}"]
+    assert any(p.suffix == ".nbi" for p in ours[0].iterdir())
+    assert all(p in ours or not any(p.iterdir()) for p in cache.iterdir())  # numba's own: empty
+    region = second / "biped_pin" / "fast" / "region.py"
+    region.write_text(region.read_text() + "\n# edited\n")
+    assert "biped_pin.fast.region" in run(second)["compiled"]
+    assert len([p for p in cache.iterdir() if p.name.startswith("biped_pin-")]) == 2
 
 
 def test_the_eta_leaves_out_the_time_before_stepping(monkeypatch: Any, capsys: Any) -> None:

@@ -1,26 +1,33 @@
-"""numba's on-disk cache of the compiled kernels: one stamp over all their sources, and whether
-a first call will compile or load.
+"""numba's on-disk cache of the compiled kernels: one folder keyed by the content of their
+sources, shared by every process, install and virtual environment, and whether a first call
+will compile or load.
 
-Every ``@njit`` of :mod:`biped_pin.fast` has ``cache=True``: the first process compiles a kernel
-and writes it to ``__pycache__`` beside the source (or to ``NUMBA_CACHE_DIR``; an installed
-package whose folder is read-only falls back to numba's per-user cache folder), later processes
-load it. numba keys a cached function by the stamp (path, modification time, size) of *its own*
-file only, so a kernel that inlines or calls functions of another module (``loop.run`` calls
-``kernel.leg``, ``trig.sincos``...) would be served stale after an edit of that module.
-:func:`seal` replaces each kernel's stamp by one over the sources of the whole package, so any
-edit of any kernel module recompiles every kernel, and an unchanged package always loads.
+Every ``@njit`` of :mod:`biped_pin.fast` has ``cache=True``. numba alone keys a cached function
+by the path, modification time and size of *its own* file and keeps it next to that file: a
+kernel that inlines functions of another module (``loop.run`` inlines ``kernel.leg``,
+``trig.sincos``...) would be served stale after an edit of that module, and every fresh install
+(new path, new modification times: ``pip install .``, a new virtual environment, a fresh Dask
+worker image) compiles everything again. :func:`seal` (run when :mod:`biped_pin.fast` is
+imported) moves every kernel's cache to :func:`cache_folder`, a folder named by
+:func:`package_stamp` (SHA-256 of every source file of the package), and keys it by that stamp
+alone: any edit of any kernel module recompiles every kernel, and the same sources load from
+any path. Under the folder numba still keys each entry by its own version, the Python version,
+the function's signature and bytecode, and the CPU (name and features), so one shared folder
+serves different machines side by side.
 """
 
 from __future__ import annotations
 
 import hashlib
 import importlib
+import os
 import pkgutil
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
-__all__ = ["KERNELS", "dispatchers", "first_use", "package_stamp", "seal"]
+__all__ = ["KERNELS", "cache_folder", "dispatchers", "first_use", "package_stamp", "seal"]
 
 _PACKAGE = "biped_pin.fast"
 _DIR = Path(__file__).resolve().parent
@@ -59,14 +66,62 @@ def dispatchers() -> list[Any]:
     return found
 
 
+def cache_folder(stamp: str) -> Path:
+    """The folder of the kernels compiled from the sources of ``stamp``: under
+    ``$NUMBA_CACHE_DIR`` when it is set (point it at a shared folder for the workers of
+    several machines), else under the user's cache folder (``~/.cache/biped_pin`` on Linux,
+    numba's ``appdirs`` elsewhere): ``.../biped_pin-<first 16 hex digits of stamp>``."""
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if not root:
+        from numba.misc.appdirs import AppDirs
+
+        root = AppDirs(appname="biped_pin", appauthor=False).user_cache_dir
+    return Path(root) / f"biped_pin-{stamp[:16]}"
+
+
 def seal() -> None:
-    """Key every kernel's cached code by :func:`package_stamp` as well as numba's own stamp."""
+    """Cache every kernel in :func:`cache_folder` keyed by :func:`package_stamp`. When that
+    folder cannot be written, each kernel stays where numba put it, keyed by numba's stamp
+    and the package stamp together (also never stale, but compiled again per install)."""
+    from numba.core.caching import IndexDataCacheFile, _CacheLocator
+
     stamp = package_stamp()
+    folder = cache_folder(stamp)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError:
+        usable = False
+    else:
+        usable = True
+
+    class _Locator(_CacheLocator):  # numba's interface: where, and how fresh
+        def __init__(self, disambiguator: str) -> None:
+            self._disambiguator = disambiguator
+
+        def get_cache_path(self) -> str:
+            return str(folder)
+
+        def get_source_stamp(self) -> str:
+            return stamp
+
+        def get_disambiguator(self) -> str:
+            return self._disambiguator
+
+        @classmethod
+        def from_function(cls, py_func: Any, py_file: str) -> None:  # pragma: no cover
+            return None
+
     for disp in dispatchers():
-        cache_file = disp._cache._cache_file
-        own = getattr(cache_file, "_own_stamp", cache_file._source_stamp)
-        cache_file._own_stamp = own
-        cache_file._source_stamp = (own, stamp)
+        cache = disp._cache
+        impl = cache._impl
+        if usable:
+            impl._locator = _Locator(impl.locator.get_disambiguator())
+            cache._cache_path = str(folder)
+            cache._cache_file = IndexDataCacheFile(str(folder), impl.filename_base, stamp)
+        else:
+            own = impl.locator.get_source_stamp()
+            cache._cache_file._source_stamp = (own, stamp)
 
 
 def first_use(kernel: str) -> str:
