@@ -1,11 +1,11 @@
 """Numba building blocks: closed-form leg dynamics, quintic reference, controller, samples.
 
-Compiled with ``cache=True`` (once per machine, loaded from ``__pycache__`` afterwards), the
-numpy error model (a zero division gives inf/NaN, caught as a divergence) and fused
-multiply-adds (``fastmath={"contract"}``: rounding only, no reassociation, NaN/inf kept). The
-arithmetic mirrors the Pinocchio path of :func:`biped_pin.simulate` operation by operation,
-so both give the same trajectory to rounding (about 1e-11 over 10 s). The time loop itself is
-:mod:`biped_pin.fast.loop`.
+Compiled with ``cache=True`` (once per machine, loaded from numba's cache afterwards:
+:mod:`biped_pin.fast._disk_cache`), the numpy error model (a zero division gives inf/NaN,
+caught as a divergence) and fused multiply-adds (``fastmath={"contract"}``: rounding only,
+no reassociation, NaN/inf kept). The arithmetic mirrors the Pinocchio path of
+:func:`biped_pin.simulate` operation by operation, so both give the same trajectory to
+rounding (about 1e-11 over 10 s). The time loop itself is :mod:`biped_pin.fast.loop`.
 
 Inputs are the named structures of :mod:`biped_pin.fast.structs` (model joint order, n = 6):
 ``mo`` a :class:`~biped_pin.fast.structs.Legs` (packed leg constants, q indices, potential
@@ -17,6 +17,11 @@ form is written once here (:func:`pd_law`, :func:`law`) and used by every kernel
 dynamics are written once (:func:`leg_terms`). :func:`leg_lean` is a hand-specialised
 :func:`leg` (continuous PD(+g), diagonal gains, no limits); :func:`leg` is the truth it is
 tested against on every option (``tests/test_fast.py``).
+
+What is inlined (``inline="always"``) is what the common run steps through: the lean legs,
+the reference, the leg terms, the solve and the trigonometry. The general :func:`leg` and
+:func:`feedback` (computed torque, full gains, limits, ZOH) are called: inlining them too cost
+a quarter more compilation for every first use and nothing measurable in the common run.
 
 A stage state is a row of ``X`` (4, 18): q (0..5), v (6..11) and the computed acceleration
 (12..17). The workspace ``W`` (NW, 6) holds the reference, the state of the current sample
@@ -128,7 +133,7 @@ def reference(breaks, coeffs, periodic, t, W, hint):
     return i
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def feedback(co, X, s, W):
     """Kp e into W[W_PE] and Kv de into W[W_DV] for the state X[s] and the reference in W."""
     Kp, Kv, diag = co.kp, co.kv, co.diag
@@ -227,7 +232,7 @@ def law(kind, p1, p2, p3, v1, v2, v3, y1, y2, y3, M, hh1, hh2, hh3, g1, g2, g3):
     return pd_law(kind, p1, v1, g1), pd_law(kind, p2, v2, g2), pd_law(kind, p3, v3, g3)
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def leg(P, idx, leg, co, tick, first, X, s, W, Mp):
     """One leg at the stage state X[s] (its sines and cosines in W[W_SIN], W[W_COS], from
     :func:`~biped_pin.fast.trig.stage_sincos`): closed-form M, C v, g in registers, the law
@@ -357,13 +362,14 @@ def sample(mo, re, co, t, Mp, W, hint):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _point(mo, co, X, W, Mp, tick):
-    """Both legs at the state X[0] (reference in W): the law if ``tick``, else W[W_TAU]."""
-    if tick and not co.diag:
+def _point(mo, co, X, W, Mp):
+    """Both legs at the state X[0] with the law ``co`` (reference in W). One specialisation
+    serves the step check and the model verification (a zero-gain PD there: zero torque)."""
+    if not co.diag:
         feedback(co, X, 0, W)
     stage_sincos(X, 0, W, W_SIN, W_COS)
-    leg(mo.P, mo.idx, 0, co, tick, True, X, 0, W, Mp)
-    leg(mo.P, mo.idx, 1, co, tick, True, X, 0, W, Mp)
+    leg(mo.P, mo.idx, 0, co, True, True, X, 0, W, Mp)
+    leg(mo.P, mo.idx, 1, co, True, True, X, 0, W, Mp)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -384,7 +390,7 @@ def jacobians(mo, co, R, h, J):
                 for i in range(6):
                     X[0, i], X[0, 6 + i] = R[t, 0, i], R[t, 1, i]
                 X[0, k] += sign * h
-                _point(mo, co, X, W, Mp, True)
+                _point(mo, co, X, W, Mp)
                 if sign > 0.0:
                     for i in range(12):
                         fp[i] = X[0, 6 + i]
@@ -403,6 +409,7 @@ def _at(
 
 
 def _no_law() -> Law:
+    """PD with zero gains: zero torque at any state (the reference in W is zero)."""
     return Law(PD, np.zeros((6, 6)), np.zeros((6, 6)), np.full(6, np.inf), True)
 
 
@@ -412,8 +419,7 @@ def terms(
     """Closed-form (M (6, 6) [kg m^2], C(q, v) v [N m], g [N m]) at one state, through the
     kernel's own code (zero torque: M a = -C v - g)."""
     X, W, Mp, mo = _at(P, idx, q, v)
-    W[W_TAU] = 0.0
-    _point(mo, _no_law(), X, W, Mp, False)
+    _point(mo, _no_law(), X, W, Mp)
     M = np.zeros((6, 6))
     for lg in range(2):
         M[np.ix_(mo.idx[lg], mo.idx[lg])] = unpack_mass(Mp[lg])
@@ -424,7 +430,7 @@ def terms(
 def potential(P: np.ndarray, idx: np.ndarray, offset: float, q: np.ndarray) -> float:
     """Gravitational potential energy [J] at q (Pinocchio's, given its ``offset``)."""
     X, W, Mp, mo = _at(P, idx, q, np.zeros(6))
-    _point(mo, _no_law(), X, W, Mp, False)
+    _point(mo, _no_law(), X, W, Mp)
     u = float(offset)
     for lg in range(2):
         u -= float(mo.P[lg, 6:9] @ W[W_CS, 3 * lg : 3 * lg + 3])

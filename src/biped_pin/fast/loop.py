@@ -61,7 +61,7 @@ _F0, _L0 = 11, 15  # first / last values of e^2, tau^2, p, max(p, 0)
 _ST, _TF, _JF, _TL, _NS, _DV, _VDOT, _V0, _VL = range(9)
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _record(t, kin, pot, V, Vdot, W, rec6, rec1, sat, row):
     for i in range(6):
         v, tau = W[W_V, i], W[W_TAU, i]
@@ -113,6 +113,14 @@ def accumulate(m, s, W, t, V, Vdot, n):
     s[_VL] = V
     s[_TL] = t
     s[_NS] = n + 1
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _accumulate(m, s, W, t, V, Vdot, n):
+    """:func:`accumulate` behind a call: :func:`run` compiles its ACCUMULATE branch for every
+    single run too, where it never executes (the lanes of :mod:`biped_pin.fast._lanes`
+    inline :func:`accumulate` itself)."""
+    accumulate(m, s, W, t, V, Vdot, n)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -190,7 +198,7 @@ def run(mo, re, co, grid, out, W, Mp, k0, k1, row, hint):
                         _record(t0, kin, pot, V, Vdot, W, rec6, rec1, sat, row)
                         row += 1
                     else:
-                        accumulate(m, s, W, t0, V, Vdot, k)
+                        _accumulate(m, s, W, t0, V, Vdot, k)
                         if every > 0 and keep:
                             for i in range(6):
                                 traj[b, row, 0, i] = x[i]
