@@ -215,16 +215,22 @@ def _floor(P, idx, breaks, coeffs, kp, kv, x, dt, n, sc):
 
 
 def _mj_model(bm: Any, builtin: bool, kp: float = KP, kv: float = KV) -> tuple[Any, list[int]]:
-    """MuJoCo model of the same URDF: armature, gravity, RK4, dt, no constraints; motors, or
-    position servos (kp, kv) with actuator gravity compensation. Returns it and the MuJoCo
-    index of each joint in biped_pin order."""
+    """MuJoCo model of the same URDF at its fastest for the same physics: armature, gravity,
+    RK4, dt; no geoms (the URDF's collision shapes: the legs never touch anything, and the
+    inertias are the URDF's own), contacts and constraints disabled; motors, or position servos
+    (kp, kv) with actuator gravity compensation. (Disabling springs and dampers too would drop
+    the gravity compensation, which MuJoCo computes with the passive forces.) Returns it and
+    the MuJoCo index of each joint in biped_pin order."""
     head = '<mujoco><compiler discardvisual="true" fusestatic="false" balanceinertia="false"/>'
     start = bm.urdf_xml.index(">", bm.urdf_xml.index("<robot")) + 1
     spec = mujoco.MjSpec.from_string(bm.urdf_xml[:start] + head + "</mujoco>" + bm.urdf_xml[start:])
     spec.option.timestep = DT
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
     spec.option.gravity = np.asarray(bm.model.gravity.linear, dtype=float)
-    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    for geom in list(spec.geoms):
+        spec.delete(geom)
+    off = mujoco.mjtDisableBit
+    spec.option.disableflags |= off.mjDSBL_CONSTRAINT | off.mjDSBL_CONTACT
     arm = {name: float(bm.model.armature[i]) for i, name in enumerate(bm.joint_names)}
     for j in spec.joints:
         j.armature = arm[j.name]
@@ -261,9 +267,10 @@ def _mj_rollout(
     models: list[Any], ref: Any, n: int, perm: list[int], kp: np.ndarray, kv: np.ndarray
 ) -> np.ndarray:
     """Built-in PD servos + gravcomp via mujoco.rollout, one model per gain set, chunks of 100
-    runs over 2 threads; control = q_des + Kv/Kp v_des sampled once per step."""
+    runs over 2 threads (one run: one MjData, no thread pool); control = q_des + Kv/Kp v_des
+    sampled once per step."""
     qd, vd, _ = ref(np.arange(n) * DT)
-    datas = [mujoco.MjData(models[0]) for _ in range(os.cpu_count() or 1)]
+    datas = [mujoco.MjData(models[0]) for _ in range(min(os.cpu_count() or 1, len(models)))]
     m0 = models[0]
     size = mujoco.mj_stateSize(m0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     finals = []
@@ -587,7 +594,7 @@ def main() -> int:
               f"| {note} |")  # fmt: skip
     sim = t["simulate_chk"]  # biped_pin.simulate with its defaults (step check included)
     targets = [
-        ("1a simulate (defaults) >= 10x MuJoCo rollout (PD + gravcomp)", t["mj_roll"] / sim, 10.0),
+        ("1a simulate (defaults) >= 15x MuJoCo rollout (PD + gravcomp)", t["mj_roll"] / sim, 15.0),
         ("1b simulate (defaults) within 1.5x of the compiled floor", t["floor"] * 1.5 / sim, 1.0),
         ("1b' the same, floor with the vectorised sin/cos", t["floor_vec"] * 1.5 / sim, 1.0),
         ("2  any URDF (compiled tree) >= MuJoCo + Python controller", t["mj_py"] / t["tree"], 1.0),
