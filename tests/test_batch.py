@@ -21,6 +21,7 @@ pytest.importorskip("pandas")
 import biped_pin
 from biped_pin.batch import SweepSpec, check_runs, load_spec, load_sweep, run_sweep
 from biped_pin.batch.perturb import scale_model
+from biped_pin.batch.sweep import format_summary
 from biped_pin.cli import main
 from biped_pin.dynamics import forward_kinematics, gravity
 from biped_pin.errors import ConfigError, SweepError
@@ -233,6 +234,18 @@ def test_serial_sweep_rows_and_recorded_failures(serial_table: Any) -> None:
     assert cfg["controller"]["kp"] == 900.0 and cfg["scale"] == {}
 
 
+def test_a_sweep_states_its_simulated_seconds_per_wall_second(serial_table: Any) -> None:
+    """The aggregate throughput: the simulated time of the finished runs over the sweep's
+    wall time (serial: at least the runs' own wall times one after another)."""
+    df = serial_table
+    ok = df[df["status"] == "ok"]
+    assert df.attrs["simulated_s"] == pytest.approx(float(ok["duration"].sum()), rel=1e-12)
+    assert df.attrs["wall_s"] >= float(df["wall_time"].sum())
+    rate = df.attrs["simulated_s"] / df.attrs["wall_s"]
+    assert df.attrs["sim_s_per_wall_s"] == pytest.approx(rate, rel=1e-12)
+    assert f"{rate:.4g} simulated s per wall s" in format_summary(df)
+
+
 def test_process_pool_gives_the_same_table(serial_table: Any, tmp_path: Path) -> None:
     df = run_sweep(_spec(GAINS), tmp_path / "pool", backend="process", workers=2)
     _same(df, serial_table)
@@ -397,6 +410,7 @@ def test_cli_sweep_dry_run_run_and_errors(tmp_path: Path, capsys: Any) -> None:
     text = capsys.readouterr()
     assert "2 runs: 1 ok, 1 failed" in text.out and "StepSizeError: 1" in text.out
     assert "best by max_rms_error_deg" in text.out and "ETA" in text.err
+    assert "simulated s per wall s" in text.out
     spec.write_text("[axes]\n'controller.kq' = [1.0]\n")
     assert main(["sweep", str(spec), "--out", str(tmp_path / "p")]) == 2
     err = capsys.readouterr().err.strip()

@@ -130,7 +130,9 @@ def run_sweep(
                 bar.close()
         finally:
             runner.close()
-        return load_sweep(folder)
+        df = load_sweep(folder)
+        df.attrs.update(bar.throughput())
+        return df
 
 
 def _drive(
@@ -171,7 +173,7 @@ def _drive(
                 "config": run.config_json(),
             }
             table.add(row, outcome.trajectory)
-            bar.update(row["status"] != "ok")
+            bar.update(row["status"] != "ok", row.get("duration") or 0.0)
             if on_row is not None:
                 on_row(row)
 
@@ -182,15 +184,17 @@ class _Progress:
     def __init__(self, enabled: bool, total: int, skipped: int) -> None:
         self.enabled, self.total, self.skipped = enabled, total, skipped
         self.done = self.failed = 0
+        self.simulated = 0.0  # [s] of simulated time of the finished runs
         self.start = time.perf_counter()
         self.tty = enabled and sys.stderr.isatty()
         self._last = -1
         if enabled and skipped:
             sys.stderr.write(f"resuming: {skipped} runs already in the table\n")
 
-    def update(self, failed: bool) -> None:
+    def update(self, failed: bool, simulated: float = 0.0) -> None:
         self.done += 1
         self.failed += failed
+        self.simulated += simulated
         if not self.enabled:
             return
         pct = 100 * self.done // max(self.total, 1)
@@ -209,8 +213,17 @@ class _Progress:
         sys.stderr.flush()
 
     def close(self) -> None:
+        self.wall = time.perf_counter() - self.start
         if self.tty and self.done:
             sys.stderr.write("\n")
+
+    def throughput(self) -> dict[str, float]:
+        """The runs executed now: ``simulated_s`` [s] of simulated time (finished runs),
+        ``wall_s`` [s] from the first submission to the last row, and their ratio
+        ``sim_s_per_wall_s`` (all workers together)."""
+        wall = getattr(self, "wall", time.perf_counter() - self.start)
+        rate = self.simulated / wall if wall > 0 else float("nan")
+        return {"simulated_s": self.simulated, "wall_s": wall, "sim_s_per_wall_s": rate}
 
 
 def format_summary(df: Any, *, rank_by: str = "max_rms_error_deg", n: int = 3) -> str:
@@ -220,6 +233,12 @@ def format_summary(df: Any, *, rank_by: str = "max_rms_error_deg", n: int = 3) -
     ok = df[df["status"] == "ok"]
     failed = df[df["status"] != "ok"]
     lines = [f"{len(df)} runs: {len(ok)} ok, {len(failed)} failed"]
+    if df.attrs.get("simulated_s"):  # set by run_sweep for the runs it executed
+        lines.append(
+            f"throughput: {df.attrs['simulated_s']:.4g} simulated s in {df.attrs['wall_s']:.3g} s "
+            f"of wall time, {df.attrs['sim_s_per_wall_s']:.4g} simulated s per wall s "
+            "(all workers together)"
+        )
     params = [c for c in df.columns if "." in c and ":" not in c]
     if len(ok):
         ranked = ok.sort_values([rank_by, "run_index"])
