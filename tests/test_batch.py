@@ -246,9 +246,23 @@ def test_a_sweep_states_its_simulated_seconds_per_wall_second(serial_table: Any)
     assert f"{rate:.4g} simulated s per wall s" in format_summary(df)
 
 
-def test_process_pool_gives_the_same_table(serial_table: Any, tmp_path: Path) -> None:
+def test_process_pool_gives_the_same_table(
+    serial_table: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The same table; the driver runs the first run itself (so it compiles or loads the
+    kernel and writes numba's cache before the workers start: they load it) and only it."""
+    from biped_pin.batch import sweep, worker
+
+    here: list[int] = []
+
+    def execute(task: Any) -> Any:
+        here.append(task.index)
+        return worker.execute(task)
+
+    monkeypatch.setattr(sweep, "execute", execute)
     df = run_sweep(_spec(GAINS), tmp_path / "pool", backend="process", workers=2)
     _same(df, serial_table)
+    assert here == [0]
 
 
 def test_a_pool_process_killed_mid_sweep_loses_no_row(

@@ -14,7 +14,7 @@ from typing import Any
 from biped_pin.batch.backends import WorkerLost, make_backend
 from biped_pin.batch.spec import RunSpec, SweepSpec, load_spec
 from biped_pin.batch.table import FORMAT, SweepTable, infer_param_type, load_sweep, table_columns
-from biped_pin.batch.worker import RunTask, failed_outcome
+from biped_pin.batch.worker import RunTask, execute, failed_outcome
 from biped_pin.errors import BipedError, SweepError
 
 __all__ = ["check_runs", "format_summary", "run_sweep"]
@@ -149,6 +149,25 @@ def _drive(
         for r in todo
     )
     by_key = {r.key: r for r in todo}
+
+    def record(task: RunTask, outcome: Any) -> None:
+        run = by_key[task.key]
+        row = {
+            **outcome.row,
+            **{c: _encode(v, types[c]) for c, v in run.params.items()},
+            "config": run.config_json(),
+        }
+        table.add(row, outcome.trajectory)
+        bar.update(row["status"] != "ok", row.get("duration") or 0.0)
+        if on_row is not None:
+            on_row(row)
+
+    if queue and runner.name != "serial":
+        # The first run in this process: it compiles (or loads) the compiled kernel the runs
+        # use and writes numba's cache, which the workers then load instead of each compiling
+        # it at once (biped_pin.fast._disk_cache). Same row as on a worker.
+        task = queue.popleft()
+        record(task, execute(task))
     attempts: Counter[str] = Counter()
     inflight: dict[Any, RunTask] = {}
     while queue or inflight:
@@ -166,16 +185,7 @@ def _drive(
                     continue
                 name = "KilledWorker" if "KilledWorker" in str(exc) else "WorkerLost"
                 outcome = failed_outcome(task, name, str(exc), 0.0)
-            run = by_key[task.key]
-            row = {
-                **outcome.row,
-                **{c: _encode(v, types[c]) for c, v in run.params.items()},
-                "config": run.config_json(),
-            }
-            table.add(row, outcome.trajectory)
-            bar.update(row["status"] != "ok", row.get("duration") or 0.0)
-            if on_row is not None:
-                on_row(row)
+            record(task, outcome)
 
 
 class _Progress:
