@@ -123,8 +123,8 @@ def test_bandwidth_gains_are_inertia_times_w_squared(human) -> None:
 
 def _planar_prep(bm, ref, bound, lim):
     """The planar kernel's inputs for a run of ``bm`` (the compiled path's own)."""
-    from biped_pin import _compiled_path
-    from biped_pin._job import Job, Progress
+    from biped_pin.sim import _compiled_path
+    from biped_pin.sim._job import Job, Progress
 
     q0, v0, _ = ref(0.0)
     job = Job(bm, ref, bound, lim, q0, v0, 1e-3, 100, 0, 1, 1e3, "rk4", "continuous",
@@ -151,9 +151,9 @@ def test_compiled_step_doubling_equals_the_pinocchio_one(biped, short, ctrl, sat
     matrices and torque limits; and so the estimate of ``rk4_torque_error`` (defined once)."""
     from functools import partial
 
-    from biped_pin import _compiled_path
-    from biped_pin.control import bind_controller
-    from biped_pin.stability import pinocchio_windows, rk4_torque_error
+    from biped_pin.control.laws import bind_controller
+    from biped_pin.control.stability import pinocchio_windows, rk4_torque_error
+    from biped_pin.sim import _compiled_path
 
     bound = bind_controller(ctrl, biped)
     lim = biped.effort_limit * 0.05 if saturate else None  # some joints saturate
@@ -184,9 +184,9 @@ def test_compiled_step_doubling_of_a_diverging_window_is_infinite(human, short) 
     integrators report the blow-up, the estimate is inf on both."""
     from functools import partial
 
-    from biped_pin import _compiled_path
-    from biped_pin.control import bind_controller
-    from biped_pin.stability import pinocchio_windows, rk4_torque_error
+    from biped_pin.control.laws import bind_controller
+    from biped_pin.control.stability import pinocchio_windows, rk4_torque_error
+    from biped_pin.sim import _compiled_path
 
     bound = bind_controller(PDGravity(1600.0, 80.0), human)
     prep = _planar_prep(human, short, bound, None)

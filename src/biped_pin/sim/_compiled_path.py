@@ -74,8 +74,8 @@ def jacobians(prep: Any, states: np.ndarray) -> np.ndarray:
 def windows(
     prep: Any, ts: float, q: np.ndarray, v: np.ndarray, h: float, steps: int, every: int
 ) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray]]:
-    """The step check's RK4 windows (:data:`biped_pin.stability.WindowIntegrator`) in the
-    planar kernel: ``steps`` steps of ``h`` [s] from (q [rad], v [rad/s]) at ``ts`` [s]
+    """The step check's RK4 windows (:data:`biped_pin.control.stability.WindowIntegrator`)
+    in the planar kernel: ``steps`` steps of ``h`` [s] from (q [rad], v [rad/s]) at ``ts`` [s]
     through :func:`biped_pin.fast.loop.run` (the loop of every planar run: continuous control,
     the law and torque limits of ``prep``), with the reference shifted so that the kernel's
     time 0 is ``ts``. ``steps`` must be a multiple of ``every``."""
