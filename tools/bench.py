@@ -568,9 +568,11 @@ def main() -> int:
     t.update(_rounds({k: fns[k] for k in batches}, R))
     # -- agreement --
     diff_arrays = max(float(np.max(np.abs(getattr(res, k) - getattr(slow, k)))) for k in ARRAY_KEYS)
-    zoh = simulate(bm, ref, ctrl, duration=T, control="zoh", control_period=2 * DT,
+    # ZOH at 1 ms: at 2 ms the paper's gains diverge on this plant (largest stable continuous
+    # step 2.04 ms; holding the torque over 2 ms loses the margin), so the check compared nothing
+    zoh = simulate(bm, ref, ctrl, duration=T, control="zoh", control_period=DT,
                    check_step=False)  # fmt: skip
-    x_zoh_mj = _mj_python(bm, ref, n, m_py, perm, hold=2)
+    x_zoh_mj = _mj_python(bm, ref, n, m_py, perm, hold=1)
     d_zoh = float(np.max(np.abs(np.concatenate([zoh.q[-1], zoh.v[-1]]) - x_zoh_mj)))
     x_held = _pin_rk4_held_ref(bm, ref, n, KP, KV)
     st = x_roll[0]
@@ -616,7 +618,8 @@ def main() -> int:
     print(f"  compiled tree vs Pinocchio path, all {len(ARRAY_KEYS)} arrays: {d_tree:.2e}")
     print(f"  compiled floor vs simulate, final q, v: {d_floor:.2e}; vectorised vs libm floor: "
           f"{d_vec:.2e}")  # fmt: skip
-    print(f"  biped_pin zoh 2 ms vs MuJoCo + Python controller every 2 steps, final q, v: "
+    print(f"  biped_pin zoh 1 ms vs MuJoCo + Python controller each step (torque held), "
+          "final q, v: "
           f"{d_zoh:.2e}")  # fmt: skip
     print(f"  MuJoCo rollout vs Pinocchio RK4 with the reference held per step, final q, v: "
           f"{d_roll:.2e}")  # fmt: skip
