@@ -281,9 +281,10 @@ def _mj_rollout(
     models: list[Any], ref: Any, n: int, perm: list[int], kp: np.ndarray, kv: np.ndarray
 ) -> np.ndarray:
     """Built-in PD servos + gravcomp via mujoco.rollout, one model per gain set, chunks of 100
-    runs over 2 threads; control = q_des + Kv/Kp v_des sampled once per step."""
+    runs over 2 threads (one run: one MjData, no thread pool); control = q_des + Kv/Kp v_des
+    sampled once per step."""
     qd, vd, _ = ref(np.arange(n) * DT)
-    datas = [mujoco.MjData(models[0]) for _ in range(os.cpu_count() or 1)]
+    datas = [mujoco.MjData(models[0]) for _ in range(min(os.cpu_count() or 1, len(models)))]
     m0 = models[0]
     size = mujoco.mj_stateSize(m0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     finals = []
@@ -611,9 +612,11 @@ def main() -> int:
     t.update(_rounds({k: fns[k] for k in batches}, R))
     # -- agreement --
     diff_arrays = max(float(np.max(np.abs(getattr(res, k) - getattr(slow, k)))) for k in ARRAY_KEYS)
-    zoh = simulate(bm, ref, ctrl, duration=T, control="zoh", control_period=2 * DT,
+    # ZOH at 1 ms: at 2 ms the paper's gains diverge on this plant (largest stable continuous
+    # step 2.04 ms; holding the torque over 2 ms loses the margin), so the check compared nothing
+    zoh = simulate(bm, ref, ctrl, duration=T, control="zoh", control_period=DT,
                    check_step=False)  # fmt: skip
-    x_zoh_mj = _mj_python(bm, ref, n, m_py, perm, hold=2)
+    x_zoh_mj = _mj_python(bm, ref, n, m_py, perm, hold=1)
     d_zoh = float(np.max(np.abs(np.concatenate([zoh.q[-1], zoh.v[-1]]) - x_zoh_mj)))
     x_held = _pin_rk4_held_ref(bm, ref, n, KP, KV)
     st = x_roll[0]
@@ -637,7 +640,7 @@ def main() -> int:
               f"| {note} |")  # fmt: skip
     sim = t["simulate_chk"]  # biped_pin.simulate with its defaults (step check included)
     targets = [
-        ("1a simulate (defaults) >= 10x MuJoCo rollout (PD + gravcomp)", t["mj_roll"] / sim, 10.0),
+        ("1a simulate (defaults) >= 15x MuJoCo rollout (PD + gravcomp)", t["mj_roll"] / sim, 15.0),
         ("1b simulate (defaults) within 1.5x of the compiled floor", t["floor"] * 1.5 / sim, 1.0),
         ("1b' the same, floor with the vectorised sin/cos", t["floor_vec"] * 1.5 / sim, 1.0),
         ("2  any URDF (compiled tree) >= MuJoCo + Python controller", t["mj_py"] / t["tree"], 1.0),
@@ -662,7 +665,8 @@ def main() -> int:
     print(f"  compiled tree vs Pinocchio path, all {len(ARRAY_KEYS)} arrays: {d_tree:.2e}")
     print(f"  compiled floor vs simulate, final q, v: {d_floor:.2e}; vectorised vs libm floor: "
           f"{d_vec:.2e}")  # fmt: skip
-    print(f"  biped_pin zoh 2 ms vs MuJoCo + Python controller every 2 steps, final q, v: "
+    print(f"  biped_pin zoh 1 ms vs MuJoCo + Python controller each step (torque held), "
+          "final q, v: "
           f"{d_zoh:.2e}")  # fmt: skip
     print(f"  MuJoCo rollout vs Pinocchio RK4 with the reference held per step, final q, v: "
           f"{d_roll:.2e}")  # fmt: skip

@@ -14,7 +14,7 @@ from typing import Any
 from biped_pin.batch.backends import WorkerLost, make_backend
 from biped_pin.batch.spec import RunSpec, SweepSpec, load_spec
 from biped_pin.batch.table import FORMAT, SweepTable, infer_param_type, load_sweep, table_columns
-from biped_pin.batch.worker import RunTask, failed_outcome
+from biped_pin.batch.worker import RunTask, execute, failed_outcome
 from biped_pin.errors import BipedError, SweepError
 
 __all__ = ["check_runs", "format_summary", "run_sweep"]
@@ -130,7 +130,9 @@ def run_sweep(
                 bar.close()
         finally:
             runner.close()
-        return load_sweep(folder)
+        df = load_sweep(folder)
+        df.attrs.update(bar.throughput())
+        return df
 
 
 def _drive(
@@ -147,6 +149,25 @@ def _drive(
         for r in todo
     )
     by_key = {r.key: r for r in todo}
+
+    def record(task: RunTask, outcome: Any) -> None:
+        run = by_key[task.key]
+        row = {
+            **outcome.row,
+            **{c: _encode(v, types[c]) for c, v in run.params.items()},
+            "config": run.config_json(),
+        }
+        table.add(row, outcome.trajectory)
+        bar.update(row["status"] != "ok", row.get("duration") or 0.0)
+        if on_row is not None:
+            on_row(row)
+
+    if queue and runner.name != "serial":
+        # The first run in this process: it compiles (or loads) the compiled kernel the runs
+        # use and writes numba's cache, which the workers then load instead of each compiling
+        # it at once (biped_pin.fast._disk_cache). Same row as on a worker.
+        task = queue.popleft()
+        record(task, execute(task))
     attempts: Counter[str] = Counter()
     inflight: dict[Any, RunTask] = {}
     while queue or inflight:
@@ -164,16 +185,7 @@ def _drive(
                     continue
                 name = "KilledWorker" if "KilledWorker" in str(exc) else "WorkerLost"
                 outcome = failed_outcome(task, name, str(exc), 0.0)
-            run = by_key[task.key]
-            row = {
-                **outcome.row,
-                **{c: _encode(v, types[c]) for c, v in run.params.items()},
-                "config": run.config_json(),
-            }
-            table.add(row, outcome.trajectory)
-            bar.update(row["status"] != "ok")
-            if on_row is not None:
-                on_row(row)
+            record(task, outcome)
 
 
 class _Progress:
@@ -182,15 +194,17 @@ class _Progress:
     def __init__(self, enabled: bool, total: int, skipped: int) -> None:
         self.enabled, self.total, self.skipped = enabled, total, skipped
         self.done = self.failed = 0
+        self.simulated = 0.0  # [s] of simulated time of the finished runs
         self.start = time.perf_counter()
         self.tty = enabled and sys.stderr.isatty()
         self._last = -1
         if enabled and skipped:
             sys.stderr.write(f"resuming: {skipped} runs already in the table\n")
 
-    def update(self, failed: bool) -> None:
+    def update(self, failed: bool, simulated: float = 0.0) -> None:
         self.done += 1
         self.failed += failed
+        self.simulated += simulated
         if not self.enabled:
             return
         pct = 100 * self.done // max(self.total, 1)
@@ -209,8 +223,17 @@ class _Progress:
         sys.stderr.flush()
 
     def close(self) -> None:
+        self.wall = time.perf_counter() - self.start
         if self.tty and self.done:
             sys.stderr.write("\n")
+
+    def throughput(self) -> dict[str, float]:
+        """The runs executed now: ``simulated_s`` [s] of simulated time (finished runs),
+        ``wall_s`` [s] from the first submission to the last row, and their ratio
+        ``sim_s_per_wall_s`` (all workers together)."""
+        wall = getattr(self, "wall", time.perf_counter() - self.start)
+        rate = self.simulated / wall if wall > 0 else float("nan")
+        return {"simulated_s": self.simulated, "wall_s": wall, "sim_s_per_wall_s": rate}
 
 
 def format_summary(df: Any, *, rank_by: str = "max_rms_error_deg", n: int = 3) -> str:
@@ -220,6 +243,12 @@ def format_summary(df: Any, *, rank_by: str = "max_rms_error_deg", n: int = 3) -
     ok = df[df["status"] == "ok"]
     failed = df[df["status"] != "ok"]
     lines = [f"{len(df)} runs: {len(ok)} ok, {len(failed)} failed"]
+    if df.attrs.get("simulated_s"):  # set by run_sweep for the runs it executed
+        lines.append(
+            f"throughput: {df.attrs['simulated_s']:.4g} simulated s in {df.attrs['wall_s']:.3g} s "
+            f"of wall time, {df.attrs['sim_s_per_wall_s']:.4g} simulated s per wall s "
+            "(all workers together)"
+        )
     params = [c for c in df.columns if "." in c and ":" not in c]
     if len(ok):
         ranked = ok.sort_values([rank_by, "run_index"])
