@@ -67,8 +67,6 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from biped_pin._checks import finite, positive
 from biped_pin._toml import read_toml
 from biped_pin.choices import (
@@ -81,192 +79,28 @@ from biped_pin.choices import (
     KERNELS,
     check_choice,
 )
+from biped_pin.config_tables import (
+    ActuatorConfig,
+    ControllerConfig,
+    GaitConfig,
+    ModelConfig,
+    OutputConfig,
+    SimulationConfig,
+    SubjectConfig,
+    plain_value,
+)
+from biped_pin.control.gains import bandwidth_gains
 from biped_pin.environment_config import ENVIRONMENT_TYPES, EnvironmentConfig
 from biped_pin.errors import ConfigError
-from biped_pin.model.actuator import Actuator
-from biped_pin.model.subject import Subject
 
 __all__ = [
-    "DEFAULT_BANDWIDTH",
-    "DEFAULT_DAMPING",
     "MODEL_PATH_KEYS",
-    "ActuatorConfig",
-    "ControllerConfig",
-    "EnvironmentConfig",
-    "GaitConfig",
-    "ModelConfig",
-    "OutputConfig",
     "RunConfig",
-    "SimulationConfig",
-    "SubjectConfig",
     "bandwidth_gains",
     "load_config",
     "resolve_model_paths",
     "resolve_path",
 ]
-
-DEFAULT_BANDWIDTH = 50.0
-"""Default closed-loop natural frequency w [rad/s] of every joint (docs/configuration.md)."""
-
-DEFAULT_DAMPING = 1.0
-"""Default closed-loop damping ratio zeta [-] of every joint: critical damping."""
-
-Gain = float | tuple[float, ...] | Mapping[str, float]
-
-
-@dataclass(frozen=True)
-class ModelConfig:
-    """Which robot: a shipped name, or a URDF/xacro path with an optional joint map."""
-
-    robot: str | None = None
-    urdf: str | None = None
-    joint_map: str | None = None
-    armature: float | Mapping[str, float] | None = None
-
-
-@dataclass(frozen=True)
-class SubjectConfig:
-    """Body ``mass`` [kg] and ``height`` [m] the shipped biped is scaled to (unset: shipped)."""
-
-    mass: float | None = None
-    height: float | None = None
-
-    def build(self) -> Subject | None:
-        """The :class:`~biped_pin.model.subject.Subject`, ``None`` when neither key is set."""
-        if self.mass is None and self.height is None:
-            return None
-        shipped = Subject.shipped()
-        return Subject(
-            mass=shipped.mass if self.mass is None else self.mass,
-            height=shipped.height if self.height is None else self.height,
-        )
-
-
-@dataclass(frozen=True)
-class ActuatorConfig:
-    """The actuator behind every joint (:class:`~biped_pin.model.actuator.Actuator`; unset:
-    none)."""
-
-    gear_ratio: float | None = None
-    rotor_inertia: float | None = None
-    efficiency: float | None = None
-    torque_limit: float | None = None
-    speed_limit: float | None = None
-
-    def build(self) -> Actuator | None:
-        """The actuator, ``None`` when no key is set (gear_ratio, rotor_inertia required)."""
-        given = {k: v for k, v in asdict(self).items() if v is not None}
-        return Actuator.from_dict(given, where="[actuator]") if given else None
-
-
-@dataclass(frozen=True)
-class GaitConfig:
-    """The gait reference (see :func:`biped_pin.gait.normative.gait_reference`)."""
-
-    source: str = "opensim"
-    period: float | str = 1.1
-    """[s] per cycle; ``"file"``: the mean measured cycle of a time-based gait ``file``."""
-    cycles: int = 3
-    waypoints: float | str | tuple[float, ...] = 4.0
-    phase_shift: float = 0.5
-    transition_time: float | None = None
-    """[s] of each rest <-> gait transition; ``None``: one period (as gait_reference), for a
-    trial file :data:`biped_pin.gait.trial.TRIAL_TRANSITION_TIME`."""
-    file: str | None = None
-    """A user's gait file (``docs/gait.md``, section 7) used instead of ``source``."""
-    file_mode: str = "cycle"
-    """``cycle``: the file's (mean) cycle, repeated ``cycles`` times; ``trial``: the file
-    followed in time (:mod:`biped_pin.gait.files`)."""
-    heel_strikes: tuple[float, ...] | None = None
-    """Right heel strikes [s] cutting a time file into cycles (else its header's, or the
-    file is one cycle)."""
-
-    @property
-    def duration(self) -> float:
-        """The run's length [s]: rest -> transition -> ``cycles`` periods -> transition
-        (a gait file: known once it is read, :attr:`GaitReference.duration`)."""
-        if isinstance(self.period, str):
-            raise ConfigError(
-                f"[gait] period = {self.period!r}: the run's length is known once the gait "
-                "file is read; give the period in s"
-            )
-        ramp = self.period if self.transition_time is None else self.transition_time
-        return 2.0 * ramp + self.cycles * self.period
-
-
-@dataclass(frozen=True)
-class ControllerConfig:
-    """Controller kind and gains: Kp [N m/rad], Kv [N m s/rad]; an unset gain comes from the
-    closed-loop ``bandwidth`` [rad/s] and ``damping`` [-] (:func:`bandwidth_gains`)."""
-
-    kind: str = "pd-gravity"
-    kp: Gain | None = None
-    kv: Gain | None = None
-    bandwidth: float = DEFAULT_BANDWIDTH
-    damping: float = DEFAULT_DAMPING
-    feedforward: str | None = None
-    """``"none"`` (None: the default) or ``"stance"``: the law adds the stance loads -J^T F of
-    the measured ground reaction (:func:`biped_pin.control.laws.stance_feedforward`)."""
-
-    def gains(self, bm: Any) -> tuple[Any, Any]:
-        """(Kp, Kv) for model ``bm``: the given values, the unset ones by bandwidth."""
-        kp_bw, kv_bw = bandwidth_gains(bm, self.bandwidth, self.damping)
-        kp = kp_bw if self.kp is None else _plain(self.kp)
-        kv = kv_bw if self.kv is None else _plain(self.kv)
-        return kp, kv
-
-
-def bandwidth_gains(
-    bm: Any, bandwidth: float = DEFAULT_BANDWIDTH, damping: float = DEFAULT_DAMPING
-) -> tuple[dict[str, float], dict[str, float]]:
-    """Per-joint PD gains by role: Kp_i = I_i w^2 [N m/rad], Kv_i = 2 zeta w I_i [N m s/rad].
-
-    I_i [kg m^2] is the joint's diagonal entry of M at the standing pose ``bm.q_rest``, armature
-    (an actuator's J N^2) included: each joint alone, I qdd + Kv qd + Kp q = 0, then has the
-    natural frequency w = ``bandwidth`` [rad/s] and damping ratio zeta = ``damping``, and the
-    fastest closed-loop pole is near w (zeta + sqrt(zeta^2 - 1)) whatever the joint's inertia
-    (the paper's scalar gains put the ankle's pole at -Kv / I_ankle, ~ -8000 1/s without
-    armature). The gains are diagonal and positive, so PD + gravity keeps its Lyapunov
-    certificate (eq. 29).
-    """
-    positive("[controller] bandwidth", bandwidth)
-    positive("[controller] damping", damping)
-    from biped_pin.dynamics.rigid_body import mass_matrix
-
-    inertia = np.diag(mass_matrix(bm, bm.q_rest))
-    kp = {r.role: float(inertia[r.index] * bandwidth**2) for r in bm.roles.values()}
-    kv = {r.role: float(2.0 * damping * bandwidth * inertia[r.index]) for r in bm.roles.values()}
-    return kp, kv
-
-
-@dataclass(frozen=True)
-class SimulationConfig:
-    """Integrator settings (see :func:`biped_pin.simulate`); ``dt`` [s] None: simulate's
-    default, 1 ms, or 0.5 ms for a run with foot contact."""
-
-    dt: float | None = None
-    integrator: str = "rk4"
-    control: str = "continuous"
-    control_period: float | None = None
-    saturate: bool = False
-    record_every: int = 1
-    rtol: float = 1e-8
-    atol: float = 1e-10
-    kernel: str = "auto"
-
-
-@dataclass(frozen=True)
-class OutputConfig:
-    """Files ``biped-pin simulate`` writes besides the summary, figures and report:
-    ``formats`` from :data:`biped_pin.choices.EXPORT_FORMATS` (``None``: ``npz`` only, as
-    before; ``npz`` is always written, the report and ``animate`` read it)."""
-
-    formats: tuple[str, ...] | None = None
-
-    def resolved(self) -> tuple[str, ...]:
-        """The formats to write, ``npz`` first, each once."""
-        given = tuple(self.formats or ())
-        return ("npz", *(f for f in dict.fromkeys(given) if f != "npz"))
 
 
 @dataclass(frozen=True)
@@ -324,7 +158,7 @@ class RunConfig:
             if name == "environment" and not self.environment.active:
                 continue
             raw = asdict(getattr(self, name))
-            out[name] = {k: _plain(v) for k, v in raw.items() if v is not None}
+            out[name] = {k: plain_value(v) for k, v in raw.items() if v is not None}
         return out
 
     def model_tables(self) -> dict[str, dict[str, Any]]:
@@ -489,14 +323,6 @@ def _finite(x: float) -> bool:
         return math.isfinite(x)
     except OverflowError:
         return False
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, Mapping):
-        return {k: _plain(v) for k, v in value.items()}
-    return value
 
 
 def _check_gain(name: str, gain: Any) -> None:

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 from biped_pin._lazy import lazy_exports
 
 if TYPE_CHECKING:
+    from biped_pin.control.gains import bandwidth_gains as bandwidth_gains
     from biped_pin.control.laws import PD as PD
     from biped_pin.control.laws import BoundController as BoundController
     from biped_pin.control.laws import ComputedTorque as ComputedTorque

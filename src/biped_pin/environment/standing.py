@@ -91,7 +91,7 @@ def hold_pose(
 
     Starts at rest with the root coordinates ``root`` (default zero: the feet just touch
     the belt of a default scenario). ``kp`` [N m/rad], ``kv`` [N m s/rad]: one value for
-    every joint or a table by role (e.g. :func:`biped_pin.config.bandwidth_gains`). Without
+    every joint or a table by role (e.g. :func:`biped_pin.control.gains.bandwidth_gains`). Without
     armature the light foot makes the ankle fast: keep each joint's Kv near 2 sqrt(Kp I) and
     dt well inside RK4's region (docs/environment.md).
     """
