@@ -70,15 +70,23 @@ def test_npz_roundtrip_and_errors(result, biped, tmp_path) -> None:
         SimulationResult.from_npz(pickled)
 
 
-def test_csv_has_one_row_per_sample(result, tmp_path) -> None:
+def test_to_csv_is_the_one_csv_of_a_run(result, tmp_path) -> None:
+    """``to_csv`` writes the same file as ``export(..., "csv")``; read back with the csv
+    module, one row per sample, the knee in anatomical signs (docs/conventions.md, shipped
+    biped: q = -knee flexion, so flexion [deg] = -degrees(q))."""
+    import csv
+
     path = result.to_csv(tmp_path / "r.csv")
-    lines = path.read_text().splitlines()
-    assert len(lines) == len(result.t) + 1
-    header = lines[0].split(",")
-    assert header[0] == "t" and "q:right_knee" in header and "V" in header
-    first = np.array(lines[1].split(","), dtype=float)
-    assert first[header.index("q:right_knee")] == pytest.approx(
-        result.q[0, result.index("right_knee")]
+    assert path.read_bytes() == result.export(tmp_path / "e.csv", "csv").read_bytes()
+    with path.open(newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    names, data = rows[0], np.array(rows[1:], dtype=float)
+    assert len(data) == len(result.t) and names[0] == "time"
+    assert not any(":" in n for n in names)  # the old <key>:<joint> columns are gone
+    k = result.index("right_knee")
+    np.testing.assert_array_equal(data[:, 0], result.t)
+    np.testing.assert_array_equal(
+        data[:, names.index("right_knee_angle")], np.degrees(-result.q[:, k])
     )
 
 

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin._files import atomic_write_bytes, atomic_write_text
+from biped_pin._files import atomic_write_bytes
 from biped_pin.errors import ResultsFileError
 from biped_pin.outputs.summary import JointSummary, Summary, summarize
 
@@ -374,19 +374,10 @@ class SimulationResult:
         return export_result(self, path, format)
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the time series as CSV: one row per sample, columns ``<key>:<joint>``."""
-        cols, data = ["t"], [self.t[:, None]]
-        for key in ("q", "v", "a", "tau", "q_des", "v_des", "error", "power"):
-            cols += [f"{key}:{j}" for j in self.joint_names]
-            data.append(getattr(self, key))
-        for key in ("V", "Vdot", "kinetic", "potential"):
-            cols.append(key)
-            data.append(getattr(self, key)[:, None])
-        table = np.hstack(data)
-        buf = io.StringIO()
-        buf.write(",".join(cols) + "\n")
-        np.savetxt(buf, table, delimiter=",", fmt="%.10g")
-        return atomic_write_text(path, buf.getvalue())
+        """Write the time-series CSV: ``export(path, "csv")``, the one CSV of a run
+        (anatomical signs, units in the header: :func:`biped_pin.io.export.write_result_csv`).
+        """
+        return self.export(path, "csv")
 
 
 _SCALAR_KEYS = frozenset({"t", "V", "Vdot", "kinetic", "potential"})
