@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import base64
-import json
 import re
 import subprocess
 import sys
@@ -263,21 +262,6 @@ def test_report_is_one_self_contained_file(run, biped, tmp_path) -> None:
     small = write_report(run, tmp_path / "r2.html", animation=False, model=biped)
     assert '<iframe id="animation"' not in small.read_text()
     assert small.stat().st_size < out.stat().st_size - 500_000
-
-
-def test_report_takes_the_cycle_from_the_run_folder(run, tmp_path) -> None:
-    from biped_pin.viz.report import cycle_from_run_folder
-
-    assert cycle_from_run_folder(tmp_path) is None
-    config = {"gait": {"period": 0.4, "cycles": 2, "transition_time": 0.2}}
-    (tmp_path / "config.json").write_text(json.dumps(config))
-    assert cycle_from_run_folder(tmp_path, run) == {
-        "cycle_start": pytest.approx(0.6),
-        "period": 0.4,
-    }
-    config["gait"]["period"] = 2.0
-    (tmp_path / "config.json").write_text(json.dumps(config))
-    assert cycle_from_run_folder(tmp_path, run) is None  # not inside the 1.2 s run
 
 
 def test_cli_animate_and_report(npz, tmp_path, capsys) -> None:

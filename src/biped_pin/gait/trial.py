@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +39,7 @@ __all__ = [
     "file_fit_rms",
     "file_reference",
     "gait_file_record",
+    "gait_file_rows",
     "trial_reference",
 ]
 
@@ -70,6 +71,8 @@ class TrialReference(RoleTrajectory):
     rest_end: FloatArray
     cycles: int = 1
     source_file: GaitFile | None = None
+    is_trial: ClassVar[bool] = True
+    """Its one "cycle" is the measured window (:attr:`~biped_pin.sim.result.GaitTiming.trial`)."""
 
     @property
     def cycle_start(self) -> float:
@@ -221,20 +224,24 @@ def gait_file_record(ref: GaitReference | TrialReference) -> dict[str, Any] | No
     return record
 
 
+def _timing(record: dict[str, Any]) -> str:
+    """How the run used the file's time: a trial's window, or the mean cycle and periods."""
+    measured = record["period_file_s"]
+    if record["mode"] == "trial":
+        return (f"followed in time, {measured:.3f} s (the summary's one 'cycle' is this "
+                "measured trial window)")  # fmt: skip
+    n = len(record["cycles_in_file"])
+    return (
+        f"mean of {n} cycle(s)"
+        + (f", measured period {measured:.3f} s" if measured is not None else "")
+        + f", run at period {record['period_run_s']:g} s; left leg {record['left_leg']}"
+    )
+
+
 def describe_gait_file(record: dict[str, Any]) -> str:
     """Two lines for the terminal: the file, its timing and the fit RMS per role [deg]."""
     rms = ", ".join(f"{r.replace('_', ' ')} {v:.3f}" for r, v in record["fit_rms_deg"].items())
-    if record["mode"] == "trial":
-        timing = (f"followed in time, {record['period_file_s']:.3f} s (the summary's one "
-                  "'cycle' is this measured window)")  # fmt: skip
-    else:
-        n = len(record["cycles_in_file"])
-        measured = record["period_file_s"]
-        timing = (
-            f"mean of {n} cycle(s)"
-            + (f", measured period {measured:.3f} s" if measured is not None else "")
-            + f", run at period {record['period_run_s']:g} s; left leg {record['left_leg']}"
-        )
+    timing = _timing(record)
     pelvis = ""
     if record.get("pelvis_motion_in_file"):
         pelvis = "; pelvis fixed, the file's pelvis motion not applied"
@@ -242,3 +249,23 @@ def describe_gait_file(record: dict[str, Any]) -> str:
         f"gait file {record['file']} ({record['units']}): {timing}{pelvis}\n"
         f"fit RMS at the file's samples [deg]: {rms}"
     )
+
+
+def gait_file_rows(record: dict[str, Any]) -> list[tuple[str, str]]:
+    """The gait file's record (:func:`gait_file_record`) as (name, text) rows of a run
+    information table: file and SHA-256, the column read for each role, mode and periods
+    [s], the fit RMS per role [deg], what the file holds that the run does not use."""
+    cols = ", ".join(f"{r.replace('_', ' ')} <- {c}" for r, c in record["columns"].items())
+    first = record["first_column"]
+    rms = ", ".join(f"{r.replace('_', ' ')} {v:.3f} deg" for r, v in record["fit_rms_deg"].items())
+    unused = ", ".join(record["unused_columns"]) or "none"
+    if record.get("pelvis_motion_in_file"):
+        unused += " (pelvis fixed: the file's pelvis motion is not applied)"
+    return [
+        ("gait file", f"{record['file']} (SHA-256 {record['sha256']})"),
+        ("gait file columns", f"{first} [{'s' if first == 'time' else '%'}]; "
+         f"angles [{record['units']}]: {cols}"),
+        ("gait file timing", f"mode {record['mode']}: {_timing(record)}"),
+        ("gait file fit RMS", f"at the file's samples: {rms}"),
+        ("gait file columns not used", unused),
+    ]  # fmt: skip

@@ -157,7 +157,9 @@ class Summary:
     ``cycles``: per joint, statistics over the ``n_cycles`` steady cycles (the headline;
     empty when the run has no known cycle). ``transitions``: per joint, the windows from
     rest into the gait and back. ``joints``: per joint, the whole run. ``mass`` [kg]: the
-    subject's, for the per-kg columns (None: not known).
+    subject's, for the per-kg columns (None: not known). ``trial``: the one "cycle" is a
+    measured trial window followed in time (:attr:`~biped_pin.sim.result.GaitTiming.trial`);
+    :meth:`window_text` says so wherever the cycle count is shown.
     """
 
     joints: tuple[JointSummary, ...]
@@ -169,6 +171,21 @@ class Summary:
     period: float | None = None
     mass: float | None = None
     motor: tuple[MotorStats, ...] = ()
+    trial: bool = False
+
+    def window_text(self) -> str:
+        """What the headline statistics are over, as every output states it: ``"steady
+        gait, 3 cycle(s) of 1.100 s"``; for a trial followed in time ``"the measured trial
+        window, 1.234 s (the gait file followed in time, not a repeated cycle)"``; ``"the
+        whole run"`` when no cycle is known."""
+        if not self.cycles or self.period is None:
+            return "the whole run"
+        if self.trial:
+            return (
+                f"the measured trial window, {self.period:.3f} s (the gait file followed in "
+                "time, not a repeated cycle)"
+            )
+        return f"steady gait, {self.n_cycles} cycle(s) of {self.period:.3f} s"
 
     def as_rows(self) -> list[dict[str, Any]]:
         """One flat row per joint, headline first: ``<metric>_<mean|sd|max>`` over the
@@ -232,10 +249,12 @@ class Summary:
         """The headline table (steady cycles), the transitions, the conventions."""
         parts = []
         if self.cycles:
-            parts.append(
-                f"steady gait, {self.n_cycles} cycle(s) of {self.period:.3f} s: per cycle, "
-                "mean +- sd over the cycles (max: the largest cycle)"
+            how = (
+                "values over that window (one window: sd 0)"
+                if self.trial
+                else "per cycle, mean +- sd over the cycles (max: the largest cycle)"
             )
+            parts.append(f"{self.window_text()}: {how}")
             parts.append(_table(self.table_cells("cycles")))
             parts.append("transitions from rest into the gait and back (not in the table above):")
             parts.append(_table(self.table_cells("transitions")))
@@ -243,7 +262,8 @@ class Summary:
             parts.append("no gait cycles recorded: statistics over the whole run")
             parts.append(_table(self.table_cells("run")))
         if self.motor:
-            parts.append("actuators (motor side; limb tau = tau - J N^2 qdd), per cycle:")
+            per = "over the trial window" if self.trial else "per cycle"
+            parts.append(f"actuators (motor side; limb tau = tau - J N^2 qdd), {per}:")
             parts.append(_table(self.table_cells("motor")))
         parts.append(f"signs: {CONVENTIONS}")
         mass = f", subject {self.mass:g} kg" if self.mass is not None else ""
@@ -342,6 +362,8 @@ class Summary:
             "mass": self.mass,
             "n_cycles": self.n_cycles,
             "period": self.period,
+            "trial": self.trial,
+            "window": self.window_text(),
             "conventions": CONVENTIONS,
             "units": units,
             "steady_cycles": [asdict(c) for c in self.cycles],
@@ -413,6 +435,7 @@ def summarize(result: SimulationResult, *, mass: float | None = None) -> Summary
         period=timing.period,
         mass=mass,
         motor=_motor(result, windows),
+        trial=timing.trial,
     )
 
 

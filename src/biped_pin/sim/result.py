@@ -74,8 +74,9 @@ class GaitTiming:
     ``period`` from ``cycle_start`` (right heel strike) -> transition -> rest at ``t_end``.
 
     Recorded from the reference (a :class:`~biped_pin.gait.normative.GaitReference` knows it) so
-    that
-    the summary can tell the steady cycles from the artificial transitions.
+    that the summary can tell the steady cycles from the artificial transitions. ``trial``:
+    the one "cycle" is a measured trial window followed in time
+    (:class:`~biped_pin.gait.trial.TrialReference`), not a repeated gait cycle.
     """
 
     t0: float
@@ -83,6 +84,7 @@ class GaitTiming:
     period: float
     cycles: int
     t_end: float
+    trial: bool = False
 
     def __post_init__(self) -> None:
         ok = (
@@ -91,6 +93,7 @@ class GaitTiming:
             and not isinstance(self.cycles, bool)
             and isinstance(self.cycles, int)
             and self.cycles >= 0
+            and isinstance(self.trial, bool)
             and self.t0 <= self.cycle_start
             and self.cycle_start + self.cycles * self.period <= self.t_end + 1e-9 * self.period
         )
@@ -113,12 +116,14 @@ class GaitTiming:
     @classmethod
     def of(cls, reference: Any) -> GaitTiming | None:
         """The timing of a reference that has ``cycle_start``, ``period``, ``cycles``,
-        ``t0`` and ``t_end`` (a gait reference); None for any other (a set point)."""
+        ``t0`` and ``t_end`` (a gait reference); None for any other (a set point).
+        ``trial``: the reference's ``is_trial`` (False when it has none)."""
         names = ("t0", "cycle_start", "period", "cycles", "t_end")
         if not all(hasattr(reference, n) for n in names):
             return None
         t0, cs, period, cycles, t_end = (getattr(reference, n) for n in names)
-        return cls(float(t0), float(cs), float(period), int(cycles), float(t_end))
+        trial = bool(getattr(reference, "is_trial", False))
+        return cls(float(t0), float(cs), float(period), int(cycles), float(t_end), trial)
 
 
 @dataclass(frozen=True)

@@ -91,7 +91,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from biped_pin.viz.animation import check_writable
-    from biped_pin.viz.report import cycle_from_run_folder, write_report
+    from biped_pin.viz.report import write_report
     from biped_pin.viz.results import find_results_file, load_result_with_model
 
     check_writable(args.output)
@@ -99,14 +99,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
         return _cmd_compare(args)
     source = find_results_file(args.results[0])
     result, model = load_result_with_model(source, _given_model(args))
-    cycle = cycle_from_run_folder(source.parent, result)
     path = write_report(
         result,
         args.output,
         animation=not args.no_animation,
         fps=args.fps,
         model=model,
-        cycle=cycle,
         figures_dir=args.figures_dir,
     )
     print(f"wrote {path}")

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -41,7 +40,6 @@ from biped_pin.viz.plotter import PlotRun, controls_html, plot_host, plot_script
 
 __all__ = [
     "REPORT_STYLE",
-    "cycle_from_run_folder",
     "meta_table",
     "render_report_parts",
     "report_html",
@@ -59,26 +57,6 @@ img{max-width:100%}iframe{width:100%;height:560px;border:1px solid #ccc}
 .meta td:first-child{color:#666}p.note{color:#555;font-size:.9em}
 p.ptitle{font-size:.9em;margin:.2em 0}"""
 """The report's style sheet (also the comparison page's)."""
-
-
-def cycle_from_run_folder(
-    folder: str | Path, result: SimulationResult | None = None
-) -> dict[str, float] | None:
-    """The middle gait cycle of a run folder's ``config.json`` (``biped-pin simulate``):
-    ``{"cycle_start": [s], "period": [s]}``; None if there is no readable one, or if it
-    does not lie inside ``result``."""
-    path = Path(folder) / "config.json"
-    try:
-        gait = json.loads(path.read_text(encoding="utf-8"))["gait"]
-        period = float(gait["period"])
-        cycles = int(gait.get("cycles", 1))
-        ttr = float(gait.get("transition_time", period))
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    start = ttr + (cycles // 2) * period
-    if result is not None and not result.t[0] <= start < start + period <= result.t[-1] + 1e-9:
-        return None
-    return {"cycle_start": start, "period": period}
 
 
 def _img(png: bytes) -> str:
@@ -104,18 +82,24 @@ def summary_tables(summary: Summary) -> list[str]:
             "<p>No gait cycles recorded: statistics over the whole run.</p>",
             _table(summary.table_cells("run")),
         ]
+    how = (
+        "each value is over that window (one window: sd 0, max = mean)"
+        if summary.trial
+        else "each value is computed per cycle, then mean &plusmn; sample sd over the cycles "
+        "(max: the largest cycle)"
+    )
+    text = html.escape(summary.window_text())
+    per = "over the trial window" if summary.trial else "per cycle"
     return [
-        f"<p>Steady gait, {summary.n_cycles} cycle(s) of {summary.period:.3f} s: each value is "
-        "computed per cycle, then mean &plusmn; sample sd over the cycles (max: the largest "
-        "cycle). This is the table to size actuators with.</p>",
+        f"<p>{text[0].upper()}{text[1:]}: {how}. This is the table to size actuators with.</p>",
         _table(summary.table_cells("cycles")),
         "<p>Transitions from rest into the gait and back (artificial: the reference fades the "
         "gait in and out), apart from the cycles:</p>",
         _table(summary.table_cells("transitions")),
         *(
             [
-                "<p>Actuators, per cycle: limb-side torque tau - J N^2 qdd, motor torque and "
-                "motor speed (mean &plusmn; sd over the cycles):</p>",
+                f"<p>Actuators, {per}: limb-side torque tau - J N^2 qdd, motor torque and "
+                "motor speed (mean &plusmn; sd):</p>",
                 _table(summary.table_cells("motor")),
             ]
             if summary.motor
@@ -166,14 +150,30 @@ def _actuator(result: SimulationResult, model: BipedModel) -> str:
     )
 
 
+def _gait(result: SimulationResult) -> str:
+    g = result.info.gait
+    if g is None:
+        return "no gait cycles recorded (a set point or a custom reference)"
+    what = result.summary().window_text() if g.cycles else "no complete cycle"
+    return f"{what}; transitions from rest at {g.t0:.3f} s and to rest by {g.t_end:.3f} s"
+
+
 def run_settings(result: SimulationResult, model: BipedModel) -> list[tuple[str, str]]:
-    """The run information as (name, text) rows: model, subject, controller and gains,
-    actuator, integrator, signs, simulated time, status, wall time."""
+    """The run information as (name, text) rows: model, subject, gait (a user's gait file:
+    path, SHA-256, columns, periods, fit RMS per role [deg]:
+    :func:`biped_pin.gait.trial.gait_file_rows`), controller and gains, actuator,
+    integrator, signs, simulated time, status, wall time."""
+    from biped_pin.gait.trial import gait_file_rows
+
     i = result.info
+    record = i.extra.get("gait_file")
+    gait = gait_file_rows(record) if record else []
     return [
         ("model", f"{i.model_name} ({i.model_source})"),
         ("fingerprint", i.model_fingerprint),
         ("subject", _subject(result)),
+        ("gait", _gait(result)),
+        *gait,
         (
             "controller",
             f"{i.controller}, Kp = {_gains(i.kp)} [N m/rad], Kv = {_gains(i.kv)} [N m s/rad]",
@@ -327,8 +327,8 @@ def write_report(
     ``model``: the model of the run (default: reloaded from ``result.info``, fingerprint
     checked). ``figures_dir``: also write every figure there (PNG and SVG, the same drawing).
     ``cycle``: the gait cycle Fig. 8 shows (see :func:`~biped_pin.viz.sequence.cycle_window`;
-    default: the run's middle steady cycle, else the one of the ``config.json`` beside
-    ``out_path``, else the whole run). ``fps`` [1/s]: animation rate. ``rendered``,
+    default: the middle steady cycle of the run's gait timing ``result.info.gait``, a
+    trial's measured window, else the whole run). ``fps`` [1/s]: animation rate. ``rendered``,
     ``scene``: figures and animation already built (:func:`render_report_parts`).
     """
     from biped_pin.outputs.figures import write_rendered
@@ -338,8 +338,6 @@ def write_report(
     if isinstance(fps, bool) or not isinstance(fps, int | float):
         raise ConfigError(f"fps = {fps!r} must be a number [1/s]")
     bm = model if model is not None else model_for_result(result)
-    if cycle is None and result.info.gait is None:
-        cycle = cycle_from_run_folder(path.parent, result)
     if rendered is None or (animation and scene is None):
         every = figures_dir is not None
         rendered, scene = render_report_parts(
