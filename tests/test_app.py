@@ -118,9 +118,10 @@ def test_the_drop_downs_offer_exactly_what_the_config_accepts(biped: Any) -> Non
     lists = choice_lists()
     tables = {"kind": "controller", "integrator": "simulation", "kernel": "simulation",
               "control": "simulation", "file_mode": "gait"}  # fmt: skip
-    assert set(lists) == {*tables, "source", "robot"}
+    assert set(lists) == {*tables, "source", "robot", "period"}
     for key, entries in lists.items():
-        assert len(entries) >= 2 and len(set(entries)) == len(entries), key
+        assert len(entries) >= (1 if key == "period" else 2), key
+        assert len(set(entries)) == len(entries), key
     for key, table in tables.items():
         for entry in lists[key]:
             assert getattr(getattr(RunConfig().with_overrides(**{table: {key: entry}}), table),

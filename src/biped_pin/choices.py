@@ -19,6 +19,7 @@ __all__ = [
     "GAIT_FILE_MODES",
     "INTEGRATORS",
     "KERNELS",
+    "PERIOD_WORDS",
     "check_choice",
     "gait_sources",
     "robots",
@@ -36,6 +37,9 @@ KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled", "compiled-tree")
 GAIT_FILE_MODES: tuple[str, ...] = ("cycle", "trial")
 """A user's gait file (:mod:`biped_pin.gait.files`): one mean cycle replayed periodically, or
 the trial followed in time as measured."""
+PERIOD_WORDS: tuple[str, ...] = ("file",)
+"""What ``[gait] period`` takes besides a number [s]: ``"file"``, the mean measured cycle of a
+time-based gait file (:meth:`biped_pin.gait.files.GaitFile.measured_period`)."""
 EXPORT_FORMATS: tuple[str, ...] = ("npz", "sto", "mot", "mat", "csv")
 """Files of a run (:mod:`biped_pin.io.export`): the results archive (always written), an
 OpenSim storage of angles and moments, an OpenSim motion, MATLAB, a time-series CSV."""

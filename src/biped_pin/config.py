@@ -73,6 +73,7 @@ from biped_pin.choices import (
     GAIT_FILE_MODES,
     INTEGRATORS,
     KERNELS,
+    PERIOD_WORDS,
     check_choice,
 )
 from biped_pin.errors import ConfigError
@@ -335,7 +336,7 @@ class RunConfig:
         if sim.record_every < 1:
             raise ConfigError(f"[simulation] record_every = {sim.record_every} must be >= 1")
         if isinstance(gait.period, str):
-            if gait.period != "file" or gait.file is None:
+            if gait.period not in PERIOD_WORDS or gait.file is None:
                 raise ConfigError(
                     f'[gait] period = {gait.period!r}: give a number [s], or "file" together '
                     "with [gait] file (its measured cycle)"

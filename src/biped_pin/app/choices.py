@@ -12,7 +12,8 @@ __all__ = ["choice_lists"]
 def choice_lists() -> dict[str, tuple[str, ...]]:
     """Every list a drop-down shows: ``robot``, ``source`` (gait data), ``file_mode`` (a
     gait file's), ``kind`` (controller), ``integrator``, ``control`` (continuous or
-    zero-order hold) and ``kernel``, keyed like the config keys."""
+    zero-order hold) and ``kernel``, keyed like the config keys; and ``period``, the words a
+    number box also takes (``"file"``: a time-based gait file's measured cycle)."""
     from biped_pin import choices
 
     return {
@@ -23,4 +24,5 @@ def choice_lists() -> dict[str, tuple[str, ...]]:
         "integrator": tuple(choices.INTEGRATORS),
         "control": tuple(choices.CONTROL_MODES),
         "kernel": tuple(choices.KERNELS),
+        "period": tuple(choices.PERIOD_WORDS),
     }

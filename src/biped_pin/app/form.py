@@ -39,8 +39,9 @@ URDF_CHOICE = "URDF file"
 class Field:
     """One widget: ``[table] key`` of the run config, its label (unit in brackets) and
     kind: ``"choice"`` (a list of :func:`~biped_pin.app.choices.choice_lists`, by ``key``),
-    ``"float"``, ``"int"``, ``"text"``, ``"numbers"`` (a comma list typed as text) or
-    ``"bool"``; ``step`` of a number input."""
+    ``"float"``, ``"int"``, ``"text"``, ``"numbers"`` (a comma list typed as text),
+    ``"number_or_choice"`` (a number or one word of the ``key``'s choice list, typed as
+    text) or ``"bool"``; ``step`` of a number input."""
 
     table: str
     key: str
@@ -66,7 +67,12 @@ FIELDS: tuple[Field, ...] = (
     Field("actuator", "torque_limit", "motor torque limit [N m] (empty: none)", "float", 0.1),
     Field("actuator", "speed_limit", "motor speed limit [rad/s] (empty: none)", "float", 10.0),
     Field("gait", "source", "gait source", "choice"),
-    Field("gait", "period", "gait period [s]", "float", 0.05),
+    Field(
+        "gait",
+        "period",
+        "gait period [s], or file: a time-based gait file's measured cycle",
+        "number_or_choice",
+    ),
     Field("gait", "cycles", "gait cycles", "int", 1),
     Field(
         "gait", "transition_time", "rest <-> gait transition [s] (empty: one period)", "float", 0.1
@@ -130,6 +136,8 @@ def default_values(config: RunConfig | None = None) -> dict[str, Any]:
             value = value or ""
         elif f.kind == "numbers":
             value = ", ".join(f"{x:g}" for x in value) if value else ""
+        elif f.kind == "number_or_choice":
+            value = "" if value is None else value if isinstance(value, str) else f"{value:g}"
         values[f.name] = value
     values[DURATION.name] = None
     return values
@@ -154,6 +162,8 @@ def form_config(
             value = str(value).strip() or None
         elif f.kind == "numbers":
             value = _numbers(f, value)
+        elif f.kind == "number_or_choice":
+            value = _number_or_choice(f, value)
         tables.setdefault(f.table, {})[f.key] = value
     model = tables.get("model", {})
     if model.get("robot") == URDF_CHOICE:
@@ -181,6 +191,23 @@ def _numbers(field: Field, text: Any) -> list[float] | None:
     except ValueError as exc:
         raise ConfigError(
             f"[{field.table}] {field.key} = {text!r}: type numbers separated by commas"
+        ) from exc
+
+
+def _number_or_choice(field: Field, value: Any) -> float | str | None:
+    """A number [field's unit] or one word of the field's choice list, typed in a text box
+    (empty: None, the base's value)."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    text = str(value or "").strip()
+    words = field_choices(field)
+    if not text or text in words:
+        return text or None
+    try:
+        return float(text)
+    except ValueError as exc:
+        raise ConfigError(
+            f"[{field.table}] {field.key} = {value!r}: type a number or one of {list(words)}"
         ) from exc
 
 

@@ -140,6 +140,9 @@ class BipedApp:
             name = key.replace("__", ".", 1)
             if name not in self.widgets:
                 raise ConfigError(f"the app has no input {name!r}; inputs: {sorted(self.widgets)}")
+            kind = next(f.kind for f in self.fields if f.name == name)
+            if kind == "number_or_choice" and isinstance(value, int | float):
+                value = repr(float(value))  # the box is text: a number or a word
             self.widgets[name].value = value
         return self
 
@@ -265,6 +268,9 @@ def _widget(pn: Any, field: Field, value: Any) -> Any:
         return cls(value=value, step=int(field.step or 1), start=1, **common)
     if field.kind == "bool":
         return cls(value=bool(value), **common)
+    if field.kind == "number_or_choice":
+        hint = "a number or " + " / ".join(field_choices(field))
+        return cls(value=value, placeholder=hint, **common)
     return cls(value=value, **common)
 
 
