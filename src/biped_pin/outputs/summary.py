@@ -172,6 +172,7 @@ class Summary:
     mass: float | None = None
     motor: tuple[MotorStats, ...] = ()
     trial: bool = False
+    notes: tuple[str, ...] = ()  # assumptions shown under the table (e.g. the environment)
 
     def window_text(self) -> str:
         """What the headline statistics are over, as every output states it: ``"steady
@@ -268,6 +269,7 @@ class Summary:
         parts.append(f"signs: {CONVENTIONS}")
         mass = f", subject {self.mass:g} kg" if self.mass is not None else ""
         parts.append(f"duration {self.duration:.3f} s, status {self.status}{mass}")
+        parts += [f"note: {n}" for n in self.notes]
         return "\n".join(parts)
 
     def table_cells(self, which: str) -> list[list[str]]:

@@ -13,6 +13,7 @@ from biped_pin._lazy import lazy_exports
 if TYPE_CHECKING:
     from biped_pin.sim.closed_loop import check_run_size as check_run_size
     from biped_pin.sim.closed_loop import simulate as simulate
+    from biped_pin.sim.environment_record import EnvironmentRecord as EnvironmentRecord
     from biped_pin.sim.result import RunInfo as RunInfo
     from biped_pin.sim.result import SimulationResult as SimulationResult
 
