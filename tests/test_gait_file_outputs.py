@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import html
 import re
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +26,8 @@ from biped_pin.config import RunConfig
 from biped_pin.errors import ConfigError
 from biped_pin.run import build_model, build_reference
 from biped_pin.sim.result import SimulationResult
+from biped_pin.viz.compare import distinguishing_settings
+from biped_pin.viz.results import model_for_result
 
 JOINTS = ("hip", "knee", "ankle")
 NAMES = ["time", *(f"{s}_{j}_angle" for s in ("right", "left") for j in JOINTS)]
@@ -124,6 +127,13 @@ def test_a_period_from_the_file_gives_fig8_its_cycle(tmp_path, capsys) -> None:
     assert "t = 1.60 .. 2.80 s" in fig8
     assert "Steady gait, 2 cycle(s) of 1.200 s" in page
     assert "mode cycle: mean of 2 cycle(s), measured period 1.200 s, run at period 1.2 s" in page
+    # side by side with a run without a gait file, the file's rows tell the runs apart
+    result = SimulationResult.from_npz(out / "results.npz")
+    plain = replace(result, info=replace(result.info, extra={}))
+    model = model_for_result(result)
+    names, rows = distinguishing_settings([("plain", plain, model), ("file", result, model)])
+    row = rows[names.index("gait file")]
+    assert row[0] == "" and row[1].startswith(f"{path} (SHA-256 ")
 
 
 def test_the_app_period_box_takes_a_number_or_file(tmp_path) -> None:

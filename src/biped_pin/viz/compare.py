@@ -67,7 +67,8 @@ def distinguishing_settings(
     """The settings rows of the runs (:func:`~biped_pin.viz.report.run_settings`): names and
     one list of values per row; a row whose values differ tells the runs apart."""
     per_run = [dict(run_settings(r, m)) for _, r, m in runs]
-    names = [k for k in per_run[0] if k not in _SAME_FOR_ALL]
+    every = dict.fromkeys(k for s in per_run for k in s)  # rows only some runs have (a gait file)
+    names = [k for k in every if k not in _SAME_FOR_ALL]
     return names, [[s.get(k, "") for s in per_run] for k in names]
 
 

@@ -154,7 +154,8 @@ def _gait(result: SimulationResult) -> str:
     g = result.info.gait
     if g is None:
         return "no gait cycles recorded (a set point or a custom reference)"
-    what = result.summary().window_text() if g.cycles else "no complete cycle"
+    summary = result.summary()
+    what = summary.window_text() if summary.cycles else "no complete gait cycle recorded"
     return f"{what}; transitions from rest at {g.t0:.3f} s and to rest by {g.t_end:.3f} s"
 
 
