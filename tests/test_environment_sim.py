@@ -225,14 +225,18 @@ def test_result_file_round_trip_keeps_the_environment_record(bm, tmp_path):
     text = back.summary().to_text()
     assert "pelvis treadmill" in text and "body-weight support: 30 % (constant)" in text
     assert "Lyapunov certificate of eq. 29 does not hold" in text
-    path = r.to_csv(tmp_path / "r.csv")
+    path = r.to_csv(tmp_path / "r.csv")  # the run's one CSV (result.export(path, "csv"))
     with open(path) as fh:
-        rows = list(csv.reader(fh))
+        lines = list(csv.reader(fh))
+    rows = [row for row in lines if row and not row[0].startswith("#")]
     header = rows[0]
-    col = header.index("grf_fz:right [N]")
+    units_line = next(",".join(r) for r in lines if r and r[0].startswith("# units = "))
+    unit = dict(zip(header, units_line.removeprefix("# units = ").split(","), strict=True))
+    col = header.index("grf_fz_right")
     assert float(rows[-1][col]) == pytest.approx(r.environment.grf_fz[-1, 0], rel=1e-9)
-    assert "root:pelvis_z [m]" in header and "support [N]" in header
-    assert [h for h in header if h.startswith("work:")] == [f"work:{w} [J]" for w in WORK_TERMS]
+    assert unit["grf_fz_right"] == "N" and unit["root_pelvis_z"] == "m"
+    assert unit["support"] == "N"
+    assert [h for h in header if h.startswith("work_")] == [f"work_{w}" for w in WORK_TERMS]
 
 
 def test_contact_step_check_refuses_an_unstable_step(bm):

@@ -22,7 +22,10 @@ Formats (:data:`biped_pin.choices.EXPORT_FORMATS`), file ``<stem>.<format>``:
   ``<role>_velocity`` [deg/s], ``<role>_moment`` [N m] extensor (ankle plantarflexor) +, as
   :mod:`biped_pin.inverse.export`, ``<role>_moment_per_kg`` [N m/kg] when the subject's mass
   is recorded, ``<role>_power`` [W]; a ``# units = ...`` header line lists the unit of every
-  column, ``#`` lines say unit and sign per column.
+  column, ``#`` lines say unit and sign per column. A run with an environment
+  (:class:`~biped_pin.sim.environment_record.EnvironmentRecord`) adds its columns, named as
+  the record's own CSV columns with ``_`` for ``:`` (``root_pelvis_z`` [m], ``grf_fz_right``
+  [N], ``cop_y_left`` [m], ``support`` [N], ``contact_energy`` [J], ``work_<term>`` [J]).
 
 Joints without a role have no anatomical (nor OpenSim) angle: they are in ``npz``/``mat``.
 """
@@ -163,9 +166,31 @@ def write_result_mot(result: Any, path: str | Path) -> Path:
                          comments=comments)  # fmt: skip
 
 
+def _environment_columns(
+    result: Any,
+) -> tuple[dict[str, np.ndarray], dict[str, tuple[str, str]]]:
+    """The environment record's columns (module docstring) and their (unit, sign text)."""
+    env = getattr(result, "environment", None)
+    if env is None:
+        return {}, {}
+    names, blocks = env.csv_columns()
+    data = np.hstack([np.asarray(b, dtype=float).reshape(len(result.t), -1) for b in blocks])
+    cols: dict[str, np.ndarray] = {}
+    text: dict[str, tuple[str, str]] = {}
+    for k, label in enumerate(names):
+        name, _, unit = label.partition(" [")
+        key = name.replace(":", "_")
+        cols[key] = data[:, k]
+        text[key] = (unit.removesuffix("]") or "-", "environment record")
+    return cols, text
+
+
 def write_result_csv(result: Any, path: str | Path) -> Path:
-    """Time-series CSV, anatomical signs, units in the header."""
+    """Time-series CSV, anatomical signs, units in the header (an environment run: its
+    record's columns after the joints')."""
     cols, text = anatomical_columns(result)
+    env_cols, env_text = _environment_columns(result)
+    cols, text = {**cols, **env_cols}, {**text, **env_text}
     units = ",".join(["s", *(text[c][0] for c in cols)])
     comments = [
         *_header(result),

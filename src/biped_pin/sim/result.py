@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from biped_pin._files import atomic_write_bytes, atomic_write_text
+from biped_pin._files import atomic_write_bytes
 from biped_pin.errors import ResultsFileError
 from biped_pin.outputs.summary import JointSummary, Summary, summarize
 from biped_pin.sim.environment_record import RECORD_KEYS, EnvironmentRecord, describe_environment
@@ -81,8 +81,9 @@ class GaitTiming:
     ``period`` from ``cycle_start`` (right heel strike) -> transition -> rest at ``t_end``.
 
     Recorded from the reference (a :class:`~biped_pin.gait.normative.GaitReference` knows it) so
-    that
-    the summary can tell the steady cycles from the artificial transitions.
+    that the summary can tell the steady cycles from the artificial transitions. ``trial``:
+    the one "cycle" is a measured trial window followed in time
+    (:class:`~biped_pin.gait.trial.TrialReference`), not a repeated gait cycle.
     """
 
     t0: float
@@ -90,6 +91,7 @@ class GaitTiming:
     period: float
     cycles: int
     t_end: float
+    trial: bool = False
 
     def __post_init__(self) -> None:
         ok = (
@@ -98,6 +100,7 @@ class GaitTiming:
             and not isinstance(self.cycles, bool)
             and isinstance(self.cycles, int)
             and self.cycles >= 0
+            and isinstance(self.trial, bool)
             and self.t0 <= self.cycle_start
             and self.cycle_start + self.cycles * self.period <= self.t_end + 1e-9 * self.period
         )
@@ -120,12 +123,14 @@ class GaitTiming:
     @classmethod
     def of(cls, reference: Any) -> GaitTiming | None:
         """The timing of a reference that has ``cycle_start``, ``period``, ``cycles``,
-        ``t0`` and ``t_end`` (a gait reference); None for any other (a set point)."""
+        ``t0`` and ``t_end`` (a gait reference); None for any other (a set point).
+        ``trial``: the reference's ``is_trial`` (False when it has none)."""
         names = ("t0", "cycle_start", "period", "cycles", "t_end")
         if not all(hasattr(reference, n) for n in names):
             return None
         t0, cs, period, cycles, t_end = (getattr(reference, n) for n in names)
-        return cls(float(t0), float(cs), float(period), int(cycles), float(t_end))
+        trial = bool(getattr(reference, "is_trial", False))
+        return cls(float(t0), float(cs), float(period), int(cycles), float(t_end), trial)
 
 
 @dataclass(frozen=True)
@@ -421,23 +426,10 @@ class SimulationResult:
         return export_result(self, path, format)
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the time series as CSV: one row per sample, columns ``<key>:<joint>``."""
-        cols, data = ["t"], [self.t[:, None]]
-        for key in ("q", "v", "a", "tau", "q_des", "v_des", "error", "power"):
-            cols += [f"{key}:{j}" for j in self.joint_names]
-            data.append(getattr(self, key))
-        for key in ("V", "Vdot", "kinetic", "potential"):
-            cols.append(key)
-            data.append(getattr(self, key)[:, None])
-        if self.environment is not None:
-            env_cols, env_data = self.environment.csv_columns()
-            cols += env_cols
-            data += env_data
-        table = np.hstack(data)
-        buf = io.StringIO()
-        buf.write(",".join(cols) + "\n")
-        np.savetxt(buf, table, delimiter=",", fmt="%.10g")
-        return atomic_write_text(path, buf.getvalue())
+        """Write the time-series CSV: ``export(path, "csv")``, the one CSV of a run
+        (anatomical signs, units in the header: :func:`biped_pin.io.export.write_result_csv`).
+        """
+        return self.export(path, "csv")
 
 
 _SCALAR_KEYS = frozenset({"t", "V", "Vdot", "kinetic", "potential"})
