@@ -148,7 +148,7 @@ def test_a_fresh_install_of_the_same_sources_loads_the_cache(tmp_path: Path) -> 
     assert "biped_pin.fast.region" in a["compiled"]
     assert b["compiled"] == []
     ours = [p for p in cache.iterdir() if p.name.startswith("biped_pin-")]
-    assert [p.name for p in ours] == [f"biped_pin-{_disk_cache.package_stamp()[:16]}"]
+    assert [p.name for p in ours] == [f"biped_pin-{_disk_cache.kernel_stamp()[:16]}"]
     assert any(p.suffix == ".nbi" for p in ours[0].iterdir())
     assert all(p in ours or not any(p.iterdir()) for p in cache.iterdir())  # numba's own: empty
     region = second / "biped_pin" / "fast" / "region.py"

@@ -5,8 +5,8 @@ The environment scenarios (:func:`biped_pin.environment.build_scenario`) are pla
 joints rotate about the world x axis and the pelvis slides along z (``treadmill``) or y, z
 and turns about x (``planar``). Their dynamics are exactly those of planar rigid bodies
 (Featherstone 2008, *Rigid Body Dynamics Algorithms*, sec. 2.16 "planar vectors"): 3-vectors
-instead of 6-vectors, 3x3 transforms and inertias, about 8x fewer operations than the 6-D
-tree of :mod:`biped_pin.fast._spatial`. Out-of-plane inertia terms and offsets along x only
+instead of 6-vectors, 3x3 transforms and inertias, about 8x fewer operations than the
+spatial (6-D) ABA. Out-of-plane inertia terms and offsets along x only
 load the joints' constraint reactions, never the accelerations.
 
 Conventions (one body frame per joint, Pinocchio's joint frames restricted to the plane):

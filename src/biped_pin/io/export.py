@@ -84,7 +84,7 @@ def anatomical_columns(
     result: Any,
 ) -> tuple[dict[str, np.ndarray], dict[str, tuple[str, str]]]:
     """The CSV's columns (module docstring) and, per column, (unit, sign text)."""
-    from biped_pin.outputs.summary import subject_mass
+    from biped_pin.outputs.statistics import subject_mass
 
     mass = subject_mass(result.info)
     cols: dict[str, np.ndarray] = {}

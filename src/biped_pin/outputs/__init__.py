@@ -13,8 +13,8 @@ from biped_pin._lazy import lazy_exports
 if TYPE_CHECKING:
     from biped_pin.outputs.figures import FIGURES as FIGURES
     from biped_pin.outputs.figures import save_figures as save_figures
+    from biped_pin.outputs.statistics import summarize as summarize
     from biped_pin.outputs.summary import Summary as Summary
-    from biped_pin.outputs.summary import summarize as summarize
 
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from biped_pin.model.joint_map import SIDES
-from biped_pin.outputs.summary import subject_mass
+from biped_pin.outputs.statistics import subject_mass
 from biped_pin.sim.result import SimulationResult
 
 __all__ = [

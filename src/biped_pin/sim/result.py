@@ -43,7 +43,8 @@ import numpy as np
 
 from biped_pin._files import atomic_write_bytes
 from biped_pin.errors import ResultsFileError
-from biped_pin.outputs.summary import JointSummary, Summary, summarize
+from biped_pin.outputs.statistics import summarize
+from biped_pin.outputs.summary import JointSummary, Summary
 from biped_pin.sim.environment_record import RECORD_KEYS, EnvironmentRecord, describe_environment
 
 __all__ = [

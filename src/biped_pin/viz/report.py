@@ -26,7 +26,8 @@ from biped_pin.errors import ConfigError
 from biped_pin.model.loader import BipedModel
 from biped_pin.outputs._parallel import Task, run_tasks
 from biped_pin.outputs.actuator_summary import motor_text
-from biped_pin.outputs.summary import CONVENTIONS, Summary, recorded_subject
+from biped_pin.outputs.statistics import recorded_subject
+from biped_pin.outputs.summary import CONVENTIONS, Summary
 from biped_pin.sim.result import SimulationResult
 from biped_pin.viz.animation import (
     AnimationInfo,
