@@ -64,6 +64,9 @@ def test_npz_roundtrip_and_errors(result, biped, tmp_path) -> None:
         SimulationResult.from_npz(truncated)
     with pytest.raises(ResultsFileError, match="does not exist"):
         SimulationResult.from_npz(tmp_path / "none.npz")
+    # the file format of every release so far: files written before the package regroup read
+    with np.load(path) as fh:
+        assert str(fh["format"]) == "biped_pin.result/1"
     pickled = tmp_path / "p.npz"
     np.savez(pickled, format=np.array(["biped_pin.result/1", {"a": 1}], dtype=object))
     with pytest.raises(ResultsFileError):

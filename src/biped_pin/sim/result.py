@@ -73,7 +73,7 @@ ARRAY_KEYS: tuple[str, ...] = (
     "kinetic",
     "potential",
 )
-_FORMAT = "biped_pin.sim.result/1"  # the file format tag (kept: files of every release read)
+_FORMAT = "biped_pin.result/1"  # the file format tag (kept: files of every release read)
 
 
 @dataclass(frozen=True)
