@@ -161,7 +161,7 @@ WindowIntegrator = Callable[
 (continuous control, the law's torque limits) over ``steps`` steps of ``h`` [s] from the state
 (q [rad], v [rad/s]) at time ``ts`` [s]; ``tau`` (steps // every + 1, n) [N m] is the torque at
 ts and after every ``every``-th step (``None`` once the state is not finite), (q, v) the final
-state. :func:`pinocchio_windows` is the reference; :func:`biped_pin.fast.single.windows`
+state. :func:`pinocchio_windows` is the reference; :func:`biped_pin.sim._compiled_path.windows`
 runs the same steps in the compiled planar kernel."""
 
 
