@@ -117,7 +117,8 @@ def test_a_shorter_simulation_time_is_the_start_of_the_full_run() -> None:
 def test_the_drop_downs_offer_exactly_what_the_config_accepts(biped: Any) -> None:
     lists = choice_lists()
     tables = {"kind": "controller", "integrator": "simulation", "kernel": "simulation",
-              "control": "simulation", "file_mode": "gait"}  # fmt: skip
+              "control": "simulation", "file_mode": "gait", "feedforward": "controller",
+              "pelvis": "environment"}  # fmt: skip
     assert set(lists) == {*tables, "source", "robot", "period"}
     for key, entries in lists.items():
         assert len(entries) >= (1 if key == "period" else 2), key
@@ -135,6 +136,26 @@ def test_the_drop_downs_offer_exactly_what_the_config_accepts(biped: Any) -> Non
     with pytest.raises(biped_pin.BipedError, match="no-such-robot"):
         biped_pin.load_robot("no-such-robot")
     assert "biped" in lists["robot"] and "opensim" in lists["source"]
+
+
+def test_the_environment_boxes_reach_the_run() -> None:
+    """Pelvis on the treadmill, 30 % body-weight support, stance feedforward: the run records
+    a support force of 0.3 x body weight at every sample (75 kg subject and its head-arms-
+    trunk: the whole body, g = 9.81 m/s^2) and the step the check chose for contact."""
+    config, _ = form_config(
+        _values(
+            environment__pelvis="treadmill",
+            environment__support=0.3,
+            controller__feedforward="stance",
+            gait__cycles=1,
+        )
+    )
+    assert config.environment.pelvis == "treadmill" and config.environment.support == 0.3
+    result = simulate_form(config, 0.1)
+    rec = result.environment
+    assert rec is not None and rec.pelvis == "treadmill"
+    np.testing.assert_allclose(rec.support, 0.3 * 75.0 * 9.81, rtol=1e-9)
+    assert "chosen by the step check" in result.info.environment["scenario"]["step"]
 
 
 def test_the_form_keeps_what_it_does_not_show() -> None:

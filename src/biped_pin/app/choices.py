@@ -11,9 +11,10 @@ __all__ = ["choice_lists"]
 
 def choice_lists() -> dict[str, tuple[str, ...]]:
     """Every list a drop-down shows: ``robot``, ``source`` (gait data), ``file_mode`` (a
-    gait file's), ``kind`` (controller), ``integrator``, ``control`` (continuous or
-    zero-order hold) and ``kernel``, keyed like the config keys; and ``period``, the words a
-    number box also takes (``"file"``: a time-based gait file's measured cycle)."""
+    gait file's), ``kind`` (controller), ``feedforward``, ``pelvis``, ``integrator``,
+    ``control`` (continuous or zero-order hold) and ``kernel``, keyed like the config keys;
+    and ``period``, the words a number box also takes (``"file"``: a time-based gait file's
+    measured cycle)."""
     from biped_pin import choices
 
     return {
@@ -21,6 +22,8 @@ def choice_lists() -> dict[str, tuple[str, ...]]:
         "source": tuple(choices.gait_sources()),
         "file_mode": tuple(choices.GAIT_FILE_MODES),
         "kind": tuple(choices.CONTROLLERS),
+        "feedforward": tuple(choices.FEEDFORWARDS),
+        "pelvis": tuple(choices.PELVIS_MODES),
         "integrator": tuple(choices.INTEGRATORS),
         "control": tuple(choices.CONTROL_MODES),
         "kernel": tuple(choices.KERNELS),

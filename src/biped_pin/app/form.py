@@ -81,6 +81,9 @@ FIELDS: tuple[Field, ...] = (
     Field("gait", "file_mode", "gait file: cycle (repeated) or trial (in time)", "choice"),
     Field("gait", "heel_strikes", "gait file: right heel strikes [s], comma list", "numbers"),
     Field("controller", "kind", "controller", "choice"),
+    Field(
+        "controller", "feedforward", "feedforward: none, or stance (the ground's loads)", "choice"
+    ),
     Field("controller", "kp", "Kp [N m/rad] (empty: from the bandwidth)", "float", 50.0),
     Field("controller", "kv", "Kv [N m s/rad] (empty: from the bandwidth)", "float", 5.0),
     Field("controller", "bandwidth", "closed-loop bandwidth [rad/s]", "float", 5.0),
@@ -91,6 +94,15 @@ FIELDS: tuple[Field, ...] = (
     Field("simulation", "control_period", "zoh control period [s] (empty: dt)", "float", 1e-3),
     Field("simulation", "kernel", "kernel", "choice"),
     Field("simulation", "saturate", "clip torques at the URDF effort limits", "bool"),
+    Field("environment", "pelvis", "pelvis: fixed (the paper), treadmill or planar", "choice"),
+    Field("environment", "support", "body-weight support [fraction of body weight]", "float", 0.05),
+    Field("environment", "belt_speed", "belt speed [m/s] (empty: stride / period)", "float", 0.05),
+    Field("environment", "passive", "passive joint moments (Riener & Edrich 1999)", "bool"),
+    Field("environment", "friction_viscous", "joint viscous friction [N m s/rad]", "float", 0.1),
+    Field(
+        "environment", "spasticity_gain", "spasticity gain [N m s/rad] (empty: none)", "float", 0.1
+    ),
+    Field("environment", "spasticity_threshold", "spasticity threshold [rad/s]", "float", 0.1),
 )
 """Every widget of the form, in page order (rows for tables the config lacks are skipped)."""
 

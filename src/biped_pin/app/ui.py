@@ -38,6 +38,7 @@ _TITLES = {
     "gait": "Gait",
     "controller": "Controller",
     "simulation": "Integrator",
+    "environment": "Environment (treadmill, support, resistance)",
     "run": "Run",
 }
 _ANIMATION_HEIGHT = 520  # [px]
