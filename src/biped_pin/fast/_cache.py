@@ -26,9 +26,14 @@ def new_cache(name: str) -> dict[Any, Any]:
 
 
 def clear_cache() -> None:
-    """Forget every verified (or rejected) model of every compiled kernel."""
+    """Forget every verified (or rejected) model of every compiled kernel, and every entry of
+    the on-disk cache of checks (:func:`biped_pin._check_cache.clear`: URDF validations and
+    kernel verifications)."""
+    from biped_pin import _check_cache
+
     for cache in _CACHES.values():
         cache.clear()
+    _check_cache.clear()
 
 
 def cache_sizes() -> dict[str, int]:

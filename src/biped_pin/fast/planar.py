@@ -12,7 +12,9 @@ below :data:`TOLERANCE`, else the model is not used and the reason says why.
 The outcome is cached (:mod:`biped_pin.fast._cache`; :func:`biped_pin.fast.clear_cache`
 empties it), keyed by ``bm.fingerprint`` (URDF and roles) plus the content of the current
 Pinocchio model (so an edited ``bm.model`` is verified again); a second run on the same model
-costs about 20 us.
+costs about 20 us. A passing verification is also kept on disk (:mod:`biped_pin._check_cache`,
+keyed by the URDF fingerprint, the model's content, the coefficients and the package sources),
+so a new process running the same model does not verify it again.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from biped_pin import _check_cache
 from biped_pin.dynamics.paper import LegParams, coriolis_matrix
 from biped_pin.errors import ConfigError, ModelError
 from biped_pin.fast._cache import content_key, new_cache
@@ -113,7 +116,7 @@ def _build(bm: BipedModel) -> PlanarBiped:
     legs = (LegParams.from_model(bm, "right"), LegParams.from_model(bm, "left"))
     index = np.array([[bm.roles[f"{s}_{k}"].index for k in _KINDS] for s in SIDES], np.int64)
     packed = np.array([_coefficients(p) for p in legs], dtype=float)
-    offset, err = _verify(bm, legs, index, packed)
+    offset, err = _verified(bm, legs, index, packed)
     if err >= TOLERANCE:
         raise ModelError(
             f"the closed form differs from Pinocchio by {err:.3e} (> {TOLERANCE:g}) at a "
@@ -122,6 +125,34 @@ def _build(bm: BipedModel) -> PlanarBiped:
     for a in (index, packed):
         a.setflags(write=False)
     return PlanarBiped(bm.fingerprint, legs, index, packed, offset, err)
+
+
+def _verified(
+    bm: BipedModel, legs: tuple[LegParams, LegParams], index: np.ndarray, packed: np.ndarray
+) -> tuple[float, float]:
+    """:func:`_verify`, its passing outcome kept in the on-disk cache of checks
+    (:mod:`biped_pin._check_cache`) under the URDF fingerprint, the model's content, the
+    closed form's coefficients, the package sources and Pinocchio's version."""
+    digest = _check_cache.key(
+        "planar",
+        _check_cache.stamp(f"pinocchio {pin.__version__}", f"numpy {np.__version__}"),
+        bm.fingerprint,
+        content_key(bm.model),
+        index.tobytes(),
+        packed.tobytes(),
+    )
+    hit = _check_cache.load("planar", digest)
+    if (
+        isinstance(hit, list)
+        and len(hit) == 2
+        and all(isinstance(x, float) and np.isfinite(x) for x in hit)
+        and 0.0 <= hit[1] < TOLERANCE
+    ):
+        return float(hit[0]), float(hit[1])
+    offset, err = _verify(bm, legs, index, packed)
+    if err < TOLERANCE:
+        _check_cache.store("planar", digest, [offset, err])
+    return offset, err
 
 
 def _verify(

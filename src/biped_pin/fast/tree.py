@@ -23,6 +23,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from biped_pin import _check_cache
 from biped_pin.fast import _tree_loop
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._cache import content_key, new_cache
@@ -142,6 +143,20 @@ def _verify(m: Any, tree: TreeModel) -> str:
     return ""
 
 
+def _verified(m: Any, tree: TreeModel, content: bytes) -> str:
+    """:func:`_verify`, a pass kept in the on-disk cache of checks (:mod:`biped_pin.
+    _check_cache`) under the model's content, the package sources and Pinocchio's version."""
+    digest = _check_cache.key(
+        "tree", _check_cache.stamp(f"pinocchio {pin.__version__}", f"numpy {np.__version__}"), content
+    )
+    if _check_cache.load("tree", digest) == "verified":
+        return ""
+    reason = _verify(m, tree)
+    if not reason:
+        _check_cache.store("tree", digest, "verified")
+    return reason
+
+
 def try_tree(bm: Any) -> tuple[TreeModel | None, str]:
     """The verified tree of a loaded model, or ``(None, reason)``; cached by the Pinocchio
     model's content (an edited model is extracted and verified again)."""
@@ -152,7 +167,7 @@ def try_tree(bm: Any) -> tuple[TreeModel | None, str]:
         return hit
     tree, reason = _extract(m)
     if tree is not None:
-        reason = _verify(m, tree)
+        reason = _verified(m, tree, key)
         if reason:
             tree = None
     _CACHE[key] = (tree, reason)

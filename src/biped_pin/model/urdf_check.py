@@ -33,6 +33,7 @@ from xml.parsers.expat import ExpatError
 
 import numpy as np
 
+from biped_pin import _check_cache
 from biped_pin.errors import InertiaError, UrdfError
 
 __all__ = [
@@ -232,7 +233,56 @@ def check_urdf(
 
     Raises :class:`UrdfError` for malformed XML, a broken tree or non-finite geometry, and
     :class:`InertiaError` for impossible inertials.
+
+    A text checked before (the same bytes, ``lenient_inertials``, biped_pin sources and
+    yourdfpy version) is not read again: its inertials come from the on-disk cache of checks
+    (:mod:`biped_pin._check_cache`); only successful checks are stored.
     """
+    digest = _check_cache.key("urdf", _cache_stamp(), str(bool(lenient_inertials)), xml)
+    hit = _cached_inertials(_check_cache.load("urdf", digest))
+    if hit is not None:
+        return hit
+    links = _check_urdf(xml, source, lenient_inertials)
+    _check_cache.store(
+        "urdf",
+        digest,
+        [[name, None if i is None else [i.mass, *i.inertia]] for name, i in links.items()],
+    )
+    return links
+
+
+def _cache_stamp() -> str:
+    import importlib.metadata
+
+    try:
+        checker = importlib.metadata.version("yourdfpy")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - a dependency
+        checker = "?"
+    return _check_cache.stamp(f"yourdfpy {checker}")
+
+
+def _cached_inertials(value: Any) -> dict[str, LinkInertial | None] | None:
+    """The inertials of a cache entry, or ``None`` when it is absent or not well-formed."""
+    if not isinstance(value, list):
+        return None
+    links: dict[str, LinkInertial | None] = {}
+    try:
+        for name, nums in value:
+            if nums is None:
+                links[str(name)] = None
+                continue
+            mass, *moments = (float(x) for x in nums)
+            if len(moments) != 6 or not all(math.isfinite(x) for x in (mass, *moments)):
+                return None
+            links[str(name)] = LinkInertial(str(name), mass, tuple(moments))  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return links or None
+
+
+def _check_urdf(
+    xml: str, source: str, lenient_inertials: bool
+) -> dict[str, LinkInertial | None]:
     robot = read_urdf(xml, source=source)
     if not robot.links:
         raise UrdfError(f"{source}: the robot has no <link>")
@@ -347,14 +397,23 @@ def _check_inertial(link: Any, lenient_inertials: bool) -> LinkInertial | None:
 
 
 def mesh_references(xml: str, *, source: str = "<string>") -> tuple[tuple[str, str], ...]:
-    """(link, filename) of every visual mesh of the URDF, as written (``package://...``)."""
+    """(link, filename) of every visual mesh of the URDF, as written (``package://...``);
+    cached on disk like :func:`check_urdf` (the same text is not read again)."""
+    digest = _check_cache.key("meshes", _cache_stamp(), xml)
+    hit = _check_cache.load("meshes", digest)
+    if isinstance(hit, list) and all(
+        isinstance(r, list) and len(r) == 2 and all(isinstance(x, str) for x in r) for r in hit
+    ):
+        return tuple((r[0], r[1]) for r in hit)
     robot = read_urdf(xml, source=source)
-    return tuple(
+    refs = tuple(
         (link.name, visual.geometry.mesh.filename)
         for link in robot.links
         for visual in link.visuals
         if visual.geometry is not None and visual.geometry.mesh is not None
     )
+    _check_cache.store("meshes", digest, [list(r) for r in refs])
+    return refs
 
 
 @contextlib.contextmanager
