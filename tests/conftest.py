@@ -31,6 +31,19 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if IN_CI else "d
 GEARED = Actuator(gear_ratio=100.0, rotor_inertia=5e-6)
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _check_cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """The on-disk cache of checks (biped_pin._check_cache) in a folder of this session: the
+    tests check for real and never read or fill the user's cache."""
+    before = os.environ.get("BIPED_PIN_CACHE_DIR")
+    os.environ["BIPED_PIN_CACHE_DIR"] = str(tmp_path_factory.mktemp("check_cache"))
+    yield
+    if before is None:
+        os.environ.pop("BIPED_PIN_CACHE_DIR", None)
+    else:
+        os.environ["BIPED_PIN_CACHE_DIR"] = before
+
+
 @pytest.fixture(scope="session")
 def biped() -> biped_pin.BipedModel:
     """The shipped human model behind the GEARED actuator (armature 0.05 kg m^2)."""

@@ -145,7 +145,8 @@ def _verify(m: Any, tree: TreeModel) -> str:
 
 def _verified(m: Any, tree: TreeModel, content: bytes) -> str:
     """:func:`_verify`, a pass kept in the on-disk cache of checks (:mod:`biped_pin.
-    _check_cache`) under the model's content, the package sources and Pinocchio's version."""
+    _check_cache`) under the model's content (and URDF fingerprint), the package sources and
+    Pinocchio's version."""
     digest = _check_cache.key(
         "tree", _check_cache.stamp(f"pinocchio {pin.__version__}", f"numpy {np.__version__}"), content
     )
@@ -167,7 +168,7 @@ def try_tree(bm: Any) -> tuple[TreeModel | None, str]:
         return hit
     tree, reason = _extract(m)
     if tree is not None:
-        reason = _verified(m, tree, key)
+        reason = _verified(m, tree, key + getattr(bm, "fingerprint", "").encode())
         if reason:
             tree = None
     _CACHE[key] = (tree, reason)
