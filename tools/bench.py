@@ -428,16 +428,21 @@ def _print_end_to_end(repeats: int) -> None:
 
 def _first_run() -> list[tuple[str, float, float, bool]]:
     """Target 6 rows (name, value [s], bound [s], pass): ``biped-pin simulate --no-report
-    --no-figures`` in a fresh process with an empty numba cache folder (compiles every kernel
-    the run uses), then again with the cache it wrote (loads them); the difference is the
-    compilation a user's first run pays."""
+    --no-figures`` in a fresh process with an empty numba cache folder and an empty cache of
+    checks (compiles every kernel the run uses, validates the URDF and verifies the kernel),
+    then again with the caches it wrote (loads them); the difference is what a user's first
+    run pays."""
     cmd = [sys.executable, "-m", "biped_pin.cli", "simulate", "--quiet", "--no-report",
            "--no-figures", "--overwrite", "--out"]  # fmt: skip
     import resource
 
     walls, cpus = [], []
-    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+    with (
+        tempfile.TemporaryDirectory() as cache,
+        tempfile.TemporaryDirectory() as checks,
+        tempfile.TemporaryDirectory() as out,
+    ):  # a first run after an install: no compiled kernel, no cached URDF check/verification
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache, "BIPED_PIN_CACHE_DIR": checks}
         for _ in range(2):
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
