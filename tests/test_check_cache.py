@@ -239,3 +239,22 @@ def test_the_key_covers_every_part_and_the_package_sources() -> None:
     assert k != _check_cache.key("meshes", "a", "bc")
     assert k == _check_cache.key("urdf", b"a", b"bc")
     assert _check_cache.stamp("pinocchio 1") != _check_cache.stamp("pinocchio 2")
+
+
+def test_a_second_process_loads_the_model_without_yourdfpy_or_trimesh(cache: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from biped_pin.model.loader import load_model; load_model(); "
+        "print(sorted(m for m in ('yourdfpy', 'trimesh', 'scipy.spatial') if m in sys.modules))"
+    )
+    env = {**os.environ, "BIPED_PIN_CACHE_DIR": str(cache)}
+    runs = [
+        subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+        for _ in range(2)
+    ]
+    assert all(r.returncode == 0 for r in runs), [r.stderr for r in runs]
+    assert runs[0].stdout.split("\n")[0].startswith("['scipy.spatial', 'trimesh', 'yourdfpy']")
+    assert runs[1].stdout.strip() == "[]"
