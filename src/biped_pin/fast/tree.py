@@ -148,7 +148,9 @@ def _verified(m: Any, tree: TreeModel, content: bytes) -> str:
     _check_cache`) under the model's content (and URDF fingerprint), the package sources and
     Pinocchio's version."""
     digest = _check_cache.key(
-        "tree", _check_cache.stamp(f"pinocchio {pin.__version__}", f"numpy {np.__version__}"), content
+        "tree",
+        _check_cache.stamp(f"pinocchio {pin.__version__}", f"numpy {np.__version__}"),
+        content,
     )
     if _check_cache.load("tree", digest) == "verified":
         return ""

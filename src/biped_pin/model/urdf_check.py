@@ -280,9 +280,7 @@ def _cached_inertials(value: Any) -> dict[str, LinkInertial | None] | None:
     return links or None
 
 
-def _check_urdf(
-    xml: str, source: str, lenient_inertials: bool
-) -> dict[str, LinkInertial | None]:
+def _check_urdf(xml: str, source: str, lenient_inertials: bool) -> dict[str, LinkInertial | None]:
     robot = read_urdf(xml, source=source)
     if not robot.links:
         raise UrdfError(f"{source}: the robot has no <link>")
