@@ -215,7 +215,9 @@ def test_report_animation_runs_in_its_iframe(browser: Any, run: Any, tmp_path: P
         "() => ({d: viewer.animator.duration, lost: viewer.renderer.getContext().isContextLost()})"
     )
     assert abs(info["d"] - result.duration) < 1.0 / 15 and not info["lost"]
-    assert pg.locator("img").count() == 2  # Fig. 8; the time figures are interactive plots
+    # Fig. 8 and the actuator's operating points (the run is geared) as PNG; the time figures
+    # are interactive plots
+    assert pg.locator("img").count() == 3
     pg.close()
 
 

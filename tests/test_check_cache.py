@@ -205,7 +205,7 @@ def test_tree_verification_is_kept_on_disk_and_redone_for_a_changed_model(
         c.clear()
     t2, _ = tree.try_tree(bm)
     assert t2 is not None and len(verifies) == 1
-    np.testing.assert_array_equal(t2.inertia, t1.inertia)
+    np.testing.assert_array_equal(t2.tree.inertia, t1.tree.inertia)
     (entry,) = cache.glob("tree-*.json")
     entry.write_bytes(b"\x00garbage")
     for c in _cache._CACHES.values():

@@ -64,14 +64,16 @@ def test_edited_model_is_reverified_by_every_compiled_kernel(kernel: str, edit: 
 
 def test_one_clear_cache_forgets_every_verified_model() -> None:
     from biped_pin import fast
-    from biped_pin.fast import planar, tree
+    from biped_pin.environment import Environment, build_scenario
+    from biped_pin.fast import environment, planar, tree
 
     bm = biped_pin.load_model()
     planar.try_planar_biped(bm)
     tree.try_tree(bm)
-    assert fast.cache_sizes()["planar"] > 0 and fast.cache_sizes()["tree"] > 0
+    environment.try_environment(build_scenario(bm, "treadmill"), Environment(contact=None))
+    assert all(n > 0 for n in fast.cache_sizes().values())
     fast.clear_cache()
-    assert fast.cache_sizes() == {"planar": 0, "tree": 0}
+    assert fast.cache_sizes() == {"planar": 0, "tree": 0, "environment": 0}
 
 
 def _drifting(bm: Any) -> BoundController:
@@ -184,6 +186,8 @@ def test_every_choice_list_is_the_one_the_docs_and_the_cli_give() -> None:
         "integrator": choices.INTEGRATORS,
         "control": choices.CONTROL_MODES,
         "kernel": choices.KERNELS,
+        "pelvis": choices.PELVIS_MODES,
+        "feedforward": choices.FEEDFORWARDS,
     }
     for key, names in lists.items():
         assert all(f"`{n}`" in rows[key] for n in names), (key, names, rows[key])
@@ -193,6 +197,8 @@ def test_every_choice_list_is_the_one_the_docs_and_the_cli_give() -> None:
         "controller": choices.CONTROLLERS,
         "integrator": choices.INTEGRATORS,
         "kernel": choices.KERNELS,
+        "pelvis": choices.PELVIS_MODES,
+        "feedforward": choices.FEEDFORWARDS,
     }
     assert choices.robots() == biped_pin.list_robots()
     with pytest.raises(ConfigError, match=r"kernel = 'gpu' is unknown; choose one of \['auto'"):

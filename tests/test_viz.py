@@ -247,10 +247,17 @@ def test_report_is_one_self_contained_file(run, biped, tmp_path) -> None:
 
     out = write_report(run, tmp_path / "report.html", figures_dir=tmp_path / "figs", fps=15)
     text = out.read_text()
-    # Fig. 8 as PNG, the four time figures as data drawn in the browser
-    assert text.count('<img alt="" src="data:image/png;base64,') == 2
-    assert [f.stem for f in FIGURES if f.plot is None] == ["fig8_sequence", "fig8_strip"]
-    for f in FIGURES:
+    # Fig. 8 and the actuator's operating points (a geared run) as PNG, the four time figures
+    # as data drawn in the browser
+    plain = [f for f in FIGURES if f.applies is None or f.applies(run)]
+    assert text.count('<img alt="" src="data:image/png;base64,') == 3
+    assert [f.stem for f in FIGURES if f.plot is None] == [
+        "actuator_envelope",
+        "ground_forces",
+        "fig8_sequence",
+        "fig8_strip",
+    ]
+    for f in plain:
         assert (f'<div class="host" id="host-{f.stem}">' in text) == (f.plot is not None)
     assert text.count('<iframe id="animation" srcdoc="') == 1
     assert '<button id="play"' in text and '<input id="time" type="range"' in text
@@ -259,7 +266,7 @@ def test_report_is_one_self_contained_file(run, biped, tmp_path) -> None:
     assert "peak tau [N m]" in text and "pos W [J]" in text and "whole run" in text
     assert not re.search(r"(src|href)=\"https?:", text)
     figs = sorted(p.name for p in (tmp_path / "figs").iterdir())
-    assert figs == sorted(f"{f.stem}.{ext}" for f in FIGURES for ext in ("png", "svg"))
+    assert figs == sorted(f"{f.stem}.{ext}" for f in plain for ext in ("png", "svg"))
     small = write_report(run, tmp_path / "r2.html", animation=False, model=biped)
     assert '<iframe id="animation"' not in small.read_text()
     assert small.stat().st_size < out.stat().st_size - 500_000

@@ -16,9 +16,11 @@ __all__ = [
     "CONTROLLERS",
     "CONTROL_MODES",
     "EXPORT_FORMATS",
+    "FEEDFORWARDS",
     "GAIT_FILE_MODES",
     "INTEGRATORS",
     "KERNELS",
+    "PELVIS_MODES",
     "check_choice",
     "gait_sources",
     "robots",
@@ -27,12 +29,24 @@ __all__ = [
 CONTROLLERS: tuple[str, ...] = ("pd-gravity", "pd", "computed-torque")
 """Built-in torque laws (:mod:`biped_pin.control.laws`): the paper's PD + gravity (eq. 27), PD,
 computed torque."""
+FEEDFORWARDS: tuple[str, ...] = ("none", "stance")
+"""Feedforward terms a built-in law adds (:mod:`biped_pin.control.laws`): none, or the stance loads
+-J_legs^T F of the measured ground reaction (runs with foot contact)."""
 INTEGRATORS: tuple[str, ...] = ("rk4", "rk45", "dop853")
 """Fixed-step RK4 (the paper's) and scipy's adaptive Dormand-Prince pairs."""
 CONTROL_MODES: tuple[str, ...] = ("continuous", "zoh")
 """The law at every integrator stage, or sampled and held (zero-order hold)."""
-KERNELS: tuple[str, ...] = ("auto", "pinocchio", "compiled", "compiled-tree")
+KERNELS: tuple[str, ...] = (
+    "auto",
+    "pinocchio",
+    "compiled",
+    "compiled-tree",
+    "compiled-environment",
+)
 """Integration paths of :func:`biped_pin.simulate`."""
+PELVIS_MODES: tuple[str, ...] = ("fixed", "treadmill", "planar")
+"""Pelvis of :func:`biped_pin.environment.build_scenario`: fixed (the paper), on a treadmill
+(free vertically), planar (free in y, z and pitch)."""
 GAIT_FILE_MODES: tuple[str, ...] = ("cycle", "trial")
 """A user's gait file (:mod:`biped_pin.gait.files`): one mean cycle replayed periodically, or
 the trial followed in time as measured."""

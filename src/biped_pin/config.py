@@ -39,9 +39,10 @@ Every table and key is optional; unknown keys and bad values are errors naming t
     kv = 80.0               # [N m s/rad]; default (kp, kv unset): per-joint gains from
     bandwidth = 50.0        # [rad/s] the closed-loop natural frequency and
     damping = 1.0           # [-] damping ratio: Kp = I w^2, Kv = 2 zeta w I (I: M_ii at rest)
+    feedforward = "none"    # none | stance (adds -J^T F of the ground reaction; contact runs)
 
     [simulation]
-    dt = 0.001              # [s]
+    dt = 0.001              # [s]; default 1 ms, 0.5 ms with foot contact
     integrator = "rk4"      # rk4 | rk45 | dop853
     control = "continuous"  # continuous | zoh
     control_period = 0.001  # [s], zoh only
@@ -50,6 +51,10 @@ Every table and key is optional; unknown keys and bad values are errors naming t
     rtol = 1e-8
     atol = 1e-10
     kernel = "auto"         # auto | pinocchio | compiled | compiled-tree
+
+    [environment]           # none by default: the paper's fixed pelvis, legs in the air
+    pelvis = "treadmill"    # fixed | treadmill | planar (biped_pin.environment_config)
+    support = 0.3           # body-weight support [fraction of body weight]
 """
 
 from __future__ import annotations
@@ -70,11 +75,13 @@ from biped_pin.choices import (
     CONTROL_MODES,
     CONTROLLERS,
     EXPORT_FORMATS,
+    FEEDFORWARDS,
     GAIT_FILE_MODES,
     INTEGRATORS,
     KERNELS,
     check_choice,
 )
+from biped_pin.environment_config import ENVIRONMENT_TYPES, EnvironmentConfig
 from biped_pin.errors import ConfigError
 from biped_pin.model.actuator import Actuator
 from biped_pin.model.subject import Subject
@@ -85,6 +92,7 @@ __all__ = [
     "MODEL_PATH_KEYS",
     "ActuatorConfig",
     "ControllerConfig",
+    "EnvironmentConfig",
     "GaitConfig",
     "ModelConfig",
     "OutputConfig",
@@ -196,6 +204,9 @@ class ControllerConfig:
     kv: Gain | None = None
     bandwidth: float = DEFAULT_BANDWIDTH
     damping: float = DEFAULT_DAMPING
+    feedforward: str | None = None
+    """``"none"`` (None: the default) or ``"stance"``: the law adds the stance loads -J^T F of
+    the measured ground reaction (:func:`biped_pin.control.laws.stance_feedforward`)."""
 
     def gains(self, bm: Any) -> tuple[Any, Any]:
         """(Kp, Kv) for model ``bm``: the given values, the unset ones by bandwidth."""
@@ -230,9 +241,10 @@ def bandwidth_gains(
 
 @dataclass(frozen=True)
 class SimulationConfig:
-    """Integrator settings (see :func:`biped_pin.simulate`)."""
+    """Integrator settings (see :func:`biped_pin.simulate`); ``dt`` [s] None: simulate's
+    default, 1 ms, or 0.5 ms for a run with foot contact."""
 
-    dt: float = 1e-3
+    dt: float | None = None
     integrator: str = "rk4"
     control: str = "continuous"
     control_period: float | None = None
@@ -259,7 +271,7 @@ class OutputConfig:
 
 @dataclass(frozen=True)
 class RunConfig:
-    """A whole run: model, gait, controller, simulation."""
+    """A whole run: model, subject, actuator, gait, controller, simulation, environment."""
 
     model: ModelConfig = field(default_factory=ModelConfig)
     subject: SubjectConfig = field(default_factory=SubjectConfig)
@@ -267,6 +279,7 @@ class RunConfig:
     gait: GaitConfig = field(default_factory=GaitConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    environment: EnvironmentConfig = field(default_factory=EnvironmentConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
 
     @classmethod
@@ -295,6 +308,7 @@ class RunConfig:
     def with_overrides(self, **sections: Mapping[str, Any]) -> RunConfig:
         """A copy with keys replaced, e.g. ``with_overrides(controller={"kp": 900.0})``."""
         data = self.to_dict()
+        data.setdefault("environment", {})
         for name, values in sections.items():
             if name not in data:
                 raise ConfigError(f"unknown table {name!r}; valid tables are {sorted(data)}")
@@ -302,9 +316,13 @@ class RunConfig:
         return RunConfig.from_dict(data, source="overrides")
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
-        """Plain data (JSON/TOML-able); ``None`` values dropped."""
+        """Plain data (JSON/TOML-able); ``None`` values dropped, and the ``environment``
+        table when it is the default (so a run's digest is the one it had before the table
+        existed)."""
         out: dict[str, dict[str, Any]] = {}
         for name in _SECTIONS:
+            if name == "environment" and not self.environment.active:
+                continue
             raw = asdict(getattr(self, name))
             out[name] = {k: _plain(v) for k, v in raw.items() if v is not None}
         return out
@@ -328,8 +346,12 @@ class RunConfig:
         check_choice("[simulation] integrator", sim.integrator, INTEGRATORS)
         check_choice("[simulation] control", sim.control, CONTROL_MODES)
         check_choice("[simulation] kernel", sim.kernel, KERNELS)
-        for key in ("dt", "rtol", "atol"):
+        for key in ("rtol", "atol"):
             positive(f"[simulation] {key}", getattr(sim, key))
+        if sim.dt is not None:
+            positive("[simulation] dt", sim.dt)
+        if ctl.feedforward is not None:
+            check_choice("[controller] feedforward", ctl.feedforward, FEEDFORWARDS)
         if sim.control_period is not None:
             positive("[simulation] control_period", sim.control_period)
         if sim.record_every < 1:
@@ -377,6 +399,7 @@ class RunConfig:
             raise ConfigError(
                 "give either [model] armature or an [actuator] (armature = J N^2), not both"
             )
+        self.environment.validate()
 
 
 _SECTIONS: dict[str, type] = {
@@ -386,6 +409,7 @@ _SECTIONS: dict[str, type] = {
     "gait": GaitConfig,
     "controller": ControllerConfig,
     "simulation": SimulationConfig,
+    "environment": EnvironmentConfig,
     "output": OutputConfig,
 }
 
@@ -403,6 +427,7 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "speed_limit": (float, int),
     "bandwidth": (float, int),
     "damping": (float, int),
+    "feedforward": (str,),
     "source": (str,),
     "period": (float, int, str),
     "cycles": (int,),
@@ -421,6 +446,7 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "rtol": (float, int),
     "atol": (float, int),
     "kernel": (str,),
+    **ENVIRONMENT_TYPES,
     "file": (str,),
     "file_mode": (str,),
     "heel_strikes": (list, tuple),

@@ -87,25 +87,30 @@ def prepare(
     config: RunConfig, model: BipedModel | None = None, reference: Any = None
 ) -> PreparedRun:
     """Load the model and build the gait reference (unless given), and the controller."""
+    g, s, e = config.gait, config.simulation, config.environment
     if reference is None:  # refuse a run too long for memory before building its gait
         from biped_pin.gait.normative import check_cycles
+        from biped_pin.sim._environment_path import CONTACT_DT
         from biped_pin.sim.closed_loop import check_run_size
 
-        g, s = config.gait, config.simulation
         check_cycles(g.cycles)
         if g.file is None:  # a file's duration is known once it is read
-            check_run_size(g.duration, s.dt, s.record_every)
+            dt = s.dt if s.dt is not None else CONTACT_DT if e.has_contact else 1e-3
+            check_run_size(g.duration, dt, s.record_every)
     bm = model if model is not None else build_model(config)
     ref = reference if reference is not None else build_reference(config, bm)
     if reference is None and config.gait.file is not None:
+        from biped_pin.sim._environment_path import CONTACT_DT
         from biped_pin.sim.closed_loop import check_run_size
 
-        check_run_size(ref.duration, config.simulation.dt, config.simulation.record_every)
+        dt = s.dt if s.dt is not None else CONTACT_DT if e.has_contact else 1e-3
+        check_run_size(ref.duration, dt, config.simulation.record_every)
     c = config.controller
-    controller = make_controller(c.kind, *c.gains(bm))
-    s = config.simulation
+    controller = make_controller(c.kind, *c.gains(bm), c.feedforward or "none")
     options = dict(
         duration=ref.duration,
+        # the belt's default speed: stride / period of the gait run (a file's own period)
+        environment=e.build(bm, period=float(getattr(ref, "period", g.period)), source=g.source),
         dt=s.dt,
         integrator=s.integrator,
         control=s.control,

@@ -10,7 +10,8 @@ actuator torques, term by term, with the ground reaction of each foot for record
 - support: a vertical force at the mid-hip, a fraction of body weight, constant or a spring
   (F = max(s W + k (z_ref - z), 0): exactly s W at the reference height, a harness never
   pushes down);
-- guidance (``planar``): a horizontal spring-damper at the mid-hip, F_y = -k y - d y_dot;
+- guidance (``planar``): a horizontal spring-damper at the mid-hip, F_y = -k y - d y_dot,
+  and optionally a torsional one holding the pelvis level, M = -k_t tilt - d_t tilt_dot;
 - resistance: the laws of :mod:`biped_pin.environment.resistance` mapped onto q
   (tau_q = sign * M_anatomical, as q = offset + sign * anatomical).
 """
@@ -18,7 +19,8 @@ actuator torques, term by term, with the ground reaction of each foot for record
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -33,7 +35,12 @@ from biped_pin.environment.resistance import (
     riener_edrich,
     stretch_reflex,
 )
-from biped_pin.environment.scenario import Scenario
+from biped_pin.environment.scenario import (
+    FOOT_POINTS,
+    PELVIS_MODES,
+    Scenario,
+    check_foot_points,
+)
 from biped_pin.errors import ConfigError
 from biped_pin.model.joint_map import SIDES
 
@@ -74,13 +81,18 @@ class BodyWeightSupport:
 
 @dataclass(frozen=True)
 class GuidanceSpring:
-    """Horizontal guidance of the pelvis (``planar``): ``stiffness`` [N/m], ``damping`` [N s/m]."""
+    """Guidance of the pelvis (``planar``): horizontal ``stiffness`` [N/m], ``damping``
+    [N s/m] at the mid-hip; ``tilt_stiffness`` [N m/rad], ``tilt_damping`` [N m s/rad] about
+    the pelvis pitch (0: pitch free). A gait trainer's pelvis module holds the pelvis level
+    and lets it surge a little: no default values, they are the device's."""
 
     stiffness: float
     damping: float = 0.0
+    tilt_stiffness: float = 0.0
+    tilt_damping: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("stiffness", "damping"):
+        for name in ("stiffness", "damping", "tilt_stiffness", "tilt_damping"):
             object.__setattr__(self, name, non_negative(f"guidance {name}", getattr(self, name)))
 
 
@@ -88,11 +100,16 @@ class GuidanceSpring:
 class Environment:
     """What the biped interacts with; every term optional (``None``: absent).
 
+    ``pelvis``: the scenario :func:`biped_pin.simulate` builds (``"fixed"``, ``"treadmill"``,
+    ``"planar"``; :func:`~biped_pin.environment.scenario.build_scenario`); the functions that
+    take a :class:`~biped_pin.environment.scenario.Scenario` act on that scenario's pelvis.
     ``belt_speed`` [m/s]: the treadmill's speed (the belt surface moves along -y); 0: the
     belt stopped; :func:`~biped_pin.environment.belt.gait_belt_speed` gives the gait's
-    stride length / period.
+    stride length / period. ``foot_points``: the sole contact points of each foot
+    (:data:`~biped_pin.environment.scenario.FOOT_POINTS`; heel and mtp at least).
     """
 
+    pelvis: str = "fixed"
     contact: ContactLaw | None = FOOT_GROUND
     belt_speed: float = 0.0
     support: BodyWeightSupport | None = None
@@ -100,9 +117,34 @@ class Environment:
     passive: PassiveMoments | None = None
     friction: JointFriction | None = None
     spasticity: Spasticity | None = None
+    foot_points: tuple[str, ...] = FOOT_POINTS
 
     def __post_init__(self) -> None:
+        if self.pelvis not in PELVIS_MODES:
+            raise ConfigError(
+                f"pelvis mode {self.pelvis!r} unknown; use one of {list(PELVIS_MODES)}"
+            )
         object.__setattr__(self, "belt_speed", finite("belt speed", self.belt_speed))
+        object.__setattr__(self, "foot_points", check_foot_points(self.foot_points))
+
+    @property
+    def is_empty(self) -> bool:
+        """A fixed pelvis and no force at all: the paper's run (simulate treats it as none)."""
+        terms = (self.contact, self.support, self.guidance, self.passive, self.friction,
+                 self.spasticity)  # fmt: skip
+        return self.pelvis == "fixed" and all(x is None for x in terms)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every setting as plain JSON values (None: absent), for the run info."""
+        return {f.name: _plain(getattr(self, f.name)) for f in fields(self)}
+
+
+def _plain(value: Any) -> Any:
+    if is_dataclass(value) and not isinstance(value, type):
+        return {k: _plain(v) for k, v in asdict(value).items()}
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    return value
 
 
 @dataclass(frozen=True)
@@ -194,6 +236,8 @@ def environment_forces(
     if env.guidance is not None:
         iy = scn.index("pelvis_y")
         tau_s[iy] += -env.guidance.stiffness * q[iy] - env.guidance.damping * v[iy]
+        it = scn.index("pelvis_tilt")
+        tau_s[it] += -env.guidance.tilt_stiffness * q[it] - env.guidance.tilt_damping * v[it]
     return EnvironmentForces(
         contact=tau_c,
         support=tau_s,
