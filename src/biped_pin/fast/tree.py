@@ -27,6 +27,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from biped_pin import _check_cache
 from biped_pin.fast import _tree_loop
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._cache import content_key, new_cache
@@ -193,6 +194,29 @@ def _verify(m: Any, kern: CompiledTree) -> str:
     return ""
 
 
+def _verified(m: Any, kern: CompiledTree, content: bytes) -> str:
+    """:func:`_verify`, a pass kept in the on-disk cache of checks (:mod:`biped_pin.
+    _check_cache`) under the model's content (and URDF fingerprint), the package sources (the
+    code generator among them) and the versions of Pinocchio, numpy and llvmlite."""
+    import llvmlite
+
+    digest = _check_cache.key(
+        "tree",
+        _check_cache.stamp(
+            f"pinocchio {pin.__version__}",
+            f"numpy {np.__version__}",
+            f"llvmlite {llvmlite.__version__}",
+        ),
+        content,
+    )
+    if _check_cache.load("tree", digest) == "verified":
+        return ""
+    reason = _verify(m, kern)
+    if not reason:
+        _check_cache.store("tree", digest, "verified")
+    return reason
+
+
 def try_tree(bm: Any) -> tuple[CompiledTree | None, str]:
     """The verified compiled tree kernel of a loaded model, or ``(None, reason)``; cached by
     the Pinocchio model's content (an edited model is extracted and verified again)."""
@@ -206,7 +230,7 @@ def try_tree(bm: Any) -> tuple[CompiledTree | None, str]:
     if tree is not None:
         library, fns = compile_dynamics(tree)
         out = CompiledTree(tree, np.array(fns, dtype=np.int64), library)
-        reason = _verify(m, out)
+        reason = _verified(m, out, key + getattr(bm, "fingerprint", "").encode())
         if reason:
             out = None
     _CACHE[key] = (out, reason)
