@@ -216,7 +216,7 @@ def _assemble_environment(job: Job, erun: Any, raw: Any, law: Any, step_note: st
     """The :class:`SimulationResult` of an environment run from the kernel's record (the
     layout of :func:`biped_pin.sim._environment_path.run`)."""
     from biped_pin.model.joint_map import SIDES
-    from biped_pin.sim._environment_path import LYAPUNOV_NOTE
+    from biped_pin.sim._environment_path import LYAPUNOV_NOTE, run_setting
     from biped_pin.sim.environment_record import EnvironmentRecord
 
     scn = erun.scenario
@@ -226,15 +226,7 @@ def _assemble_environment(job: Job, erun: Any, raw: Any, law: Any, step_note: st
     failure = None if raw.failure is None else (raw.failure[0], names[raw.failure[1]])
     info = run_info(job.model, law, job.integrator, job.dt, job.control, None, raw.wall,
                     failure, job.ref)  # fmt: skip
-    setting = erun.environment.to_dict()
-    setting["scenario"] = {
-        "body_mass": scn.body_mass,
-        "hat_mass": scn.hat_mass,
-        "ground_z": scn.ground_z,
-        "root0": list(erun.root0),
-        "feedforward": "stance" if erun.stance else "none",
-        "step": step_note,
-    }
+    setting = run_setting(erun, step_note)
     record = EnvironmentRecord(
         pelvis=scn.pelvis, root_names=scn.root_names, sides=SIDES, body_weight=scn.weight,
         root_q=raw.q[:, :nr], root_v=raw.v[:, :nr], grf_fy=raw.grf[:, :, 0],

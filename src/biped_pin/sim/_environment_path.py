@@ -46,6 +46,7 @@ __all__ = [
     "environment_max_step",
     "initial_root",
     "run",
+    "run_setting",
 ]
 
 CONTACT_DT = 5e-4
@@ -215,6 +216,23 @@ def _bad(q: np.ndarray, v: np.ndarray, vmax: float) -> int | None:
     return int(np.argmax(bad)) if bad.any() else None
 
 
+def run_setting(erun: EnvironmentRun, step_note: str) -> dict[str, Any]:
+    """``RunInfo.environment`` of a run of ``erun`` (both integration paths): the
+    environment's settings and the scenario's (body and HAT mass [kg], ground height [m],
+    initial root, feedforward, the step check's note)."""
+    scn = erun.scenario
+    setting = erun.environment.to_dict()
+    setting["scenario"] = {
+        "body_mass": scn.body_mass,
+        "hat_mass": scn.hat_mass,
+        "ground_z": scn.ground_z,
+        "root0": list(erun.root0),
+        "feedforward": "stance" if erun.stance else "none",
+        "step": step_note,
+    }
+    return setting
+
+
 def run(job: Job, erun: EnvironmentRun, step_note: str) -> SimulationResult:
     """Integrate ``job`` in its environment with RK4 (continuous control) and assemble the
     result; DivergenceError with the partial result if the state blew up."""
@@ -254,15 +272,7 @@ def run(job: Job, erun: EnvironmentRun, step_note: str) -> SimulationResult:
             job.bar.update((k + 1) * dt)
     info = run_info(job.model, job.bound, job.integrator, job.dt, job.control, None,
                     time.perf_counter() - wall, failure, job.ref)  # fmt: skip
-    setting = erun.environment.to_dict()
-    setting["scenario"] = {
-        "body_mass": scn.body_mass,
-        "hat_mass": scn.hat_mass,
-        "ground_z": scn.ground_z,
-        "root0": list(erun.root0),
-        "feedforward": "stance" if erun.stance else "none",
-        "step": step_note,
-    }
+    setting = run_setting(erun, step_note)
     result = _assemble(job, erun, np.array(t_rec), np.array(q_rec), np.array(v_rec),
                        np.array(w_rec), info, setting)  # fmt: skip
     raise_if_diverged(result, failure, job.max_velocity)
