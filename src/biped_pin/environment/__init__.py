@@ -15,39 +15,32 @@ in it (:mod:`biped_pin.sim._environment_path`):
 - :mod:`~biped_pin.environment.standing`: hold a pose (PD + gravity, RK4) for checks.
 """
 
-from biped_pin.environment.belt import belt_speed, gait_belt_speed, stride_length
-from biped_pin.environment.contact import FOOT_GROUND, ContactLaw
-from biped_pin.environment.forces import (
-    BodyWeightSupport,
-    Environment,
-    EnvironmentForces,
-    FootReaction,
-    GuidanceSpring,
-    environment_forces,
-)
-from biped_pin.environment.resistance import JointFriction, PassiveMoments, Spasticity
-from biped_pin.environment.scenario import PELVIS_MODES, Scenario, build_scenario
-from biped_pin.environment.standing import HoldResult, critical_damping, hold_pose
+from __future__ import annotations
 
-__all__ = [
-    "FOOT_GROUND",
-    "PELVIS_MODES",
-    "BodyWeightSupport",
-    "ContactLaw",
-    "Environment",
-    "EnvironmentForces",
-    "FootReaction",
-    "GuidanceSpring",
-    "HoldResult",
-    "JointFriction",
-    "PassiveMoments",
-    "Scenario",
-    "Spasticity",
-    "belt_speed",
-    "build_scenario",
-    "critical_damping",
-    "environment_forces",
-    "gait_belt_speed",
-    "hold_pose",
-    "stride_length",
-]
+from typing import TYPE_CHECKING
+
+from biped_pin._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from biped_pin.environment.belt import belt_speed as belt_speed
+    from biped_pin.environment.belt import gait_belt_speed as gait_belt_speed
+    from biped_pin.environment.belt import stride_length as stride_length
+    from biped_pin.environment.contact import FOOT_GROUND as FOOT_GROUND
+    from biped_pin.environment.contact import ContactLaw as ContactLaw
+    from biped_pin.environment.forces import BodyWeightSupport as BodyWeightSupport
+    from biped_pin.environment.forces import Environment as Environment
+    from biped_pin.environment.forces import EnvironmentForces as EnvironmentForces
+    from biped_pin.environment.forces import FootReaction as FootReaction
+    from biped_pin.environment.forces import GuidanceSpring as GuidanceSpring
+    from biped_pin.environment.forces import environment_forces as environment_forces
+    from biped_pin.environment.resistance import JointFriction as JointFriction
+    from biped_pin.environment.resistance import PassiveMoments as PassiveMoments
+    from biped_pin.environment.resistance import Spasticity as Spasticity
+    from biped_pin.environment.scenario import PELVIS_MODES as PELVIS_MODES
+    from biped_pin.environment.scenario import Scenario as Scenario
+    from biped_pin.environment.scenario import build_scenario as build_scenario
+    from biped_pin.environment.standing import HoldResult as HoldResult
+    from biped_pin.environment.standing import critical_damping as critical_damping
+    from biped_pin.environment.standing import hold_pose as hold_pose
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, __file__)
