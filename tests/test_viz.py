@@ -100,6 +100,20 @@ def test_simulate_does_not_import_the_other_commands_packages() -> None:
     assert first == "simulate []" and int(second) >= 1
 
 
+def test_the_simulation_path_imports_no_other_command_and_no_signal_processing() -> None:
+    """``simulate`` (its module, which also runs environments) loads neither the inverse
+    dynamics solver, the sweeps, the app nor scipy.signal/scipy.stats (about 1.1 s of imports
+    when the environment's head-arms-trunk constants pulled in the whole inverse package)."""
+    code = (
+        "import sys; import biped_pin.sim.closed_loop; print(sorted(m for m in ("
+        "'biped_pin.inverse.solve', 'biped_pin.inverse.export', 'biped_pin.batch', "
+        "'biped_pin.app', 'scipy.signal', 'scipy.stats') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
+
+
 def test_missing_optional_dependency_names_the_extra() -> None:
     from biped_pin.errors import MissingDependencyError
     from biped_pin.viz._deps import require
