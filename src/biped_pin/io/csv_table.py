@@ -22,7 +22,7 @@ import numpy as np
 
 from biped_pin._files import atomic_write_text
 from biped_pin.errors import DataFileError
-from biped_pin.io.storage import StorageTable, check_samples, sample_table
+from biped_pin.io.storage import StorageTable, degrees_flag, numeric_rows, sample_table
 
 __all__ = ["read_csv_table", "write_csv_table"]
 
@@ -57,31 +57,14 @@ def read_csv_table(path: str | Path, *, index_names: Sequence[str] = ("time",)) 
             f"{str(path)!r}: the first column is {names[0]!r}, not "
             f"{' or '.join(repr(n) for n in index_names)}; put the sample times [s] first"
         )
-    rows = []
-    for i, line in enumerate(lines[k + 1 :], start=k + 2):
-        if not line.strip():
-            continue
-        try:
-            values = [float(x) for x in line.split(",")]
-        except ValueError as exc:
-            raise DataFileError(f"{str(path)!r} line {i}: {exc}") from exc
-        if len(values) != len(names):
-            raise DataFileError(
-                f"{str(path)!r} line {i} has {len(values)} values for {len(names)} columns"
-            )
-        rows.append(values)
-    table = np.array(rows, float).reshape(-1, len(names))
-    check_samples(table, str(path), names)
-    stated = "in_degrees" in header
-    degrees = header.pop("in_degrees", "no").lower()
-    if degrees not in ("yes", "no"):
-        raise DataFileError(f"{str(path)!r}: in_degrees = {degrees!r}; write 'yes' or 'no'")
+    table = numeric_rows(enumerate(lines[k + 1 :], start=k + 2), names, path, ",")
+    stated, in_degrees = degrees_flag(header, "in_degrees", path)
     return StorageTable(
         name=header.pop("name", path.stem),
         time=table[:, 0],
         columns=tuple(names[1:]),
         data=table[:, 1:],
-        in_degrees=degrees == "yes",
+        in_degrees=in_degrees,
         header=header,
         comments=tuple(comments),
         source=str(path),

@@ -14,7 +14,7 @@ as there are column names, finite numbers.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -24,7 +24,15 @@ import numpy as np
 from biped_pin._files import atomic_write_text
 from biped_pin.errors import DataFileError
 
-__all__ = ["StorageTable", "check_samples", "read_storage", "sample_table", "write_storage"]
+__all__ = [
+    "StorageTable",
+    "check_samples",
+    "degrees_flag",
+    "numeric_rows",
+    "read_storage",
+    "sample_table",
+    "write_storage",
+]
 
 
 @dataclass(frozen=True)
@@ -116,10 +124,35 @@ def read_storage(path: str | Path) -> StorageTable:
             f"{str(path)!r}: the first column is {names[:1]!r}, not 'time'; "
             "an OpenSim storage file starts with a time column"
         )
+    table = numeric_rows(enumerate(rows[1:], start=end + 3), names, path, None)
+    stated, in_degrees = degrees_flag(header, "inDegrees", path)
+    for key in ("nRows", "nColumns", "datarows", "datacolumns"):
+        header.pop(key, None)
+    return StorageTable(
+        name=name or path.stem,
+        time=table[:, 0],
+        columns=tuple(names[1:]),
+        data=table[:, 1:],
+        in_degrees=in_degrees,
+        header=header,
+        comments=tuple(comments),
+        source=str(path),
+        units_stated=stated,
+    )
+
+
+def numeric_rows(
+    lines: Iterable[tuple[int, str]], names: Sequence[str], path: Path, sep: str | None
+) -> np.ndarray:
+    """The samples of a table file: one row per non-blank line of ``lines`` ((line number,
+    text) pairs), split at ``sep`` (None: whitespace), as many numbers as ``names``, checked
+    by :func:`check_samples`; a bad line is a :class:`DataFileError` naming it."""
     values = []
-    for k, row in enumerate(rows[1:], start=end + 3):
+    for k, line in lines:
+        if not line.strip():
+            continue
         try:
-            numbers = [float(x) for x in row.split()]
+            numbers = [float(x) for x in line.split(sep)]
         except ValueError as exc:
             raise DataFileError(f"{str(path)!r} line {k}: {exc}") from exc
         if len(numbers) != len(names):
@@ -129,23 +162,17 @@ def read_storage(path: str | Path) -> StorageTable:
         values.append(numbers)
     table = np.array(values, float).reshape(-1, len(names))
     check_samples(table, str(path), names)
-    stated = "inDegrees" in header
-    degrees = header.pop("inDegrees", "no").lower()
-    if degrees not in ("yes", "no"):
-        raise DataFileError(f"{str(path)!r}: inDegrees={degrees!r}; it must be 'yes' or 'no'")
-    for key in ("nRows", "nColumns", "datarows", "datacolumns"):
-        header.pop(key, None)
-    return StorageTable(
-        name=name or path.stem,
-        time=table[:, 0],
-        columns=tuple(names[1:]),
-        data=table[:, 1:],
-        in_degrees=degrees == "yes",
-        header=header,
-        comments=tuple(comments),
-        source=str(path),
-        units_stated=stated,
-    )
+    return table
+
+
+def degrees_flag(header: dict[str, str], key: str, path: Path) -> tuple[bool, bool]:
+    """(stated, in degrees) of a table's unit flag ``key`` (``inDegrees`` in OpenSim's header,
+    ``in_degrees`` in the CSV's), removed from ``header``; unstated: radians."""
+    stated = key in header
+    value = header.pop(key, "no").lower()
+    if value not in ("yes", "no"):
+        raise DataFileError(f"{str(path)!r}: {key} = {value!r}; write 'yes' or 'no'")
+    return stated, value == "yes"
 
 
 def check_samples(table: np.ndarray, source: str, names: Sequence[str] | None = None) -> None:
