@@ -44,6 +44,7 @@ __all__ = [
     "pinocchio_windows",
     "rk4_max_stable_step",
     "rk4_torque_error",
+    "round_step_down",
 ]
 
 TORQUE_RTOL = 0.01
@@ -345,8 +346,9 @@ def _worst_error(
     return max(rk4_torque_error(bm, law, reference, dt, *s, integrate=integrate) for s in spans)
 
 
-def _round_down(x: float) -> float:
-    """The largest of 1, 2, 2.5, 5 x 10^k not above x."""
+def round_step_down(x: float) -> float:
+    """The largest round step (1, 2, 2.5, 5 x 10^k) not above ``x`` [s]: the steps the step
+    check suggests, and the step a contact run takes when dt is not given."""
     k = math.floor(math.log10(x))
     for m in (5.0, 2.5, 2.0, 1.0):
         if m * 10.0**k <= x * (1 + 1e-12):
@@ -364,13 +366,13 @@ def _accurate_step(
 ) -> tuple[float, float]:
     """The largest round step (1, 2, 2.5, 5 x 10^k) <= 0.9 ``start`` [s] meeting TORQUE_RTOL
     (at most 10 tried, downwards), with its estimated error; the last one tried if none does."""
-    h = _round_down(0.9 * start)
+    h = round_step_down(0.9 * start)
     error = float("inf")
     for _ in range(10):
         error = _worst_error(bm, law, reference, h, spans, integrate)
         if error <= TORQUE_RTOL:
             break
-        h = _round_down(0.99 * h)
+        h = round_step_down(0.99 * h)
     return h, error
 
 

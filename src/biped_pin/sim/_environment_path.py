@@ -19,7 +19,6 @@ at rest, the pelvis at the height where the vertical forces balance (:func:`init
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, replace
 from typing import Any
@@ -165,10 +164,9 @@ def contact_step(dt_max: float) -> float:
     """The step [s] of a contact run whose dt is not given: the largest of 1, 2, 2.5, 5 x 10^k
     at most 0.8 of the largest stable step ``dt_max`` [s] (a 25 % margin), and at most
     :data:`CONTACT_DT`."""
-    bound = min(CONTACT_DT, 0.8 * dt_max)
-    e = math.floor(math.log10(bound))
-    steps = [m * 10.0**k for k in (e, e - 1) for m in (5.0, 2.5, 2.0, 1.0)]
-    return max(s for s in steps if s <= bound * (1 + 1e-12))
+    from biped_pin.control.stability import round_step_down
+
+    return round_step_down(min(CONTACT_DT, 0.8 * dt_max))
 
 
 def environment_max_step(
