@@ -8,6 +8,7 @@ and nothing acting on the legs, bit for bit as without the table::
     contact = true              # foot-ground contact; default: on with a free pelvis
     foot_points = ["heel", "mtp", "toe"]   # sole contact points (heel and mtp at least)
     belt_speed = 1.15           # [m/s]; default: stride length / gait period (0: stopped)
+    reference = "normative"     # normative | belt (stance foot moved back at the belt speed)
     support = 0.3               # body-weight support, fraction of body weight [0, 1)
     support_stiffness = 0.0     # [N/m]; 0: a constant force, > 0: a spring (harness)
     guidance_stiffness = 0.0    # [N/m] horizontal pelvis spring (planar only)
@@ -73,6 +74,12 @@ class EnvironmentConfig:
     spasticity_threshold: float | None = None
     spasticity_joints: tuple[str, ...] | None = None
     spasticity_direction: str = "both"
+    reference: str = "normative"
+    """``"normative"`` (default): the gait's joint angles as prescribed, the clinician's
+    reference; ``"belt"``: adapted by :func:`biped_pin.gait.treadmill.adapt_to_belt` so that
+    the stance foot moves back at the belt speed (hip and ankle changed by up to 3.5 deg for
+    the shipped gait; docs/environment.md). Not the default: it changes the prescribed
+    angles, which is the user's choice to make."""
 
     @property
     def free_pelvis(self) -> bool:
@@ -129,6 +136,14 @@ class EnvironmentConfig:
             except ConfigError as exc:
                 raise ConfigError(f"{_W} {exc}") from exc
         self._check_spasticity()
+        from biped_pin.gait.treadmill import REFERENCES
+
+        check_choice(f"{_W} reference", self.reference, REFERENCES)
+        if self.reference == "belt" and not (self.free_pelvis and self.has_contact):
+            raise ConfigError(
+                f"{_W} reference = 'belt' adapts the gait to a moving belt under the feet; set "
+                "pelvis = 'treadmill' or 'planar' with contact, or reference = 'normative'"
+            )
 
     @property
     def _guided(self) -> bool:
@@ -253,5 +268,6 @@ ENVIRONMENT_TYPES: dict[str, tuple[type, ...]] = {
     "spasticity_threshold": (float, int),
     "spasticity_joints": (list, tuple),
     "spasticity_direction": (str,),
+    "reference": (str,),
 }
 """TOML types of every ``[environment]`` key (the run TOML's type check)."""

@@ -107,10 +107,15 @@ def prepare(
         check_run_size(ref.duration, dt, config.simulation.record_every)
     c = config.controller
     controller = make_controller(c.kind, *c.gains(bm), c.feedforward or "none")
+    # the belt's default speed: stride / period of the gait run (a file's own period)
+    env = e.build(bm, period=float(getattr(ref, "period", g.period)), source=g.source)
+    if e.reference == "belt" and env is not None:  # the stance foot rides the belt
+        from biped_pin.gait.treadmill import adapt_to_belt
+
+        ref = adapt_to_belt(bm, ref, env.belt_speed).reference
     options = dict(
         duration=ref.duration,
-        # the belt's default speed: stride / period of the gait run (a file's own period)
-        environment=e.build(bm, period=float(getattr(ref, "period", g.period)), source=g.source),
+        environment=env,
         dt=s.dt,
         integrator=s.integrator,
         control=s.control,

@@ -24,6 +24,8 @@ if TYPE_CHECKING:
     from biped_pin.gait.normative import load_gait_table as load_gait_table
     from biped_pin.gait.reference import SetPoint as SetPoint
     from biped_pin.gait.reference import as_reference as as_reference
+    from biped_pin.gait.treadmill import BeltAdaptation as BeltAdaptation
+    from biped_pin.gait.treadmill import adapt_to_belt as adapt_to_belt
     from biped_pin.gait.trial import TrialReference as TrialReference
     from biped_pin.gait.trial import file_reference as file_reference
 

@@ -1,0 +1,322 @@
+"""A treadmill-consistent gait reference: the stance foot moves back at the belt speed.
+
+On a treadmill with the pelvis held, legs replaying overground joint angles do not move the
+stance foot at the belt's speed: relative to the hip, the foot of a normative gait moves back
+faster at loading and push-off than in mid-stance (1.5 / 1.1 / 1.5 m/s for the shipped
+biped against a 1.15 m/s belt), so it slips and the belt's friction loads the legs. Gait
+trainers therefore adapt the reference to the treadmill (the Lokomat's trajectories are
+recorded on a treadmill; Colombo et al. 2000, J Rehabil Res Dev 37:693).
+:func:`adapt_to_belt` does it by inverse kinematics, per leg (docs/environment.md,
+"A treadmill-consistent reference"):
+
+- the knee angle and the foot's sagittal angle phi = q_hip + q_knee + q_ankle [rad] stay the
+  normative ones; the whole leg turns about the hip by delta(t) [rad] (hip + delta, ankle -
+  delta), which moves the ankle along the arc A = R(delta) A_normative. A horizontal shift at
+  the normative ankle height cannot work: in mid-stance the knee is almost straight (2.4 deg
+  at 40 % of the OpenSim cycle) and the leg would have to grow;
+- in stance (0 to ``stance_end`` of the leg's cycle) the foot's material point at the pivot
+  c(sigma) = heel + sigma (mtp - heel) moves back at the belt speed, u_y = y_A' - phi' r_z =
+  -v_belt with r = R(phi) c(sigma) the pivot from the ankle, which is the ODE
+  delta' = ([R(delta) A_n']_y - phi' r_z + v_belt) / [R(delta) A_n]_z (RK4 on 1/400 of a
+  cycle; A_z is about -0.85 m, never near 0). The pivot rolls from the heel (foot toes-up,
+  tilt psi = phi - phi_flat >= ``pivot_band``) to the metatarsal head (psi <=
+  -``pivot_band``) by a quintic smoothstep in psi; in between the foot is flat and the pivot
+  hardly matters. delta's start makes its mean over stance zero (the smallest adaptation);
+- in swing delta fades to zero over ``blend`` of the cycle after toe-off and before heel
+  strike (its second-order Taylor extension times a quintic smoothstep: C2 joins), so the
+  angles equal the normative ones in the rest of swing, and the foot nears the belt already
+  moving at its speed. delta fades in and out with the reference's rest transitions the same
+  way.
+
+The result is a :class:`~biped_pin.gait.normative.GaitReference` whose trajectory is a C2
+quintic Hermite curve through the exact adapted (q, v, a) at the normative curve's breaks and
+every 1/400 of a cycle (the compiled kernels read it like any gait reference).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from biped_pin._checks import non_negative
+from biped_pin.errors import ConfigError, ModelError
+from biped_pin.gait.normative import GaitReference
+from biped_pin.gait.spline import QuinticSpline
+from biped_pin.model.joint_map import SIDES
+
+__all__ = ["BELT_STANCE_END", "REFERENCES", "BeltAdaptation", "adapt_to_belt"]
+
+FloatArray = NDArray[np.float64]
+
+BELT_STANCE_END = 0.6
+"""Default end of stance [fraction of the cycle]: toe-off at 60 % (Perry 1992, *Gait
+Analysis*: 60-62 % of the cycle at normal speed)."""
+
+REFERENCES: tuple[str, ...] = ("normative", "belt")
+"""Gait references of an environment run (``[environment] reference``): the prescribed
+angles, or :func:`adapt_to_belt`'s."""
+
+_KNOTS_PER_CYCLE = 400
+
+
+@dataclass(frozen=True)
+class BeltAdaptation:
+    """What :func:`adapt_to_belt` built: the adapted ``reference``, the ``belt_speed`` [m/s],
+    ``stance_end`` and ``blend`` [fraction of the cycle], ``pivot_band`` [rad], and the size of
+    the adaptation: ``max_change_deg`` per role (largest |adapted - normative| angle [deg];
+    the knee's is 0)."""
+
+    reference: GaitReference
+    belt_speed: float
+    stance_end: float
+    blend: float
+    pivot_band: float
+    max_change_deg: MappingProxyType[str, float]
+
+
+def _smooth(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Quintic smoothstep S(x) = 10x^3 - 15x^4 + 6x^5 on [0, 1] (clipped) and S', S''."""
+    u = np.clip(x, 0.0, 1.0)
+    inside = (x > 0.0) & (x < 1.0)
+    s = 10 * u**3 - 15 * u**4 + 6 * u**5
+    d1 = np.where(inside, 30 * u**2 * (1 - u) ** 2, 0.0)
+    d2 = np.where(inside, 60 * u * (1 - u) * (1 - 2 * u), 0.0)
+    return s, d1, d2
+
+
+def _rot(phi: FloatArray, r: FloatArray) -> FloatArray:
+    """R(phi) r for rotations about +x of (y, z) vectors: phi (N,), r (N, 2) or (2,)."""
+    c, s = np.cos(phi), np.sin(phi)
+    r = np.broadcast_to(r, (*np.shape(phi), 2))
+    return np.stack([c * r[..., 0] - s * r[..., 1], s * r[..., 0] + c * r[..., 1]], -1)
+
+
+def _perp(r: FloatArray) -> FloatArray:
+    """Omega r = (-r_z, r_y): d/dphi R(phi) r."""
+    return np.stack([-r[..., 1], r[..., 0]], -1)
+
+
+@dataclass(frozen=True)
+class _Leg:
+    """The sagittal chain of one leg at q = 0: hip-to-knee ``d1``, knee-to-ankle ``d2``, ankle
+    to heel and to metatarsal head [m] (y, z), the flat-foot angle ``phi_flat`` [rad] and the
+    q indices of hip, knee, ankle."""
+
+    d1: FloatArray
+    d2: FloatArray
+    heel: FloatArray
+    mtp: FloatArray
+    phi_flat: float
+    idx: tuple[int, int, int]
+
+
+def _leg(bm: Any, side: str) -> _Leg:
+    model = bm.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.zeros(model.nq))
+    pts = []
+    for j in ("hip", "knee", "ankle"):
+        jid = bm.roles[f"{side}_{j}"].joint_id
+        if model.joints[jid].shortname() != "JointModelRX" or not np.allclose(
+            data.oMi[jid].rotation, np.eye(3)
+        ):
+            raise ModelError(
+                f"the belt reference needs sagittal legs (revolute joints about the world x "
+                f"axis); {side}_{j} of {bm.name!r} is {model.joints[jid].shortname()}"
+            )
+        pts.append(data.oMi[jid].translation[1:].copy())
+    feet = []
+    for kind in ("heel", "mtp"):
+        name = f"{side}_{kind}"
+        if not model.existFrame(name):
+            raise ModelError(f"the belt reference needs the sole frame {name!r} on {bm.name!r}")
+        feet.append(data.oMf[model.getFrameId(name)].translation[1:] - pts[2])
+    sole = feet[1] - feet[0]
+    idx = tuple(bm.index(f"{side}_{j}") for j in ("hip", "knee", "ankle"))
+    return _Leg(pts[1] - pts[0], pts[2] - pts[1], feet[0], feet[1],
+                -math.atan2(sole[1], sole[0]), idx)  # fmt: skip
+
+
+def _ankle(leg: _Leg, q: FloatArray, v: FloatArray, a: FloatArray) -> tuple[FloatArray, ...]:
+    """Ankle from the hip (N, 2) [m] and its two time derivatives; q, v, a (N, 2) of hip,
+    knee [rad, rad/s, rad/s^2]."""
+    r1, r2 = _rot(q[:, 0], leg.d1), _rot(q[:, 0] + q[:, 1], leg.d2)
+    w1, w2 = v[:, :1], v[:, :1] + v[:, 1:]
+    e1, e2 = a[:, :1], a[:, :1] + a[:, 1:]
+    p = r1 + r2
+    dp = _perp(r1) * w1 + _perp(r2) * w2
+    ddp = _perp(r1) * e1 - r1 * w1**2 + _perp(r2) * e2 - r2 * w2**2
+    return p, dp, ddp
+
+
+def _rhs(leg: _Leg, belt: float, band: float, q: FloatArray, v: FloatArray, a: FloatArray,
+         delta: FloatArray) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """delta' and delta'' [rad/s, rad/s^2] of the stance law at normative leg states q, v, a
+    (N, 3) of hip, knee, ankle with the hip turned by ``delta`` (N,) [rad]."""
+    phi, dphi, ddphi = q.sum(1), v.sum(1), a.sum(1)
+    sig, ds, _ = _smooth((band - (phi - leg.phi_flat)) / (2 * band))
+    dsig = ds * (-dphi / (2 * band))
+    r = _rot(phi, leg.heel + sig[:, None] * (leg.mtp - leg.heel))
+    dr_z = dphi * r[:, 0] + _rot(phi, leg.mtp - leg.heel)[:, 1] * dsig
+    p, dp, ddp = (_rot(delta, x) for x in _ankle(leg, q[:, :2], v[:, :2], a[:, :2]))
+    num = dp[:, 0] - dphi * r[:, 1] + belt
+    d1 = num / p[:, 1]
+    dnum = ddp[:, 0] - d1 * dp[:, 1] - ddphi * r[:, 1] - dphi * dr_z
+    dden = dp[:, 1] + d1 * p[:, 0]
+    return d1, (dnum - d1 * dden) / p[:, 1]
+
+
+def _stance_shift(ref: GaitReference, leg: _Leg, side: str, belt: float, end: float,
+                  band: float) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """Leg phases u_k of stance, k / 400 of a cycle, and (3, K) delta [rad], delta',
+    delta'' there: RK4 on the grid, the start chosen so that delta's mean over stance is 0."""
+    period = ref.period
+    shift = 0.0 if side == "right" else ref.phase_shift
+    n = math.ceil(end * _KNOTS_PER_CYCLE)
+    u = np.linspace(0.0, end, 2 * n + 1)  # grid and midpoints
+    t = ref.cycle_start + np.mod(u + shift, 1.0) * period
+    q, v, a = (x[:, list(leg.idx)] for x in ref(t))
+    h = (u[2] - u[0]) * period
+
+    def f(k: int, d: float) -> float:
+        return float(_rhs(leg, belt, band, q[k : k + 1], v[k : k + 1], a[k : k + 1],
+                          np.array([d]))[0][0])  # fmt: skip
+
+    def solve(d0: float) -> FloatArray:
+        d = np.empty(n + 1)
+        d[0] = d0
+        for k in range(n):
+            i = 2 * k
+            k1 = f(i, d[k])
+            k2 = f(i + 1, d[k] + 0.5 * h * k1)
+            k3 = f(i + 1, d[k] + 0.5 * h * k2)
+            k4 = f(i + 2, d[k] + h * k3)
+            d[k + 1] = d[k] + h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
+        return d
+
+    def mean(d: FloatArray) -> float:
+        return float(np.sum(0.5 * (d[1:] + d[:-1])) / n)
+
+    x0, x1 = 0.0, 0.05
+    m0, m1 = mean(solve(x0)), mean(solve(x1))
+    for _ in range(6):  # secant on the (nearly linear) mean
+        x0, x1 = x1, x1 - m1 * (x1 - x0) / (m1 - m0)
+        m0, m1 = m1, mean(solve(x1))
+        if abs(m1) < 1e-14 or m1 == m0:
+            break
+    delta = solve(x1)
+    grid = slice(0, None, 2)
+    d1, d2 = _rhs(leg, belt, band, q[grid], v[grid], a[grid], delta)
+    return u[grid], np.stack([delta, d1, d2])
+
+
+def _leg_shift(u: FloatArray, stance: tuple[FloatArray, FloatArray], end: float, blend: float,
+               period: float) -> FloatArray:  # fmt: skip
+    """Delta, Delta', Delta'' (3, N) at leg phases u (N,) in [0, 1)."""
+    grid, d = stance
+    out = np.zeros((3, u.size))
+    ins = u <= end
+    # stance: the knot values are exact at the grid's phases; elsewhere quintic Hermite
+    if np.any(ins):
+        sp = QuinticSpline(grid * period, d[0], d[1], d[2], mode="matlab")
+        out[:, ins] = np.stack(sp(u[ins] * period, 2))[:, :, 0]
+    for lo, anchor, rising in ((end, d[:, -1], False), (1.0 - blend, d[:, 0], True)):
+        sel = (u > lo) & (u < lo + blend) if not rising else (u >= lo)
+        if not np.any(sel):
+            continue
+        tau = (u[sel] - (lo if not rising else 1.0)) * period
+        taylor = np.stack([anchor[0] + anchor[1] * tau + 0.5 * anchor[2] * tau**2,
+                           anchor[1] + anchor[2] * tau, np.full_like(tau, anchor[2])])  # fmt: skip
+        s, s1, s2 = _smooth((u[sel] - lo) / blend)
+        k = 1.0 / (blend * period)
+        w = (s, s1 * k, s2 * k**2) if rising else (1 - s, -s1 * k, -s2 * k**2)
+        out[0, sel] = w[0] * taylor[0]
+        out[1, sel] = w[1] * taylor[0] + w[0] * taylor[1]
+        out[2, sel] = w[2] * taylor[0] + 2 * w[1] * taylor[1] + w[0] * taylor[2]
+    return out
+
+
+def _fade(ref: GaitReference, t: FloatArray) -> FloatArray:
+    """The rest transitions' fade (3, N): 0 at rest, 1 over the cycles, quintic smoothstep."""
+    ttr = ref.transition_time
+    k = 1.0 / ttr
+    up = _smooth((t - ref.t0) / ttr)
+    down = _smooth((ref.t_end - t) / ttr)
+    k2 = k * k
+    return np.stack([
+        up[0] * down[0],
+        k * (up[1] * down[0] - up[0] * down[1]),
+        k2 * (up[2] * down[0] - 2 * up[1] * down[1] + up[0] * down[2]),
+    ])  # fmt: skip
+
+
+def adapt_to_belt(
+    bm: Any,
+    ref: GaitReference,
+    belt_speed: float,
+    *,
+    stance_end: float = BELT_STANCE_END,
+    blend: float = 0.1,
+    pivot_band: float = math.radians(3.0),
+) -> BeltAdaptation:
+    """The gait reference ``ref`` of model ``bm`` adapted to a belt at ``belt_speed`` [m/s]
+    (module docstring). ``stance_end``: toe-off [fraction of the cycle]; ``blend``: the
+    swing fade after toe-off and before heel strike [fraction]; ``pivot_band`` [rad]: the
+    foot tilt over which the pivot rolls from heel to metatarsal head."""
+    if type(ref) is not GaitReference or ref.left_cycle is not None:
+        raise ConfigError(
+            "the belt reference adapts a symmetric gait reference (gait_reference of a "
+            "table, the left leg the right one delayed); give one, or reference = 'normative'"
+        )
+    belt = non_negative("belt speed [m/s]", belt_speed)
+    if not (0.3 <= stance_end <= 0.8 and 0.0 < blend <= 0.5 * (1.0 - stance_end)):
+        raise ConfigError(
+            f"stance_end = {stance_end!r}, blend = {blend!r}: need 0.3 <= stance_end <= 0.8 and "
+            "0 < blend <= (1 - stance_end) / 2 (fractions of the cycle)"
+        )
+    if not 0.0 < pivot_band < 0.5:
+        raise ConfigError(f"pivot_band = {pivot_band!r} rad: give a tilt in (0, 0.5)")
+    T = ref.period
+    legs = {side: _leg(bm, side) for side in SIDES}
+    stance = {s: _stance_shift(ref, legs[s], s, belt, stance_end, pivot_band) for s in SIDES}
+    dense = ref.t0 + np.arange(0, round(ref.duration / T * _KNOTS_PER_CYCLE) + 1) * (
+        T / _KNOTS_PER_CYCLE
+    )
+    t = np.unique(np.concatenate([ref.trajectory.breaks, dense[dense < ref.t_end], [ref.t_end]]))
+    t = t[np.diff(t, append=np.inf) > 1e-9 * T]
+    q, v, a = (np.array(x) for x in ref(t))
+    fade = _fade(ref, t)
+    for side, leg in legs.items():
+        ph = 0.0 if side == "right" else ref.phase_shift
+        u = np.mod((t - ref.cycle_start) / T - ph, 1.0)
+        d = _leg_shift(u, stance[side], stance_end, blend, T)
+        d = np.stack([fade[0] * d[0], fade[1] * d[0] + fade[0] * d[1],
+                      fade[2] * d[0] + 2 * fade[1] * d[1] + fade[0] * d[2]])  # fmt: skip
+        hip, ankle = leg.idx[0], leg.idx[2]
+        for k, x in enumerate((q, v, a)):
+            x[:, hip] += d[k]
+            x[:, ankle] -= d[k]
+    spline = QuinticSpline(t, q, v, a, mode="matlab").to_piecewise()
+    normative = ref(t)[0]
+    change = {
+        role: float(np.degrees(np.abs(q[:, bm.index(role)] - normative[:, bm.index(role)]).max()))
+        for role in ref.roles
+    }
+    right = [bm.index(f"right_{j}") for j in ("hip", "knee", "ankle")]
+    c = ref.cycle_start + np.linspace(0.0, T, _KNOTS_PER_CYCLE + 1)
+    cq, cv, ca = spline(c)
+    sign = np.array([bm.roles[f"right_{j}"].sign for j in ("hip", "knee", "ankle")])
+    off = np.array([bm.roles[f"right_{j}"].offset for j in ("hip", "knee", "ankle")])
+    cq, cv, ca = (cq[:, right] - off) / sign, cv[:, right] / sign, ca[:, right] / sign
+    cq[-1] = cq[0]
+    cycle = QuinticSpline(c - ref.cycle_start, cq, cv, ca, periodic=True, mode="matlab")
+    adapted = dataclasses.replace(ref, trajectory=spline, cycle=cycle)
+    return BeltAdaptation(adapted, belt, float(stance_end), float(blend), float(pivot_band),
+                          MappingProxyType(change))  # fmt: skip
