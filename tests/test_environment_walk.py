@@ -4,23 +4,26 @@ Setting: pelvis ``treadmill`` (held horizontally and in pitch, free vertically),
 gait's stride / period (1.15 m/s), heel and metatarsal-head contact points (the rigid Winter
 foot has no toe joint: a rigid toe point props the trailing leg up by up to 4 cm at heel
 strike, where a real forefoot flexes at the MTP joint), PD + gravity at the default bandwidth
-gains with the stance feedforward -J^T F.
+gains with the stance feedforward -J^T F. Two references: the normative angles as prescribed
+(``reference = "normative"``) and the treadmill-consistent one (``"belt"``,
+:func:`biped_pin.gait.treadmill.adapt_to_belt`: the stance foot moves back at the belt speed).
 
 Truths: the momentum balance over each steady cycle (impulse of the vertical ground force =
 body weight x period, no support); the heel meets the belt when the gait table says (right heel
 strike at 0 % of each cycle) and stance lasts about 60 % of the cycle (Perry 1992: 60-62 %);
 the vertical force has the two humps of walking (loading and push-off above body weight, the
-mid-stance trough below); the ankle plantarflexor moment peaks in late stance; the per-kg
-stance moments against the Schwartz 2008 band (mean +- 2 SD) - the fraction inside is printed.
+mid-stance trough below); the ankle plantarflexor moment peaks in late stance; the horizontal
+ground force of mid and late stance within the +-0.2-0.25 body weights of walking (Winter 2009,
+Table A.5's force-plate data: anterior-posterior peaks about 0.2 W); the per-kg stance moments
+against the Schwartz 2008 band (mean +- 2 SD) - the fraction of 0-60 % of the cycle inside.
 
-Measured (3 cycles, dt 0.5 ms): fractions of 0-60 % of the cycle inside the band, hip 0.13,
-knee 0.16, ankle 0.26 (both legs, every cycle). What keeps them low is the setting, not the
-contact law: with the pelvis held horizontally the legs replay overground kinematics against a
-belt of constant speed; the stance foot's backward speed relative to the hip runs from 1.5 m/s
-(loading) through 1.1 (mid-stance) to 1.5 (push-off) against the belt's 1.15, so the foot
-slips by up to 0.35 m/s and the friction (mu 0.8) gives horizontal forces up to 1.6 body
-weights instead of the +-0.2 of walking; the hip and knee moments follow that force. The
-floors asserted below guard these numbers; they are not a claim of normal kinetics.
+Measured (3 cycles, dt 0.5 ms, both legs, every cycle): fractions inside the band, normative
+hip 0.13, knee 0.16, ankle 0.26; belt hip 0.46, knee 0.48, ankle 0.61. The normative
+reference slips (the stance foot moves back at 1.5 / 1.1 / 1.5 m/s relative to the hip
+against the belt's 1.15): horizontal forces up to 1.6 W. The belt reference removes the slip
+of mid and late stance (|F_y| <= 0.24 W from 15 % on, normative 1.0 W); what remains is the
+heel-strike impact of a rigid, lagging swing leg (docs/environment.md). The floors asserted
+below are measured lower bounds, not a claim of normal kinetics.
 """
 
 from __future__ import annotations
@@ -33,23 +36,33 @@ from biped_pin.config import bandwidth_gains
 from biped_pin.control.laws import PDGravity
 from biped_pin.environment import Environment, gait_belt_speed
 from biped_pin.gait.normative import gait_reference
+from biped_pin.gait.treadmill import adapt_to_belt
 from biped_pin.inverse.normative import load_moment_power_band
 
 PERIOD = 1.1
 CYCLES = 3
 
 
-@pytest.fixture(scope="module")
-def walk():
-    bm = biped_pin.load_model()
-    ref = gait_reference(bm, period=PERIOD, cycles=CYCLES)
-    kp, kv = bandwidth_gains(bm)
-    env = Environment(
-        pelvis="treadmill",
-        belt_speed=gait_belt_speed(bm, PERIOD),
-        foot_points=("heel", "mtp"),
-    )
-    return biped_pin.simulate(bm, ref, PDGravity(kp, kv, feedforward="stance"), environment=env)
+@pytest.fixture(scope="module", params=["normative", "belt"])
+def walk(request):
+    return _walk(request.param)
+
+
+_RUNS: dict[str, object] = {}
+
+
+def _walk(reference: str):
+    if reference not in _RUNS:
+        bm = biped_pin.load_model()
+        ref = gait_reference(bm, period=PERIOD, cycles=CYCLES)
+        belt = gait_belt_speed(bm, PERIOD)
+        if reference == "belt":
+            ref = adapt_to_belt(bm, ref, belt).reference
+        kp, kv = bandwidth_gains(bm)
+        env = Environment(pelvis="treadmill", belt_speed=belt, foot_points=("heel", "mtp"))
+        law = PDGravity(kp, kv, feedforward="stance")
+        _RUNS[reference] = biped_pin.simulate(bm, ref, law, environment=env)
+    return _RUNS[reference]
 
 
 def _cycles(r):
@@ -80,14 +93,17 @@ def test_gait_events_from_the_ground_force_match_the_gait_table(walk):
     starts = np.array([a for a, _ in _cycles(walk)])
     strikes = np.array(right.heel_strikes)
     nearest = np.array([strikes[np.argmin(np.abs(strikes - s))] for s in starts])
-    assert np.abs(nearest - starts).max() < 0.02 * PERIOD
+    print("right heel strike - cycle start [% of the cycle]:", 100 * (nearest - starts) / PERIOD)
+    # the belt reference turns the leg back by 2.3 deg at heel strike (its mean over stance is
+    # zero): the heel is 1.3 cm lower and meets the belt about 2 % of the cycle earlier
+    assert np.abs(nearest - starts).max() < 0.03 * PERIOD
     stance = [s for s in right.stance_percent if s > 0]
     print("right stance % per cycle:", np.round(stance, 1))
-    assert all(50.0 < s < 66.0 for s in stance)
+    assert all(50.0 < s < 66.0 for s in stance)  # normative 55.9, belt 60.5
     # the left foot strikes half a cycle later
     left = np.array(events["left"].heel_strikes)
     half = starts + 0.5 * PERIOD
-    assert np.abs([left[np.argmin(np.abs(left - h))] - h for h in half]).max() < 0.02 * PERIOD
+    assert np.abs([left[np.argmin(np.abs(left - h))] - h for h in half]).max() < 0.03 * PERIOD
 
 
 def test_vertical_force_has_two_humps_and_ankle_peaks_in_late_stance(walk):
@@ -108,7 +124,7 @@ def test_vertical_force_has_two_humps_and_ankle_peaks_in_late_stance(walk):
         assert 40.0 < peak_pct < 60.0  # plantarflexor peak in late stance (normal: ~48 %)
 
 
-def test_stance_moments_against_schwartz_2008_band(walk):
+def _band_fractions(walk) -> dict[str, float]:
     band = load_moment_power_band()
     mass = 75.0
     moments = walk.anatomical_moments()
@@ -126,8 +142,29 @@ def test_stance_moments_against_schwartz_2008_band(walk):
                 mean, sd = band.moment[joint]
                 ok = np.abs(m - mean) <= 2.0 * sd
                 inside[joint].append(float(ok[stance].mean()))
-    fraction = {j: float(np.mean(v)) for j, v in inside.items()}
-    print("fraction of stance inside Schwartz 2008 +- 2 SD:", fraction)
-    assert fraction["ankle"] > 0.2
-    assert fraction["knee"] > 0.1
-    assert fraction["hip"] > 0.08
+    return {j: float(np.mean(v)) for j, v in inside.items()}
+
+
+def test_stance_moments_against_schwartz_2008_band():
+    normative, belt = (_band_fractions(_walk(k)) for k in ("normative", "belt"))
+    print("fraction of stance inside Schwartz 2008 +- 2 SD, normative:", normative)
+    print("                                                  belt:", belt)
+    assert normative["ankle"] > 0.2 and normative["knee"] > 0.1 and normative["hip"] > 0.08
+    assert belt["ankle"] > 0.55 and belt["knee"] > 0.42 and belt["hip"] > 0.4
+    assert all(belt[j] > normative[j] + 0.2 for j in belt)
+
+
+def test_belt_reference_removes_the_slip_of_mid_and_late_stance():
+    w = _walk("belt").environment.body_weight
+    peaks = {}
+    for kind in ("normative", "belt"):
+        r = _walk(kind)
+        fy, _, _ = r.environment.foot("right")
+        a, b = _cycles(r)[1]
+        pct = 100.0 * (r.t - a) / (b - a)
+        peaks[kind] = [float(np.abs(fy[(pct >= lo) & (pct < hi)]).max() / w)
+                       for lo, hi in ((0, 15), (15, 62))]  # fmt: skip
+    print("max |F_y| / W at loading (0-15 %), mid and late stance (15-62 %):", peaks)
+    assert peaks["belt"][1] < 0.3  # walking: about 0.2 W
+    assert peaks["normative"][1] > 0.8  # the slip against the belt
+    assert peaks["belt"][0] < 0.6 * peaks["normative"][0]

@@ -201,7 +201,7 @@ def _stance_shift(ref: GaitReference, leg: _Leg, side: str, belt: float, end: fl
             d[k + 1] = d[k] + h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
         return d
 
-    def mean(d: FloatArray) -> float:
+    def mean(d: FloatArray) -> float:  # over stance, trapezoid on the grid
         return float(np.sum(0.5 * (d[1:] + d[:-1])) / n)
 
     x0, x1 = 0.0, 0.05
@@ -232,8 +232,16 @@ def _leg_shift(u: FloatArray, stance: tuple[FloatArray, FloatArray], end: float,
         if not np.any(sel):
             continue
         tau = (u[sel] - (lo if not rising else 1.0)) * period
-        taylor = np.stack([anchor[0] + anchor[1] * tau + 0.5 * anchor[2] * tau**2,
-                           anchor[1] + anchor[2] * tau, np.full_like(tau, anchor[2])])  # fmt: skip
+        # Taylor terms of order 1 and 2, fading over half the blend: g = 1 - S(|tau| / tg)
+        tg = 0.5 * blend * period
+        g0, g1, g2 = _smooth(np.abs(tau) / tg)
+        g = (1.0 - g0, -g1 * np.sign(tau) / tg, -g2 / tg**2)
+        poly = (anchor[1] * tau + 0.5 * anchor[2] * tau**2, anchor[1] + anchor[2] * tau, anchor[2])
+        taylor = np.stack([
+            anchor[0] + g[0] * poly[0],
+            g[1] * poly[0] + g[0] * poly[1],
+            g[2] * poly[0] + 2 * g[1] * poly[1] + g[0] * poly[2],
+        ])  # fmt: skip
         s, s1, s2 = _smooth((u[sel] - lo) / blend)
         k = 1.0 / (blend * period)
         w = (s, s1 * k, s2 * k**2) if rising else (1 - s, -s1 * k, -s2 * k**2)
@@ -289,8 +297,11 @@ def adapt_to_belt(
     dense = ref.t0 + np.arange(0, round(ref.duration / T * _KNOTS_PER_CYCLE) + 1) * (
         T / _KNOTS_PER_CYCLE
     )
-    t = np.unique(np.concatenate([ref.trajectory.breaks, dense[dense < ref.t_end], [ref.t_end]]))
-    t = t[np.diff(t, append=np.inf) > 1e-9 * T]
+    # the normative breaks and the dense knots not within 1e-6 cycles of one: every piece then
+    # lies inside one normative piece, equal to it wherever the adaptation is zero
+    breaks = np.asarray(ref.trajectory.breaks)
+    near = np.abs(dense[:, None] - breaks[None]).min(1) < 1e-6 * T
+    t = np.unique(np.concatenate([breaks, dense[~near]]))
     q, v, a = (np.array(x) for x in ref(t))
     fade = _fade(ref, t)
     for side, leg in legs.items():
