@@ -154,8 +154,23 @@ def test_stance_moments_against_schwartz_2008_band():
     assert all(belt[j] > normative[j] + 0.2 for j in belt)
 
 
+def _trial_horizontal_peak() -> float:
+    """Largest |anterior-posterior force| / body weight of either force plate of the shipped
+    OpenSim trial subject01_walk1 (72.6 kg) while loaded (> 20 N)."""
+    from importlib.resources import files
+
+    path = files("biped_pin") / "data" / "opensim_subject01" / "subject01_walk1_grf.mot"
+    d = np.genfromtxt(str(path), skip_header=6, names=True)
+    peaks = []
+    for p in ("", "1_"):
+        loaded = d[f"{p}ground_force_vy"] > 20.0
+        peaks.append(np.abs(d[f"{p}ground_force_vx"][loaded]).max() / (72.6 * 9.81))
+    return float(max(peaks))
+
+
 def test_belt_reference_removes_the_slip_of_mid_and_late_stance():
     w = _walk("belt").environment.body_weight
+    walking = _trial_horizontal_peak()  # 0.195
     peaks = {}
     for kind in ("normative", "belt"):
         r = _walk(kind)
@@ -165,6 +180,8 @@ def test_belt_reference_removes_the_slip_of_mid_and_late_stance():
         peaks[kind] = [float(np.abs(fy[(pct >= lo) & (pct < hi)]).max() / w)
                        for lo, hi in ((0, 15), (15, 62))]  # fmt: skip
     print("max |F_y| / W at loading (0-15 %), mid and late stance (15-62 %):", peaks)
-    assert peaks["belt"][1] < 0.3  # walking: about 0.2 W
-    assert peaks["normative"][1] > 0.8  # the slip against the belt
+    print(f"walking (subject01_walk1 force plates): {walking:.3f}")
+    assert 0.15 < walking < 0.25
+    assert peaks["belt"][1] < 1.5 * walking  # 0.24 W
+    assert peaks["normative"][1] > 4.0 * walking  # the slip against the belt
     assert peaks["belt"][0] < 0.6 * peaks["normative"][0]
