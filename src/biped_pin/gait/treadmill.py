@@ -39,7 +39,6 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -50,6 +49,7 @@ from biped_pin.errors import ConfigError, ModelError
 from biped_pin.gait.normative import GaitReference
 from biped_pin.gait.spline import QuinticSpline
 from biped_pin.model.joint_map import SIDES
+from biped_pin.model.loader import BipedModel
 
 __all__ = ["BELT_STANCE_END", "REFERENCES", "BeltAdaptation", "adapt_to_belt"]
 
@@ -117,7 +117,7 @@ class _Leg:
     idx: tuple[int, int, int]
 
 
-def _leg(bm: Any, side: str) -> _Leg:
+def _leg(bm: BipedModel, side: str) -> _Leg:
     model = bm.model
     data = model.createData()
     pin.framesForwardKinematics(model, data, np.zeros(model.nq))
@@ -139,7 +139,7 @@ def _leg(bm: Any, side: str) -> _Leg:
             raise ModelError(f"the belt reference needs the sole frame {name!r} on {bm.name!r}")
         feet.append(data.oMf[model.getFrameId(name)].translation[1:] - pts[2])
     sole = feet[1] - feet[0]
-    idx = tuple(bm.index(f"{side}_{j}") for j in ("hip", "knee", "ankle"))
+    idx = (bm.index(f"{side}_hip"), bm.index(f"{side}_knee"), bm.index(f"{side}_ankle"))
     return _Leg(pts[1] - pts[0], pts[2] - pts[1], feet[0], feet[1],
                 -math.atan2(sole[1], sole[0]), idx)  # fmt: skip
 
@@ -266,7 +266,7 @@ def _fade(ref: GaitReference, t: FloatArray) -> FloatArray:
 
 
 def adapt_to_belt(
-    bm: Any,
+    bm: BipedModel,
     ref: GaitReference,
     belt_speed: float,
     *,
