@@ -29,7 +29,8 @@ from biped_pin.model.robot_files import (
     urdf_dir,
 )
 from biped_pin.model.subject import Subject, shipped_params
-from biped_pin.model.urdf_check import build_pinocchio_model, check_urdf, read_description
+from biped_pin.model.urdf_check import check_urdf
+from biped_pin.model.urdf_read import build_pinocchio_model, read_description
 
 __all__ = ["BipedModel", "JointRole", "default_urdf_path", "load_model", "urdf_dir"]
 
