@@ -1,4 +1,4 @@
-"""Load a biped: URDF or xacro, joint maps, URDF checks, robots, the subject and the actuator.
+"""Load a biped: URDF or xacro, the loaded model, joint maps, URDF checks, robots, subject, actuator
 
 The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily
 (:mod:`biped_pin._lazy`); the modules hold the rest.
@@ -12,10 +12,10 @@ from biped_pin._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from biped_pin.model.actuator import Actuator as Actuator
+    from biped_pin.model.biped_model import BipedModel as BipedModel
+    from biped_pin.model.biped_model import JointRole as JointRole
     from biped_pin.model.joint_map import JointMap as JointMap
     from biped_pin.model.joint_map import load_joint_map as load_joint_map
-    from biped_pin.model.loader import BipedModel as BipedModel
-    from biped_pin.model.loader import JointRole as JointRole
     from biped_pin.model.loader import default_urdf_path as default_urdf_path
     from biped_pin.model.loader import load_model as load_model
     from biped_pin.model.loader import urdf_dir as urdf_dir
