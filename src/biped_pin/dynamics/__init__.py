@@ -1,5 +1,6 @@
 """Rigid-body dynamics: Pinocchio's terms (:mod:`.rigid_body`), the paper's closed form
-(:mod:`.paper`) and the model check against it (:mod:`.verify`).
+(:mod:`.paper`; its leg parameters :mod:`.leg_params`, its entries as printed
+:mod:`.paper_printed`) and the model check against it (:mod:`.verify`).
 
 The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily
 (:mod:`biped_pin._lazy`); the modules hold the rest.
