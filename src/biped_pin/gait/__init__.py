@@ -1,4 +1,4 @@
-"""Desired motions: quintic trajectories, normative gait references and their tables, a
+"""Desired motions: quintic trajectories, the gait roles, normative gait references and tables, a
 user's gait file (:mod:`~biped_pin.gait.files`, :mod:`~biped_pin.gait.trial`).
 
 The names of the ``TYPE_CHECKING`` block are the public API, re-exported lazily

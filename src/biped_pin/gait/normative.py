@@ -6,7 +6,9 @@ heel strike to the next). A periodic minimum-jerk (C4) quintic spline through wa
 table is the right leg; the left leg is the same curve delayed by ``phase_shift`` cycles.
 Angles go to model coordinates through the roles: ``q[index] = offset + sign * angle`` [rad].
 The table's 0 % and 100 % rows differ a little (up to 1.8 deg, :attr:`GaitTable.closure_gap`):
-both are replaced by their mean before fitting; fit quality uses the unmodified rows.
+both are replaced by their mean before fitting (:mod:`biped_pin.gait._cycle`); fit quality uses
+the unmodified rows. The gait roles and :class:`RoleTrajectory` are
+:mod:`biped_pin.gait.roles` (re-exported here).
 
 The reference is rest -> transition -> ``cycles`` cycles -> transition -> rest, one
 :class:`~biped_pin.gait.trajectory.PiecewiseQuintic`. ``transition="ramp"`` (default) fades the
@@ -18,18 +20,26 @@ which overshoots a lot (heel-strike accelerations reach 2000 deg/s^2).
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from biped_pin.errors import JointMapError, TrajectoryError
+from biped_pin.errors import TrajectoryError
+from biped_pin.gait._cycle import (
+    JOINTS,
+    FloatArray,
+    Waypoints,
+    closed_angles,
+    cycle_spline,
+    waypoint_rows,
+)
+from biped_pin.gait._times import duration, number
+from biped_pin.gait.roles import RoleTrajectory, role_table
 from biped_pin.gait.spline import QuinticSpline
-from biped_pin.gait.tables import STEP_PCT, GaitTable, gait_sources, load_gait_table, read_only
+from biped_pin.gait.tables import GaitTable, gait_sources, load_gait_table, read_only
 from biped_pin.gait.trajectory import PiecewiseQuintic, QuinticSegment, concatenate
 
 __all__ = [
@@ -45,152 +55,8 @@ __all__ = [
     "role_table",
 ]
 
-
-FloatArray = NDArray[np.float64]
-Waypoints = float | str | Sequence[float]
-_JOINTS = ("hip", "knee", "ankle")
-_ROLES = tuple(f"{side}_{j}" for side in ("right", "left") for j in _JOINTS)
-
-
-def _closed(table: GaitTable) -> FloatArray:
-    y = table.angles.copy()
-    y[0] = y[-1] = 0.5 * (y[0] + y[-1])
-    return y
-
-
-def _waypoint_rows(table: GaitTable, waypoints: Waypoints) -> NDArray[np.intp]:
-    """Table rows (0..50, 50 last) of the waypoints; raises on a bad choice."""
-    n = table.cycle_pct.size - 1
-    if isinstance(waypoints, str):
-        if waypoints != "events":
-            raise TrajectoryError(
-                f"waypoints={waypoints!r}; give a step [%], 'events' or a list of cycle percentages"
-            )
-        idx = {0}
-        for y in _closed(table)[:-1].T:  # circular local extrema of each curve
-            prev, nxt = np.roll(y, 1), np.roll(y, -1)
-            idx |= set(np.flatnonzero(((y > prev) & (y >= nxt)) | ((y < prev) & (y <= nxt))))
-        fill = []  # and a few more, so that no gap exceeds 12 % (6 rows)
-        for a, b in itertools.pairwise([*sorted(int(i) for i in idx), n]):
-            parts = math.ceil((b - a) / 6)
-            fill += [a + round(k * (b - a) / parts) for k in range(parts)]
-        rows = np.array([*sorted(set(fill)), n])
-    elif isinstance(waypoints, int | float) and not isinstance(waypoints, bool):
-        step = float(waypoints)
-        if not (math.isfinite(step) and step > 0 and 100 % step == 0 and step % 2 == 0):
-            raise TrajectoryError(
-                f"waypoint step {waypoints!r} %: must divide 100 and be a "
-                "multiple of the 2 % table spacing (2, 4, 10, 20)"
-            )
-        rows = np.arange(0, n + 1, int(step / STEP_PCT))
-    else:
-        try:
-            pct = np.array(waypoints, dtype=float).ravel()
-        except (TypeError, ValueError) as exc:
-            raise TrajectoryError(
-                f"waypoints {waypoints!r}: give a step [%], 'events' or a flat list of "
-                "cycle percentages (numbers)"
-            ) from exc
-        if not (
-            pct.size
-            and np.all(np.isfinite(pct))
-            and not np.any(pct % STEP_PCT)
-            and pct.min() >= 0
-            and pct.max() < 100
-            and np.all(np.diff(pct) > 0)
-        ):
-            raise TrajectoryError(
-                f"waypoints {pct.tolist()} %: give increasing table "
-                "percentages (multiples of 2) in [0, 100)"
-            )
-        rows = np.unique(np.concatenate([[0], (pct / STEP_PCT).astype(int), [n]]))
-    if rows.size - 1 < 3:
-        raise TrajectoryError(
-            f"waypoints {waypoints!r} give {rows.size - 1} per cycle; need at least 3"
-        )
-    return rows
-
-
-def _cycle_spline(table: GaitTable, rows: NDArray[np.intp], period: float) -> QuinticSpline:
-    """Periodic spline of the right leg, anatomical [rad], on [0, period] [s]."""
-    t = table.cycle_pct[rows] / 100.0 * period
-    return QuinticSpline(t, np.deg2rad(_closed(table)[rows]), periodic=True)
-
-
-def _number(value: Any) -> float:
-    """``float(value)``, NaN for anything that is not a real number."""
-    if isinstance(value, bool):
-        return math.nan
-    try:
-        return float(value)
-    except (TypeError, ValueError, OverflowError):
-        return math.nan
-
-
-def _positive(name: str, value: Any) -> float:
-    x = _number(value)
-    if not (math.isfinite(x) and x > 0.0):
-        raise TrajectoryError(f"{name}={value!r}: give a finite value > 0 [s]")
-    return x
-
-
-_TIME_RANGE = (1e-3, 1e4)  # [s] periods and transitions the quintic pieces represent well
 MAX_CYCLES = 10_000
 """Most gait cycles of one reference (it is unrolled: memory grows with the cycles)."""
-
-
-def _duration(name: str, value: Any) -> float:
-    x = _positive(name, value)
-    lo, hi = _TIME_RANGE
-    if not lo <= x <= hi:
-        raise TrajectoryError(f"{name}={value!r}: give a value in [{lo:g}, {hi:g}] s")
-    return x
-
-
-@dataclass(frozen=True, eq=False)
-class RoleTrajectory:
-    """A desired motion of the gait roles: ``ref(t) -> (q, v, a)`` and anatomical angles.
-
-    ``roles`` (with ``role_index``, ``role_sign``, ``role_offset`` [rad]) are the driven
-    joints; other joints stay at ``rest_q`` [rad].
-    """
-
-    trajectory: PiecewiseQuintic
-    joint_names: tuple[str, ...]
-    roles: tuple[str, ...]
-    role_index: NDArray[np.intp]
-    role_sign: FloatArray
-    role_offset: FloatArray
-    rest_q: FloatArray
-
-    @property
-    def t0(self) -> float:
-        """Start, at rest [s]."""
-        return self.trajectory.t0
-
-    @property
-    def t_end(self) -> float:
-        """End, at rest again [s]."""
-        return self.trajectory.t_end
-
-    @property
-    def duration(self) -> float:
-        """Whole reference, transitions included [s]."""
-        return self.trajectory.duration
-
-    def __call__(self, t: ArrayLike, derivatives: int = 2) -> tuple[FloatArray, ...]:
-        """q [rad], v [rad/s], a [rad/s^2], ... at t [s]; shapes ``np.shape(t) + (nq,)``."""
-        return self.trajectory(t, derivatives)
-
-    def anatomical(self, t: ArrayLike, derivatives: int = 0) -> tuple[FloatArray, ...]:
-        """Anatomical angles of ``roles`` [rad] (then [rad/s], ...) at t [s], as
-        :meth:`biped_pin.BipedModel.q_to_anatomical` and ``SimulationResult.anatomical``."""
-        out = self.trajectory(t, derivatives)
-        off = [self.role_offset] + [np.zeros_like(self.role_offset)] * derivatives
-        return tuple(
-            (x[..., self.role_index] - o) / self.role_sign + 0.0
-            for x, o in zip(out, off, strict=True)
-        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -222,33 +88,6 @@ class GaitReference(RoleTrajectory):
     def cycle_end(self) -> float:
         """End of the last cycle [s]."""
         return self.cycle_start + self.cycles * self.period
-
-
-def role_table(model: Any) -> tuple[tuple[str, ...], list[tuple[str, int, float, float]]]:
-    """Joint names and (role, index, sign, offset) of the gait roles of ``model`` (or a role
-    mapping) present, in role order; :class:`JointMapError` for a bad index, sign or offset."""
-    roles = getattr(model, "roles", model)
-    if not isinstance(roles, Mapping) or not roles:
-        raise JointMapError(f"expected a model with .roles or a role mapping, got {model!r}")
-    names = tuple(getattr(model, "joint_names", ()))
-    nq = len(names) or 1 + max(int(r.index) for r in roles.values())
-    out: list[tuple[str, int, float, float]] = []
-    for name in (r for r in _ROLES if r in roles):
-        r = roles[name]
-        idx, sign, off = int(r.index), float(r.sign), float(r.offset)
-        if not (
-            0 <= idx < nq
-            and idx not in [o[1] for o in out]
-            and math.isfinite(sign)
-            and sign != 0.0
-            and math.isfinite(off)
-        ):
-            raise JointMapError(
-                f"role {name!r}: index {idx}, sign {sign}, offset {off}: need "
-                f"a unique index in 0..{nq - 1}, sign != 0, finite offset"
-            )
-        out.append((name, idx, sign, off))
-    return names or tuple(str(roles[r].joint) for r in roles), out
 
 
 def _ramp(
@@ -311,20 +150,20 @@ def gait_reference(
     [s] of each transition (default one period), ``transition`` its kind (module docstring),
     ``t0`` [s] the start time.
     """
-    period = _duration("period", period)
-    ttr = period if transition_time is None else _duration("transition_time", transition_time)
+    period = duration("period", period)
+    ttr = period if transition_time is None else duration("transition_time", transition_time)
     check_cycles(cycles)
-    if not (math.isfinite(_number(phase_shift)) and 0.0 <= phase_shift < 1.0):
+    if not (math.isfinite(number(phase_shift)) and 0.0 <= phase_shift < 1.0):
         raise TrajectoryError(f"phase_shift={phase_shift!r}: give a fraction in [0, 1)")
-    if not math.isfinite(_number(t0)) or transition not in ("ramp", "quintic"):
+    if not math.isfinite(number(t0)) or transition not in ("ramp", "quintic"):
         raise TrajectoryError(
             f"t0={t0!r}, transition={transition!r}: need a finite start "
             "time [s] and 'ramp' or 'quintic'"
         )
     table = source if isinstance(source, GaitTable) else load_gait_table(source)
-    rows = _waypoint_rows(table, waypoints)
-    cyc = _cycle_spline(table, rows, period)
-    left_cyc = None if left_table is None else _cycle_spline(left_table, rows, period)
+    rows = waypoint_rows(table, waypoints)
+    cyc = cycle_spline(table, rows, period)
+    left_cyc = None if left_table is None else cycle_spline(left_table, rows, period)
     names, roles = role_table(model)
     nq = len(names)
     rest = np.zeros(nq)
@@ -350,7 +189,7 @@ def gait_reference(
             leg = left_cyc(knots)
         else:
             leg = cyc(knots - (shift if left else 0.0))
-        j = _JOINTS.index(name.split("_")[1])
+        j = JOINTS.index(name.split("_")[1])
         for d in range(3):
             state[d, :, idx] = (off if d == 0 else 0.0) + sign * leg[d][:, j]
     c0 = float(t0) + ttr
@@ -395,7 +234,7 @@ class FitQuality:
     rms_dense_deg: tuple[float, ...]
     max_dense_deg: tuple[float, ...]
     closure_gap_deg: tuple[float, ...]
-    joints: tuple[str, ...] = _JOINTS
+    joints: tuple[str, ...] = JOINTS
 
 
 def fit_quality(
@@ -408,12 +247,12 @@ def fit_quality(
         table, cyc, wp = source.table, source.cycle, source.waypoint_pct
     else:
         table = load_gait_table(source)
-        rows = _waypoint_rows(table, waypoints)
-        cyc, wp = _cycle_spline(table, rows, 1.0), table.cycle_pct[rows]
+        rows = waypoint_rows(table, waypoints)
+        cyc, wp = cycle_spline(table, rows, 1.0), table.cycle_pct[rows]
     scale = cyc.duration / 100.0
     err = np.rad2deg(cyc(table.cycle_pct * scale, 0)[0]) - table.angles
     dense = np.linspace(0.0, 100.0, int(n_dense))
-    interp = CubicSpline(table.cycle_pct, _closed(table), bc_type="periodic")(dense)
+    interp = CubicSpline(table.cycle_pct, closed_angles(table), bc_type="periodic")(dense)
     errd = np.rad2deg(cyc(dense * scale, 0)[0]) - interp
 
     def tup(x: FloatArray) -> tuple[float, ...]:

@@ -11,7 +11,9 @@ import numpy as np
 
 from biped_pin._files import atomic_write_bytes, atomic_write_text, ensure_output_dir
 from biped_pin.errors import TrajectoryError
-from biped_pin.gait.normative import _JOINTS, GaitReference, _positive, gait_reference
+from biped_pin.gait._cycle import JOINTS
+from biped_pin.gait._times import positive_time
+from biped_pin.gait.normative import GaitReference, gait_reference
 from biped_pin.gait.tables import load_gait_table
 
 __all__ = ["GaitOutputs", "write_gait_outputs"]
@@ -39,7 +41,7 @@ def write_gait_outputs(
     and the plot ``<stem>.png``/``.svg``; ``options`` go to :func:`gait_reference`
     (``source``, ``period``, ``waypoints``, ``cycles``, ...). Each file is written atomically."""
     ref = gait_reference(model, **options)
-    dt = _positive("dt", dt)
+    dt = positive_time("dt", dt)
     rows = ref.duration / dt
     if rows > 1e7:
         raise TrajectoryError(
@@ -81,7 +83,7 @@ def _figure(ref: GaitReference) -> Any:
     wp = np.rad2deg(ref.cycle(ref.waypoint_pct / 100.0 * ref.period, 0)[0])
     t = np.linspace(ref.t0, ref.t_end, 2000)
     anat = np.rad2deg(ref.anatomical(t)[0])
-    for j, name in enumerate(_JOINTS):
+    for j, name in enumerate(JOINTS):
         ax, axt = axes[j]
         mean, sd = band.angles[:, j], getattr(band, f"{name}_sd")
         ax.fill_between(

@@ -21,14 +21,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from biped_pin.errors import DataFileError, TrajectoryError
+from biped_pin.gait._cycle import JOINTS, Waypoints
 from biped_pin.gait.files import GaitFile
-from biped_pin.gait.normative import (
-    GaitReference,
-    RoleTrajectory,
-    Waypoints,
-    gait_reference,
-    role_table,
-)
+from biped_pin.gait.normative import GaitReference, gait_reference
+from biped_pin.gait.roles import RoleTrajectory, role_table
 from biped_pin.gait.spline import QuinticSpline
 from biped_pin.gait.tables import read_only
 from biped_pin.gait.trajectory import QuinticSegment, concatenate
@@ -45,7 +41,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-_JOINTS = ("hip", "knee", "ankle")
 
 TRIAL_TRANSITION_TIME = 0.3
 """Default rest transition of a trial [s]. A trial starts and ends in motion (subject01: knee
@@ -189,7 +184,7 @@ def file_fit_rms(ref: GaitReference | TrialReference, data: GaitFile) -> dict[st
         spline = ref.left_cycle if side == "left" else ref.cycle
         if spline is None:
             continue
-        y = spline(pct / 100.0 * ref.period, 0)[0][:, _JOINTS.index(joint)]
+        y = spline(pct / 100.0 * ref.period, 0)[0][:, JOINTS.index(joint)]
         out[role] = _rms(y - x)
     return out
 
