@@ -9,12 +9,8 @@ and largest value. The transitions get their own peaks, and the whole run (trans
 included) is kept as :attr:`Summary.joints`, the table of earlier versions. A run without
 known cycles (a set point, a custom reference) is summarised over the whole run.
 
-Each window's metrics are exact for the piecewise-linear interpolant of the samples: the
-window's ends are interpolated when they fall between samples, integrals are trapezoidal.
-
-Signs and units (:data:`CONVENTIONS`): peaks and RMS values are magnitudes; work is
-``integral(tau * v) dt`` [J], positive when the actuator delivers energy to the limb, which is
-the same in model and anatomical coordinates; N m/kg and W/kg divide by the subject's mass.
+The metrics, their conventions and the per-window records are :mod:`biped_pin.outputs.metrics`
+(re-exported here); the text tables :mod:`biped_pin.outputs._summary_text`.
 """
 
 from __future__ import annotations
@@ -27,12 +23,21 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from biped_pin.errors import ConfigError
+from biped_pin.outputs._metric_table import METRICS, SPEC, STATS
+from biped_pin.outputs._summary_text import summary_cells, summary_text
+from biped_pin.outputs.metrics import (
+    CONVENTIONS,
+    CYCLE_METRICS,
+    TRANSITION_METRICS,
+    CycleStats,
+    JointSummary,
+    Spread,
+    window_samples,
+)
 
 if TYPE_CHECKING:
     from biped_pin.outputs.actuator_summary import MotorStats
+
 
 __all__ = [
     "CONVENTIONS",
@@ -45,83 +50,6 @@ __all__ = [
     "role_column_names",
     "window_samples",
 ]
-
-CONVENTIONS = (
-    "angles anatomical, flexion + (ankle: dorsiflexion +) [deg]; joint moments anatomical, "
-    "extensor + (ankle: plantarflexor +) as gait labs report them [N m]; peak and RMS values "
-    "are magnitudes; work = integral of tau * v [J], + when the actuator delivers energy"
-)
-"""The sign convention every table and figure of a run states."""
-
-# name, short label, unit, unit per kg of subject mass (None: not scaled), format
-_METRICS: tuple[tuple[str, str, str, str | None, str], ...] = (
-    ("rms_error_deg", "RMS err", "deg", None, "{:.3f}"),
-    ("peak_error_deg", "peak err", "deg", None, "{:.3f}"),
-    ("peak_torque", "peak tau", "N m", "N m/kg", "{:.2f}"),
-    ("rms_torque", "RMS tau", "N m", "N m/kg", "{:.2f}"),
-    ("peak_velocity", "peak vel", "rad/s", None, "{:.2f}"),
-    ("peak_power", "peak P", "W", "W/kg", "{:.2f}"),
-    ("net_work", "net W", "J", "J/kg", "{:.2f}"),
-    ("positive_work", "pos W", "J", "J/kg", "{:.2f}"),
-)
-CYCLE_METRICS: tuple[str, ...] = tuple(m[0] for m in _METRICS)
-"""Metrics computed per steady cycle and summarised over the cycles (:class:`CycleStats`)."""
-TRANSITION_METRICS: tuple[str, ...] = ("peak_torque", "peak_power", "peak_error_deg")
-"""Peaks reported for the transitions from rest and back."""
-_SPEC = {m[0]: m for m in _METRICS}
-_STATS = ("mean", "sd", "max")  # the columns of the tables and of a sweep's row
-
-
-@dataclass(frozen=True)
-class JointSummary:
-    """Tracking and actuator figures of one joint over one window (a cycle, the
-    transitions or the whole run): errors [deg], torques [N m] (magnitudes), velocity
-    [rad/s], power [W], work [J], saturated samples (counted over the whole run only: 0
-    in a cycle or transition row)."""
-
-    joint: str
-    role: str
-    rms_error_deg: float
-    peak_error_deg: float
-    peak_torque: float
-    rms_torque: float
-    peak_velocity: float
-    peak_power: float
-    net_work: float
-    positive_work: float
-    saturated_samples: int
-
-
-@dataclass(frozen=True)
-class Spread:
-    """A metric over the steady cycles: mean, sample standard deviation, min, max."""
-
-    mean: float
-    sd: float
-    min: float
-    max: float
-
-    @classmethod
-    def of(cls, values: Sequence[float]) -> Spread:
-        x = np.asarray(values, dtype=float)
-        sd = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
-        return cls(float(np.mean(x)), sd, float(np.min(x)), float(np.max(x)))
-
-
-@dataclass(frozen=True)
-class CycleStats:
-    """One joint over the steady cycles: each :data:`CYCLE_METRICS` entry as a Spread."""
-
-    joint: str
-    role: str
-    rms_error_deg: Spread
-    peak_error_deg: Spread
-    peak_torque: Spread
-    rms_torque: Spread
-    peak_velocity: Spread
-    peak_power: Spread
-    net_work: Spread
-    positive_work: Spread
 
 
 @dataclass(frozen=True)
@@ -179,7 +107,7 @@ class Summary:
             row: dict[str, Any] = {"joint": j.joint, "role": j.role}
             c = cyc.get(j.joint)
             for m in CYCLE_METRICS:
-                for s in _STATS:
+                for s in STATS:
                     row[f"{m}_{s}"] = getattr(getattr(c, m), s) if c else math.nan
             for m in TRANSITION_METRICS:
                 tr = trans.get(j.joint)
@@ -189,13 +117,13 @@ class Summary:
             mo = next((x for x in self.motor if x.joint == j.joint), None)
             if self.motor:
                 for m in MOTOR_METRICS:
-                    for st in _STATS:
+                    for st in STATS:
                         row[f"{m}_{st}"] = getattr(getattr(mo, m), st) if mo else math.nan
                 for key, value in _envelope_columns(mo).items():
                     row[key] = value
             row["saturated_samples"] = j.saturated_samples
             if self.mass is not None:
-                for m, *_, per_kg, _ in _METRICS:
+                for m, *_, per_kg, _ in METRICS:
                     if per_kg is not None:
                         row[f"{m}_mean_per_kg"] = row[f"{m}_mean"] / self.mass
             rows.append(row)
@@ -207,9 +135,9 @@ class Summary:
         base = key.removeprefix("transition_").removeprefix("run_")
         per_kg = base.endswith("_per_kg")
         base = base.removesuffix("_per_kg")
-        for s in _STATS:
+        for s in STATS:
             base = base.removesuffix(f"_{s}")
-        spec = _SPEC.get(base)
+        spec = SPEC.get(base)
         if spec is None:
             from biped_pin.outputs.actuator_summary import MOTOR_UNITS
 
@@ -229,13 +157,13 @@ class Summary:
             if not role:
                 continue
             for m in CYCLE_METRICS:
-                for s in _STATS:
+                for s in STATS:
                     out[f"cycle_{m}_{s}:{role}"] = row[f"{m}_{s}"]
             for m in TRANSITION_METRICS:
                 out[f"transition_{m}:{role}"] = row[f"transition_{m}"]
             mo = motor.get(role)
             for m in MOTOR_METRICS:
-                for s in _STATS:
+                for s in STATS:
                     out[f"cycle_{m}_{s}:{role}"] = getattr(getattr(mo, m), s) if mo else math.nan
             for key, value in _envelope_columns(mo).items():
                 out[f"{key}:{role}"] = value
@@ -243,104 +171,13 @@ class Summary:
 
     def to_text(self) -> str:
         """The headline table (steady cycles), the transitions, the conventions."""
-        parts = []
-        if self.cycles:
-            how = (
-                "values over that window (one window: sd 0)"
-                if self.trial
-                else "per cycle, mean +- sd over the cycles (max: the largest cycle)"
-            )
-            parts.append(f"{self.window_text()}: {how}")
-            parts.append(_table(self.table_cells("cycles")))
-            parts.append("transitions from rest into the gait and back (not in the table above):")
-            parts.append(_table(self.table_cells("transitions")))
-        else:
-            parts.append("no gait cycles recorded: statistics over the whole run")
-            parts.append(_table(self.table_cells("run")))
-        if self.motor:
-            from biped_pin.outputs.actuator_summary import motor_text
-
-            per = "over the trial window" if self.trial else "per cycle"
-            parts.append(
-                "actuators (limb tau = tau - J N^2 qdd; motor tau = tau / (N eta), tau eta / N "
-                f"when driven back; motor speed N v), {per}:"
-            )
-            from biped_pin.outputs.actuator_summary import motor_cells
-
-            parts.append(_table(motor_cells(self.motor, "limb")))
-            parts.append(_table(motor_cells(self.motor, "motor")))
-            parts.append(motor_text(self.motor))
-        parts.append(f"signs: {CONVENTIONS}")
-        mass = f", subject {self.mass:g} kg" if self.mass is not None else ""
-        parts.append(f"duration {self.duration:.3f} s, status {self.status}{mass}")
-        parts += [f"note: {n}" for n in self.notes]
-        return "\n".join(parts)
+        return summary_text(self)
 
     def table_cells(self, which: str) -> list[list[str]]:
         """A table as text cells, header row first: ``"cycles"`` (the headline), per steady
         cycle mean +- sd; ``"transitions"``; ``"run"`` (the whole run); ``"motor"`` (the
         actuators, :func:`biped_pin.outputs.actuator_summary.motor_cells`)."""
-        cells = {
-            "cycles": self._cycle_cells,
-            "transitions": self._transition_cells,
-            "run": self._run_cells,
-            "motor": self._motor_cells,
-        }
-        if which not in cells:
-            raise ConfigError(f"table {which!r}: choose one of {list(cells)}")
-        return cells[which]()
-
-    def _cycle_cells(self) -> list[list[str]]:
-        head = ["joint"]
-        for m, label, unit, per_kg, _ in _METRICS:
-            head.append(f"{label} [{unit}]")
-            if m == "peak_torque":
-                head.append("max [N m]")
-            if per_kg is not None and self.mass is not None and m in ("peak_torque", "peak_power"):
-                head.append(f"{label} [{per_kg}]")
-        rows = [head]
-        for c in self.cycles:
-            row = [c.joint]
-            for m, _, _, per_kg, fmt in _METRICS:
-                s = getattr(c, m)
-                row.append(f"{fmt.format(s.mean)} +- {fmt.format(s.sd)}")
-                if m == "peak_torque":
-                    row.append(fmt.format(s.max))
-                if (
-                    per_kg is not None
-                    and self.mass is not None
-                    and m
-                    in (
-                        "peak_torque",
-                        "peak_power",
-                    )
-                ):
-                    row.append(f"{s.mean / self.mass:.3f}")
-            rows.append(row)
-        return rows
-
-    def _motor_cells(self) -> list[list[str]]:
-        from biped_pin.outputs.actuator_summary import motor_cells
-
-        return motor_cells(self.motor)
-
-    def _transition_cells(self) -> list[list[str]]:
-        head = ["joint"] + [f"{_SPEC[m][1]} [{_SPEC[m][2]}]" for m in TRANSITION_METRICS]
-        head.append("whole run peak tau [N m]")
-        run = {j.joint: j for j in self.joints}
-        rows = [head]
-        for t in self.transitions:
-            row = [t.joint] + [_SPEC[m][4].format(getattr(t, m)) for m in TRANSITION_METRICS]
-            rows.append([*row, f"{run[t.joint].peak_torque:.2f}"])
-        return rows
-
-    def _run_cells(self) -> list[list[str]]:
-        head = ["joint"] + [f"{label} [{unit}]" for _, label, unit, _, _ in _METRICS] + ["sat"]
-        rows = [head]
-        for j in self.joints:
-            vals = [fmt.format(getattr(j, m)) for m, *_, fmt in _METRICS]
-            rows.append([j.joint, *vals, str(j.saturated_samples)])
-        return rows
+        return summary_cells(self, which)
 
     def to_csv(self) -> str:
         """:meth:`as_rows` as CSV; each header carries its unit, e.g. ``peak_torque_mean [N m]``."""
@@ -355,7 +192,7 @@ class Summary:
 
     def to_json(self) -> str:
         """Steady cycles, transitions, whole run (``joints``), units and conventions."""
-        units = {m: _SPEC[m][2] for m in CYCLE_METRICS}
+        units = {m: SPEC[m][2] for m in CYCLE_METRICS}
         data = {
             "duration": self.duration,
             "status": self.status,
@@ -393,34 +230,8 @@ def role_column_names(roles: Sequence[str]) -> list[str]:
 
     out = []
     for role in roles:
-        out += [f"cycle_{m}_{s}:{role}" for m in CYCLE_METRICS for s in _STATS]
+        out += [f"cycle_{m}_{s}:{role}" for m in CYCLE_METRICS for s in STATS]
         out += [f"transition_{m}:{role}" for m in TRANSITION_METRICS]
-        out += [f"cycle_{m}_{s}:{role}" for m in MOTOR_METRICS for s in _STATS]
+        out += [f"cycle_{m}_{s}:{role}" for m in MOTOR_METRICS for s in STATS]
         out += [f"{k}:{role}" for k in _ENVELOPE]
     return out
-
-
-def _table(cells: list[list[str]]) -> str:
-    widths = [max(len(r[i]) for r in cells) for i in range(len(cells[0]))]
-    return "\n".join("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in cells)
-
-
-# -- computation -------------------------------------------------------------------------
-
-
-def window_samples(
-    t: np.ndarray, x: np.ndarray, a: float, b: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Samples of x (N, n) at times ``t`` [s] in [a, b], with linearly interpolated end
-    points added when a or b falls between samples."""
-    i0 = int(np.searchsorted(t, a, side="left"))
-    i1 = int(np.searchsorted(t, b, side="right"))
-    tw, xw = t[i0:i1], x[i0:i1]
-    head, tail = (i0 == len(t) or t[i0] > a), (i1 == 0 or t[i1 - 1] < b)
-    if head or tail:
-        ends = [np.array([np.interp(c, t, x[:, k]) for k in range(x.shape[1])]) for c in (a, b)]
-        if head:
-            tw, xw = np.concatenate([[a], tw]), np.vstack([ends[0], xw])
-        if tail:
-            tw, xw = np.concatenate([tw, [b]]), np.vstack([xw, ends[1]])
-    return tw, xw
