@@ -11,7 +11,9 @@ from the inertials returned here. :func:`mesh_references` lists the mesh files
 (:func:`biped_pin.model.robot_files.check_meshes` finds a missing one without loading any).
 Both are cached on disk (:mod:`biped_pin._check_cache`). The readers
 (:func:`read_description`, :func:`read_urdf`, :func:`build_pinocchio_model`) are
-re-exported from :mod:`biped_pin.model.urdf_read`.
+re-exported from :mod:`biped_pin.model.urdf_read`. A xacro file is code (its ``${...}``
+expressions are Python evaluated by xacro), so only expand xacro files you trust; a plain URDF
+is parsed as data.
 """
 
 from __future__ import annotations
