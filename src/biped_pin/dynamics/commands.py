@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from biped_pin._cli_args import model_args
+from biped_pin._cli_args import model_args, model_overrides
 
 __all__ = ["MAX_CHECK_SAMPLES", "register"]
 
@@ -54,7 +54,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from biped_pin.run import build_model
 
     config = load_config(None).with_overrides(
-        model={"urdf": args.urdf, "joint_map": args.joint_map, "robot": args.robot},
+        model=model_overrides(args),
         subject={"mass": args.mass, "height": args.height},
     )
     report = verify_model(build_model(config), samples=args.samples, seed=args.seed)

@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from biped_pin import choices
-from biped_pin._cli_args import model_args
+from biped_pin._cli_args import model_args, model_overrides
 
 __all__ = ["register"]
 
@@ -28,9 +28,7 @@ def _cmd_gait(args: argparse.Namespace) -> int:
     from biped_pin.gait.outputs import write_gait_outputs
     from biped_pin.run import build_model
 
-    config = load_config(None).with_overrides(
-        model={"urdf": args.urdf, "joint_map": args.joint_map, "robot": args.robot}
-    )
+    config = load_config(None).with_overrides(model=model_overrides(args))
     outputs = write_gait_outputs(
         args.out,
         model=build_model(config),

@@ -18,11 +18,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from biped_pin.errors import JointMapError
-from biped_pin.gait._cycle import FloatArray
 from biped_pin.gait.trajectory import PiecewiseQuintic
 from biped_pin.model.joint_map import ROLES
 
 __all__ = ["RoleTrajectory", "role_table"]
+
+FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

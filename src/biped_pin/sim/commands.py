@@ -13,7 +13,7 @@ import sys
 from typing import Any
 
 from biped_pin import choices
-from biped_pin._cli_args import model_args
+from biped_pin._cli_args import model_args, model_overrides
 
 __all__ = ["register"]
 
@@ -139,7 +139,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         check_path(args.config, "config file")
     out = prepare_output_dir(args.out, overwrite=args.overwrite)
     config = load_config(args.config).with_overrides(
-        model={"urdf": args.urdf, "joint_map": args.joint_map, "robot": args.robot},
+        model=model_overrides(args),
         subject={"mass": args.mass, "height": args.height},
         actuator={
             "gear_ratio": args.gear_ratio,
