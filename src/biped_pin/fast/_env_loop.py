@@ -117,17 +117,21 @@ def _environment(tr, en, q, v, pose, vel, tau, fext, ch, cv, cf, grf):  # pragma
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def accel(tr, en, re, q, v, tau0, out, grf, ws):  # pragma: no cover - compiled
-    """Accelerations ``out`` at (q, v), t = 0, of the closed loop plus the generalised force
-    ``tau0`` (n,) (the stage of :func:`run`, the same compiled code: with zero gains, the
-    dynamics under ``tau0``); GRF into ``grf`` (2, 3); ``ws`` from :func:`workspace`.
-    Returns (support force [N], contact power [W])."""
-    n = q.shape[0]
+def accel(tr, en, re, t, Q, V, TAU, A, GRF, SP, ws):  # pragma: no cover - compiled
+    """The stage of :func:`run` (the same compiled code) at m states: accelerations ``A``
+    (m, n) at (t[k], Q[k], V[k]) of the closed loop plus the generalised force ``TAU[k]``
+    (with zero gains: the dynamics under ``TAU``); GRF per foot into ``GRF`` (m, 2, 3), the
+    support force [N] and the contact power [W] into ``SP`` (m, 2); ``ws`` from
+    :func:`workspace`. One call for a whole verification or linearisation."""
+    n = Q.shape[1]
     W = np.zeros((kn.NW, max(n, 1)))
     pw = np.zeros(N_WORK)
-    _, lift = _stage(tr, en, re, 0.0, q, v, W, np.int64(0), ws, np.zeros(n), np.zeros(n),
-                     tau0, out, grf, pw)  # fmt: skip
-    return lift, pw[3]
+    g, tau = np.zeros(n), np.zeros(n)
+    hint = np.int64(0)
+    for k in range(Q.shape[0]):
+        hint, lift = _stage(tr, en, re, t[k], Q[k], V[k], W, hint, ws, g, tau, TAU[k], A[k],
+                            GRF[k], pw)  # fmt: skip
+        SP[k, 0], SP[k, 1] = lift, pw[3]
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})

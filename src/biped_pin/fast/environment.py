@@ -29,10 +29,11 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from biped_pin import _check_cache
 from biped_pin.environment import Environment, Scenario, environment_forces
 from biped_pin.fast import _env_loop
-from biped_pin.fast import kernel as kn
 from biped_pin.fast._cache import content_key, new_cache
+from biped_pin.fast._env_law import EnvLaw, env_law
 from biped_pin.fast._sagittal import REVOLUTE, SLIDE_Y, SLIDE_Z
 from biped_pin.fast.structs import Curve, Steps
 from biped_pin.model.joint_map import SIDES
@@ -44,8 +45,10 @@ __all__ = [
     "EnvRun",
     "SagittalTree",
     "accelerations",
+    "random_state",
     "run",
     "sagittal_tree",
+    "stage",
     "try_environment",
 ]
 
@@ -76,59 +79,6 @@ class SagittalTree(NamedTuple):
     gravity: np.ndarray
     mass: np.ndarray
     com: np.ndarray
-
-
-class EnvLaw(NamedTuple):
-    """Controller and environment of a run, read by field by :mod:`~biped_pin.fast._env_loop`.
-
-    Controller: ``legs`` (6,) scenario indices of ``bm.joint_names``, ``kind`` (kernel law
-    code), ``kp``, ``kv`` (6, 6), ``lim`` (6,) [N m]. Contact (empty arrays: none): body
-    ``cbody``, point ``cpoint`` (y, z) [m] in the body frame, ``cstiff``, foot ``cside`` (index
-    in ``SIDES``), ``claw`` = (exponent, dissipation, mu_s, mu_d, mu_v, v_t), belt surface
-    velocity ``belt`` [m/s], ``ground`` z [m]. Support at coordinate ``iz`` (-1: none):
-    ``lift0`` = fraction x weight [N], ``sk`` [N/m], ``zref`` [m]; guidance at ``iy``: ``gk``
-    [N/m], ``gd`` [N s/m]. Passive legs ``pidx``, ``psign``, ``poff`` (P, 3) (hip, knee,
-    ankle), ``pscale``; friction on ``fidx`` (``fvisc``, ``fcoul``, ``feps``); spasticity on
-    ``sidx`` with role signs ``ssign`` (``sgain``, ``sthr``, ``sdir``). ``stance``: add the
-    stance feedforward -J_legs^T F (:func:`biped_pin.control.laws.stance_feedforward`);
-    ``groot``: the body the legs hang from (-1: the world), whose tilt the controller's
-    legs-only g takes out."""
-
-    legs: np.ndarray
-    kind: int
-    kp: np.ndarray
-    kv: np.ndarray
-    lim: np.ndarray
-    cbody: np.ndarray
-    cpoint: np.ndarray
-    cstiff: np.ndarray
-    cside: np.ndarray
-    claw: np.ndarray
-    belt: float
-    ground: float
-    iz: int
-    lift0: float
-    sk: float
-    zref: float
-    iy: int
-    gk: float
-    gd: float
-    pidx: np.ndarray
-    psign: np.ndarray
-    poff: np.ndarray
-    pscale: float
-    fidx: np.ndarray
-    fvisc: float
-    fcoul: float
-    feps: float
-    sidx: np.ndarray
-    ssign: np.ndarray
-    sgain: float
-    sthr: float
-    sdir: int
-    stance: float
-    gbase: int
-    gweight: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -222,69 +172,6 @@ def sagittal_tree(model: Any) -> tuple[SagittalTree | None, dict[int, int], str]
     return tree, body_of, ""
 
 
-def _ints(values: Any, shape: tuple[int, ...] = (-1,)) -> np.ndarray:
-    return np.array(values, dtype=np.int64).reshape(shape)
-
-
-def _floats(values: Any, shape: tuple[int, ...] = (-1,)) -> np.ndarray:
-    return np.array(values, dtype=float).reshape(shape)
-
-
-def _env_law(
-    scn: Scenario, env: Environment, tree: SagittalTree, body_of: dict[int, int]
-) -> EnvLaw:
-    """The environment's parameters as the kernel reads them (forces.py's mapping)."""
-    model, roles = scn.model, scn.bm.roles
-    groot = tree.parent[scn.leg_indices[0]]
-    cbody, cpoint, cstiff, cside = [], [], [], []
-    claw = np.zeros(6)
-    if env.contact is not None:
-        law = env.contact
-        for cp, f in zip(scn.contacts, scn.contact_frames, strict=True):
-            frame = model.frames[f]
-            cbody.append(body_of[int(frame.parentJoint)])
-            cpoint.append(frame.placement.translation[1:])
-            cstiff.append(law.stiffness_of(cp.kind))
-            cside.append(SIDES.index(cp.side))
-        claw = _floats([law.exponent, law.dissipation, law.mu_static, law.mu_dynamic,
-                        law.mu_viscous, law.transition_velocity])  # fmt: skip
-    iz = scn.index("pelvis_z") if "pelvis_z" in scn.root_names else -1
-    iy = scn.index("pelvis_y") if "pelvis_y" in scn.root_names else -1
-    sup, gui = env.support, env.guidance
-    pidx, psign, poff = [], [], []
-    if env.passive is not None:
-        for side in SIDES:
-            names = [f"{side}_{k}" for k in ("hip", "knee", "ankle")]
-            if all(r in roles for r in names):
-                pidx.append([scn.index(r) for r in names])
-                psign.append([roles[r].sign for r in names])
-                poff.append([roles[r].offset for r in names])
-    fr, sp = env.friction, env.spasticity
-    fidx = [scn.index(r.joint) for r in roles.values()] if fr is not None else []
-    sidx = [scn.index(r) for r in sp.joints] if sp is not None else []
-    ssign = [roles[r].sign for r in sp.joints] if sp is not None else []
-    nl = len(scn.bm.joint_names)
-    return EnvLaw(
-        legs=_ints(scn.leg_indices), kind=kn.PD, kp=np.zeros((nl, nl)), kv=np.zeros((nl, nl)),
-        lim=np.full(nl, np.inf), cbody=_ints(cbody), cpoint=_floats(cpoint, (-1, 2)),
-        cstiff=_floats(cstiff), cside=_ints(cside), claw=claw, belt=-float(env.belt_speed),
-        ground=float(scn.ground_z), iz=int(iz), iy=int(iy),
-        lift0=0.0 if sup is None else float(sup.fraction * scn.weight),
-        sk=0.0 if sup is None else float(sup.stiffness),
-        zref=0.0 if sup is None else float(sup.z_ref),
-        gk=0.0 if gui is None else float(gui.stiffness),
-        gd=0.0 if gui is None else float(gui.damping),
-        pidx=_ints(pidx, (-1, 3)), psign=_floats(psign, (-1, 3)), poff=_floats(poff, (-1, 3)),
-        pscale=0.0 if env.passive is None else float(env.passive.scale),
-        fidx=_ints(fidx), fvisc=0.0 if fr is None else float(fr.viscous),
-        fcoul=0.0 if fr is None else float(fr.coulomb), feps=1.0 if fr is None else fr.v_eps,
-        sidx=_ints(sidx), ssign=_floats(ssign), sgain=0.0 if sp is None else float(sp.gain),
-        sthr=0.0 if sp is None else float(sp.threshold),
-        sdir=0 if sp is None else int(sp.direction_code), stance=0.0,
-        gbase=max(int(groot), 0), gweight=1.0 if groot >= 0 else 0.0,
-    )  # fmt: skip
-
-
 def random_state(scn: Scenario, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A state near the stance pose with the feet about the belt: legs q_rest +- 0.3 rad,
     pelvis z in [-3, 1] cm (penetrating the belt by up to 3 cm), y +- 0.1 m, tilt +- 0.1
@@ -302,19 +189,23 @@ def _verify(scn: Scenario, env: Environment, ker: EnvKernel) -> float:
     :func:`environment_forces` at seeded random states (``tau`` +- 50 N m on every
     coordinate)."""
     rng = np.random.default_rng(20141023)
-    worst = 0.0
+    states = []
     for _ in range(_N_CHECK):
         q, v = random_state(scn, rng)
-        tau = rng.uniform(-50.0, 50.0, scn.nv)
+        states.append((q, v, rng.uniform(-50.0, 50.0, scn.nv)))
+    Q, V, TAU = (np.array([s[k] for s in states]) for k in range(3))
+    A, GRF, SP = stage(ker, ker.law, None, np.zeros(_N_CHECK), Q, V, TAU)
+    worst = 0.0
+    for k, (q, v, tau) in enumerate(states):
         f = environment_forces(scn, env, q, v)
         theirs = pin.aba(scn.model, scn.data, q, v, tau + f.total)
-        a, grf, lift, power = accelerations(ker, q, v, tau)
-        gaps = [np.abs(a - theirs) / (1.0 + np.abs(theirs)), [abs(lift - f.support_force)]]
+        lift, power = SP[k]
+        gaps = [np.abs(A[k] - theirs) / (1.0 + np.abs(theirs)), [abs(lift - f.support_force)]]
         gaps.append([abs(power - f.contact_power) / (1.0 + abs(f.contact_power))])
         for s, side in enumerate(SIDES):
             r = f.reactions.get(side)
             if r is not None:
-                mine = grf[s]
+                mine = GRF[k, s]
                 gaps.append(np.abs(mine[:2] - (r.fy, r.fz)) / (1.0 + abs(r.fz)))
                 if r.fz > 0.0:
                     gaps.append([abs(mine[2] - r.cop_y)])
@@ -322,9 +213,32 @@ def _verify(scn: Scenario, env: Environment, ker: EnvKernel) -> float:
     return worst
 
 
+def _verified(scn: Scenario, env: Environment, ker: EnvKernel) -> float:
+    """:func:`_verify`, its passing outcome kept in the on-disk cache of checks
+    (:mod:`biped_pin._check_cache`) under the scenario model's content, the kernel's inputs
+    (tree and environment arrays), the environment's settings, the package sources and the
+    versions of Pinocchio and numpy."""
+    parts = [np.ascontiguousarray(x).tobytes() for x in (*ker.tree, *ker.law)]
+    digest = _check_cache.key(
+        "environment",
+        _check_cache.stamp(f"pinocchio {pin.__version__}", f"numpy {np.__version__}"),
+        content_key(scn.model),
+        repr((scn.pelvis, scn.ground_z, scn.contact_frames, scn.body_mass, env)),
+        *parts,
+    )
+    hit = _check_cache.load("environment", digest)
+    if isinstance(hit, float) and 0.0 <= hit < TOL:
+        return hit
+    gap = _verify(scn, env, ker)
+    if gap < TOL:
+        _check_cache.store("environment", digest, gap)
+    return gap
+
+
 def try_environment(scn: Scenario, env: Environment) -> tuple[EnvKernel | None, str]:
     """The verified kernel inputs of ``scn`` under ``env``, or ``(None, reason)``; cached by
-    the Pinocchio model's content, the contact frames, the ground and the environment."""
+    the Pinocchio model's content, the contact frames, the ground and the environment (in
+    memory, and the verification's outcome on disk: :func:`_verified`)."""
     key = content_key(scn.model) + repr((scn.pelvis, scn.ground_z, scn.contact_frames,
                                          scn.body_mass, env)).encode()  # fmt: skip
     hit = _CACHE.get(key)
@@ -333,8 +247,8 @@ def try_environment(scn: Scenario, env: Environment) -> tuple[EnvKernel | None, 
     tree, body_of, reason = sagittal_tree(scn.model)
     out: tuple[EnvKernel | None, str] = (None, reason)
     if tree is not None:
-        ker = EnvKernel(tree, _env_law(scn, env, tree, body_of), 0.0)
-        gap = _verify(scn, env, ker)
+        ker = EnvKernel(tree, env_law(scn, env, tree, body_of), 0.0)
+        gap = _verified(scn, env, ker)
         if gap < TOL:
             out = (EnvKernel(ker.tree, ker.law, gap), "")
         else:
@@ -343,21 +257,43 @@ def try_environment(scn: Scenario, env: Environment) -> tuple[EnvKernel | None, 
     return out
 
 
+def stage(
+    ker: EnvKernel,
+    law: EnvLaw,
+    re: Curve | None,
+    t: np.ndarray,
+    Q: np.ndarray,
+    V: np.ndarray,
+    TAU: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The run's compiled stage (:func:`biped_pin.fast._env_loop.accel`) at m states (t (m,)
+    [s], Q, V (m, n), scenario order) under ``law`` tracking ``re`` (None: a still reference,
+    for zero gains), plus the generalised force ``TAU`` (m, n) (None: zero): accelerations
+    (m, n), the ground reaction per foot (m, 2, 3) = (F_y [N], F_z [N], COP y [m]) in
+    ``SIDES`` order, and (support force [N], contact power [W]) (m, 2)."""
+    Q = np.ascontiguousarray(Q, dtype=float)
+    m, n = Q.shape
+    V = np.ascontiguousarray(V, dtype=float)
+    TAU = np.zeros((m, n)) if TAU is None else np.ascontiguousarray(TAU, dtype=float)
+    if re is None:
+        re = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, law.legs.size)), False)
+    A, GRF, SP = np.empty((m, n)), np.zeros((m, 2, _env_loop.N_GRF)), np.zeros((m, 2))
+    ws = _env_loop.workspace(n, law.cbody.shape[0])
+    _env_loop.accel(ker.tree, law, re, np.ascontiguousarray(t, dtype=float), Q, V, TAU, A, GRF,
+                    SP, ws)  # fmt: skip
+    return A, GRF, SP
+
+
 def accelerations(
     ker: EnvKernel, q: np.ndarray, v: np.ndarray, tau: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, float, float]:
     """At (q, v) under the generalised actuator force ``tau`` (scenario order): the
     accelerations, the ground reaction per foot (2, 3) = (F_y [N], F_z [N], COP y [m]) in
     ``SIDES`` order, the support force [N] and the contact power [W]. Evaluated by the run's
-    own compiled stage (:func:`biped_pin.fast._env_loop.accel`) with the gains zero."""
-    n = ker.tree.parent.size
-    out, grf = np.empty(n), np.zeros((2, _env_loop.N_GRF))
-    still = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, ker.law.legs.size)), False)  # unused
-    ws = _env_loop.workspace(n, ker.law.cbody.shape[0])
-    lift, power = _env_loop.accel(ker.tree, ker.law, still, np.array(q, dtype=float),
-                                  np.array(v, dtype=float), np.array(tau, dtype=float), out,
-                                  grf, ws)  # fmt: skip
-    return out, grf, float(lift), float(power)
+    own compiled stage (:func:`stage`) with the gains zero."""
+    A, GRF, SP = stage(ker, ker.law, None, np.zeros(1), np.array([q], dtype=float),
+                       np.array([v], dtype=float), np.array([tau], dtype=float))  # fmt: skip
+    return A[0], GRF[0], float(SP[0, 0]), float(SP[0, 1])
 
 
 @dataclass(frozen=True, eq=False)

@@ -18,8 +18,10 @@ to height), which the user must judge.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 from biped_pin.errors import ConfigError
@@ -34,13 +36,18 @@ HEIGHT_RANGE: tuple[float, float] = (1.0, 2.2)
 
 
 def shipped_params() -> dict[str, Any]:
-    """The shipped parameter file ``biped_params.yaml`` as a dict (a fresh copy)."""
-    import yaml
-
+    """The shipped parameter file ``biped_params.yaml`` as a dict (a fresh copy), parsed once
+    per content of the file (an edited file is parsed again)."""
     from biped_pin.model.robot_files import urdf_dir
 
-    with open(urdf_dir() / "biped_params.yaml", encoding="utf-8") as fh:
-        return dict(yaml.safe_load(fh))
+    return copy.deepcopy(_parsed((urdf_dir() / "biped_params.yaml").read_bytes()))
+
+
+@lru_cache(maxsize=4)
+def _parsed(text: bytes) -> dict[str, Any]:
+    import yaml
+
+    return dict(yaml.safe_load(text.decode("utf-8")))
 
 
 def _check(name: str, value: Any, bounds: tuple[float, float], unit: str, hint: str) -> float:
