@@ -22,7 +22,15 @@ from biped_pin.control.laws import builtin_law
 from biped_pin.sim._job import Job, raise_if_diverged, run_info
 from biped_pin.sim.result import SimulationResult
 
-__all__ = ["jacobians", "prepare_planar", "run_planar", "try_environment", "try_tree", "windows"]
+__all__ = [
+    "environment_loop",
+    "jacobians",
+    "prepare_planar",
+    "run_planar",
+    "try_environment",
+    "try_tree",
+    "windows",
+]
 
 _REC6_KEYS = ("q", "v", "a", "tau", "q_des", "v_des", "a_des", "error", "power")
 _REC1_KEYS = ("t", "V", "Vdot", "kinetic", "potential")
@@ -169,16 +177,16 @@ def try_tree(job: Job) -> tuple[SimulationResult | None, str]:
     return result, ""
 
 
-def try_environment(job: Job, erun: Any, step_note: str) -> tuple[SimulationResult | None, str]:
-    """The compiled environment kernel for ``job`` in its scenario (``erun``: an
-    :class:`biped_pin.sim._environment_path.EnvironmentRun`): PD + gravity or PD (stance
-    feedforward and torque limits included) tracking a piecewise-quintic reference; else
-    ``(None, reason)``. Same arrays, record and info as :func:`biped_pin.sim._environment_path.run`
-    except ``info.kernel``."""
+def environment_loop(job: Job, erun: Any) -> tuple[tuple[Any, Any, Any] | None, str]:
+    """The compiled environment kernel's closed loop for ``job`` in its scenario (``erun``:
+    an :class:`biped_pin.sim._environment_path.EnvironmentRun`): ``(kernel, law, curve)``
+    (:class:`biped_pin.fast.environment.EnvKernel`, its :class:`~biped_pin.fast.environment.
+    EnvLaw` with the controller, the piecewise-quintic reference) for PD + gravity or PD
+    (stance feedforward and torque limits included); else ``(None, reason)``."""
     model = job.model
     try:
         from biped_pin.fast import environment as fenv
-        from biped_pin.fast import single, structs, tree
+        from biped_pin.fast import single, tree
     except ImportError as exc:  # numba missing or broken: the Pinocchio path
         return (
             None,
@@ -194,21 +202,35 @@ def try_environment(job: Job, erun: Any, step_note: str) -> tuple[SimulationResu
     pw = single.piecewise_of(job.ref, job.n_steps * job.dt)
     if isinstance(pw, str):
         return None, pw
-    scn, env = erun.scenario, erun.environment
-    ker, reason = fenv.try_environment(scn, env)
+    ker, reason = fenv.try_environment(erun.scenario, erun.environment)
     if ker is None:
         return None, reason
-    _note_first_use(job, "environment")
     assert law.kp is not None and law.kv is not None
     lim = np.full(model.nq, np.inf) if job.limit is None else np.array(job.limit, dtype=float)
-    co = ker.with_law(code, law.kp, law.kv, lim, stance=erun.stance)
+    return (ker, ker.with_law(code, law.kp, law.kv, lim, stance=erun.stance), pw), ""
+
+
+def try_environment(job: Job, erun: Any, step_note: str) -> tuple[SimulationResult | None, str]:
+    """The compiled environment kernel for ``job`` in its scenario (:func:`environment_loop`),
+    else ``(None, reason)``. Same arrays, record and info as
+    :func:`biped_pin.sim._environment_path.run` except ``info.kernel``."""
+    loop, reason = environment_loop(job, erun)
+    if loop is None:
+        return None, reason
+    from biped_pin.fast import environment as fenv
+    from biped_pin.fast import structs
+
+    ker, co, pw = loop
+    _note_first_use(job, "environment")
     grid = structs.steps(job.dt, job.n_steps, 0, job.record_every, job.max_velocity)
+    scn = erun.scenario
     q0 = scn.q_from_legs(job.q0, erun.root0)
     v0 = np.zeros(scn.nv)
     v0[scn.leg_indices] = job.v0
     raw = fenv.run(ker, co, pw, q0, v0, grid)
     if job.bar.enabled:
         job.bar.update(float(raw.t[-1]))
+    law = builtin_law(job.bound, job.model)
     return _assemble_environment(job, erun, raw, law, step_note), ""
 
 

@@ -145,10 +145,12 @@ def initial_root(scn: Scenario, env: Environment, q_legs: np.ndarray) -> tuple[f
     return tuple(root)
 
 
-def check_environment_step(run: EnvironmentRun, job: Job, *, samples: int = 12) -> float:
+def check_environment_step(
+    run: EnvironmentRun, job: Job, *, samples: int = 12, loop: Any = None
+) -> float:
     """Refuse (StepSizeError) an RK4 step outside the stability region of the loop with its
     environment; return the largest stable step [s] (:func:`environment_max_step`)."""
-    dt_max, fastest = environment_max_step(run, job, samples=samples)
+    dt_max, fastest = environment_max_step(run, job, samples=samples, loop=loop)
     if job.dt > dt_max:
         raise StepSizeError(
             f"dt = {job.dt:g} s is outside RK4's stability region for this environment run: "
@@ -170,7 +172,7 @@ def contact_step(dt_max: float) -> float:
 
 
 def environment_max_step(
-    run: EnvironmentRun, job: Job, *, samples: int = 12
+    run: EnvironmentRun, job: Job, *, samples: int = 12, loop: Any = None
 ) -> tuple[float, complex]:
     """The largest stable RK4 step [s] of the loop with its environment and its fastest
     eigenvalue [1/s].
@@ -179,9 +181,17 @@ def environment_max_step(
     at the initial state and at ``samples`` reference poses, each at rest on a stopped belt
     with the pelvis at its static height (:func:`initial_root`): there the contact's damping
     (1.5 c F per point) and the friction's slope at zero slip (F_n (mu_s / v_t + mu_v)) are
-    largest for the pose's load (docs/environment.md, "Step size").
+    largest for the pose's load (docs/environment.md, "Step size"). With ``loop`` (the
+    compiled kernel's closed loop, :func:`biped_pin.sim._compiled_path.environment_loop`) the
+    same states and differences are evaluated by the compiled stage
+    (:func:`biped_pin.sim._environment_step.compiled_max_step`), else by Pinocchio.
     """
     from biped_pin.control.stability import rk4_max_stable_step
+
+    if loop is not None:
+        from biped_pin.sim._environment_step import compiled_max_step
+
+        return compiled_max_step(run, job, loop, samples)
 
     scn = run.scenario
     still = replace(run.environment, belt_speed=0.0)

@@ -240,8 +240,11 @@ def _simulate_environment(
         scn, env, _environment_path.initial_root(scn, env, job.q0), stance
     )
     note = f"dt = {job.dt:g} s, not checked"
+    loop = None  # the compiled closed loop evaluates the step check when it applies
+    if kernel != "pinocchio" and (auto_step or check_step):
+        loop = _compiled_path.environment_loop(job, erun)[0]
     if auto_step:  # dt not given: the step the linearised loop allows, with a margin
-        dt_max, _ = _environment_path.environment_max_step(erun, job)
+        dt_max, _ = _environment_path.environment_max_step(erun, job, loop=loop)
         dt = _environment_path.contact_step(dt_max)
         T = job.n_steps * job.dt
         job = dataclasses.replace(job, dt=dt, n_steps=max(1, round(T / dt)))
@@ -250,7 +253,7 @@ def _simulate_environment(
             f"{dt_max:.3g} s (linearised), 0.8 of it rounded down, at most {CONTACT_DT:g} s"
         )
     elif check_step:
-        dt_max = _environment_path.check_environment_step(erun, job)
+        dt_max = _environment_path.check_environment_step(erun, job, loop=loop)
         note = f"dt = {job.dt:g} s, largest stable RK4 step {dt_max:.3g} s (linearised)"
     if kernel in ("auto", "compiled-environment"):
         fast, reason = _compiled_path.try_environment(job, erun, note)
