@@ -52,10 +52,10 @@ def _job_and_run(bm: Any, env: Environment, monkeypatch: pytest.MonkeyPatch) -> 
 
 
 ENVIRONMENTS = {
-    "treadmill-30": Environment(pelvis="treadmill", belt_speed=1.1,
-                                support=BodyWeightSupport(0.3)),  # fmt: skip
-    "treadmill-spring": Environment(pelvis="treadmill", belt_speed=0.8,
-                                    support=BodyWeightSupport(0.6, 2000.0, 0.01)),  # fmt: skip
+    "treadmill-30": Environment(pelvis="treadmill", belt_speed=1.1, support=BodyWeightSupport(0.3)),
+    "treadmill-spring": Environment(
+        pelvis="treadmill", belt_speed=0.8, support=BodyWeightSupport(0.6, 2000.0, 0.01)
+    ),
     "planar-0": Environment(pelvis="planar", belt_speed=1.0),
     "fixed": Environment(pelvis="fixed", belt_speed=1.0),
 }
