@@ -28,10 +28,13 @@ from biped_pin.environment.resistance import joint_friction, riener_edrich, stre
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._sagittal import aba, energies, forward, gravity, project
 
-__all__ = ["N_GRF", "N_WORK", "accel", "legs_gravity", "run", "workspace"]
+__all__ = ["N_GRF", "N_SCAL", "N_WORK", "legs_gravity", "run", "workspace"]
 
 N_GRF = 3
 """Ground reaction per foot: (F_y [N], F_z [N], centre of pressure y [m])."""
+N_SCAL = 6
+"""Scalars per sample: t [s], support force [N], kinetic, potential, contact elastic energy
+[J], contact power [W]."""
 N_WORK = 4
 """Work terms (:data:`biped_pin.sim.environment_record.WORK_TERMS`): actuators, support (+
 guidance), resistance, contact."""
@@ -116,24 +119,6 @@ def _environment(tr, en, q, v, pose, vel, tau, fext, ch, cv, cf, grf):  # pragma
     return lift, p_sup, p_res, p_con
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def accel(tr, en, re, t, Q, V, TAU, A, GRF, SP, ws):  # pragma: no cover - compiled
-    """The stage of :func:`run` (the same compiled code) at m states: accelerations ``A``
-    (m, n) at (t[k], Q[k], V[k]) of the closed loop plus the generalised force ``TAU[k]``
-    (with zero gains: the dynamics under ``TAU``); GRF per foot into ``GRF`` (m, 2, 3), the
-    support force [N] and the contact power [W] into ``SP`` (m, 2); ``ws`` from
-    :func:`workspace`. One call for a whole verification or linearisation."""
-    n = Q.shape[1]
-    W = np.zeros((kn.NW, max(n, 1)))
-    pw = np.zeros(N_WORK)
-    g, tau = np.zeros(n), np.zeros(n)
-    hint = np.int64(0)
-    for k in range(Q.shape[0]):
-        hint, lift = _stage(tr, en, re, t[k], Q[k], V[k], W, hint, ws, g, tau, TAU[k], A[k],
-                            GRF[k], pw)  # fmt: skip
-        SP[k, 0], SP[k, 1] = lift, pw[3]
-
-
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _legs_gravity(tr, en, pose, g, sub):  # pragma: no cover - compiled
     # the base of the legs turned by (c, s) in the world: R g (branch-free: a branch on the
@@ -203,17 +188,22 @@ def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pra
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def run(tr, en, re, q, v, grid, rec, scal, grf_rec, work_rec, sat, ws):  # pragma: no cover
-    """RK4 from (q, v) at t = 0 over ``grid`` (continuous control), recording every
-    ``grid.every``-th sample and the last: ``rec`` (7, N, nv) = q, v, a, tau (leg torques in
-    their scenario slots, zero on the root), q_des, v_des, a_des (legs in their slots);
-    ``scal`` (5, N) = t, support force [N], kinetic, potential, contact elastic energy [J];
+def run(
+    tr, en, re, T0, Q0, V0, TAU0, grid, rec, scal, grf_rec, work_rec, sat, ws
+):  # pragma: no cover
+    """RK4 from each initial state (T0[s] [s], Q0[s], V0[s]) in turn over ``grid``
+    (continuous control) under the law plus the constant generalised force ``TAU0[s]`` (zero
+    for a run), recording every ``grid.every``-th sample and the last of each, one after the
+    other: ``rec`` (7, N, nv) = q, v, a, tau (leg torques in their scenario slots, zero on
+    the root), q_des, v_des, a_des (legs in their slots); ``scal`` (:data:`N_SCAL`, N) = t,
+    support force [N], kinetic, potential, contact elastic energy [J], contact power [W];
     ``grf_rec`` (N, 2, 3) per foot (right, left); ``work_rec`` (N, 4) cumulative work [J] of
     :data:`N_WORK` (RK4-weighted stage powers); ``sat`` (n_legs,) saturated-sample counts;
-    ``ws`` from :func:`workspace`. Returns (rows written, failed step or -1, failed
-    coordinate)."""
+    ``ws`` from :func:`workspace`. With ``grid.n_steps`` = 0 each state gives its one sample:
+    the closed loop's stage at m states (the verification and the step check). Returns (rows
+    written, failed step or -1, failed coordinate)."""
     dt, n_steps, every, vmax = grid.dt, grid.n_steps, grid.every, grid.vmax
-    n = q.shape[0]
+    n = Q0.shape[1]
     nl = en.legs.shape[0]
     nc = en.cbody.shape[0]
     ch, cstiff, exponent, legs = ws[9], en.cstiff, en.claw[0], en.legs
@@ -221,56 +211,67 @@ def run(tr, en, re, q, v, grid, rec, scal, grf_rec, work_rec, sat, ws):  # pragm
     g = np.zeros(n)
     tau = np.zeros(n)
     grf = np.zeros((2, 3))
+    q, v = np.empty(n), np.empty(n)
     Q, V, A = np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
     P = np.zeros((4, N_WORK))
     work = np.zeros(N_WORK)
-    tau0 = np.zeros(n)
     half, sixth = 0.5 * dt, dt / 6.0
     hint, row = np.int64(0), 0  # int64, not Literal[int](0): one compiled _stage
-    for k in range(n_steps + 1):
-        t = k * dt
+    for s0 in range(Q0.shape[0]):
+        t0, tau0 = T0[s0], TAU0[s0]
         for i in range(n):
-            Q[0, i], V[0, i] = q[i], v[i]
-        hint, lift = _stage(tr, en, re, t, Q[0], V[0], W, hint, ws, g, tau, tau0, A[0], grf,
-                            P[0])  # fmt: skip
-        if k % every == 0 or k == n_steps:
-            kin, pot = energies(tr, ws[1], ws[2], v)
-            elastic = 0.0
-            for p in range(nc):
-                elastic += hertz_energy(-ch[p], cstiff[p], exponent)
-            for i in range(n):
-                rec[0, row, i], rec[1, row, i], rec[2, row, i] = q[i], v[i], A[0, i]
-            for i in range(nl):
-                j = legs[i]
-                rec[3, row, j] = W[kn.W_TAU, i]
-                rec[4, row, j] = W[kn.W_QD, i]
-                rec[5, row, j] = W[kn.W_VD, i]
-                rec[6, row, j] = W[kn.W_AD, i]
-                if W[kn.W_SAT, i] > 0.0:
-                    sat[i] += 1
-            scal[0, row], scal[1, row], scal[2, row] = t, lift, kin
-            scal[3, row], scal[4, row] = pot, elastic
-            for s in range(2):
-                for c in range(3):
-                    grf_rec[row, s, c] = grf[s, c]
-            for c in range(N_WORK):
-                work_rec[row, c] = work[c]
-            row += 1
-        if k == n_steps:
-            break
-        for st in range(1, 4):
-            hs = dt if st == 3 else half
-            for i in range(n):
-                Q[st, i] = q[i] + hs * V[st - 1, i]
-                V[st, i] = v[i] + hs * A[st - 1, i]
-            hint, lift = _stage(tr, en, re, t + hs, Q[st], V[st], W, hint, ws, g, tau, tau0,
-                                A[st], grf, P[st])  # fmt: skip
-        for i in range(n):
-            q[i] = q[i] + sixth * (V[0, i] + 2.0 * V[1, i] + 2.0 * V[2, i] + V[3, i])
-            v[i] = v[i] + sixth * (A[0, i] + 2.0 * A[1, i] + 2.0 * A[2, i] + A[3, i])
+            q[i], v[i] = Q0[s0, i], V0[s0, i]
         for c in range(N_WORK):
-            work[c] = work[c] + sixth * (P[0, c] + 2.0 * P[1, c] + 2.0 * P[2, c] + P[3, c])
-        for i in range(n):
-            if not (np.isfinite(q[i]) and np.isfinite(v[i]) and abs(v[i]) <= vmax):
-                return row, k, i
+            work[c] = 0.0
+        for k in range(n_steps + 1):
+            t = t0 + k * dt
+            for st in range(4):  # one call site of the stage: compiled once, inlined by LLVM
+                if st == 0:
+                    hs = 0.0
+                    for i in range(n):
+                        Q[0, i], V[0, i] = q[i], v[i]
+                else:
+                    hs = dt if st == 3 else half
+                    for i in range(n):
+                        Q[st, i] = q[i] + hs * V[st - 1, i]
+                        V[st, i] = v[i] + hs * A[st - 1, i]
+                hint, lift = _stage(tr, en, re, t + hs, Q[st], V[st], W, hint, ws, g, tau,
+                                    tau0, A[st], grf, P[st])  # fmt: skip
+                if st > 0:
+                    continue
+                if k % every == 0 or k == n_steps:
+                    kin, pot = energies(tr, ws[1], ws[2], v)
+                    elastic = 0.0
+                    for p in range(nc):
+                        elastic += hertz_energy(-ch[p], cstiff[p], exponent)
+                    for i in range(n):
+                        rec[0, row, i], rec[1, row, i], rec[2, row, i] = q[i], v[i], A[0, i]
+                    for i in range(nl):
+                        j = legs[i]
+                        rec[3, row, j] = W[kn.W_TAU, i]
+                        rec[4, row, j] = W[kn.W_QD, i]
+                        rec[5, row, j] = W[kn.W_VD, i]
+                        rec[6, row, j] = W[kn.W_AD, i]
+                        if W[kn.W_SAT, i] > 0.0:
+                            sat[i] += 1
+                    scal[0, row], scal[1, row], scal[2, row] = t, lift, kin
+                    scal[3, row], scal[4, row], scal[5, row] = pot, elastic, P[0, 3]
+                    for f in range(2):
+                        for c in range(3):
+                            grf_rec[row, f, c] = grf[f, c]
+                    for c in range(N_WORK):
+                        work_rec[row, c] = work[c]
+                    row += 1
+                if k == n_steps:
+                    break
+            if k == n_steps:
+                break
+            for i in range(n):
+                q[i] = q[i] + sixth * (V[0, i] + 2.0 * V[1, i] + 2.0 * V[2, i] + V[3, i])
+                v[i] = v[i] + sixth * (A[0, i] + 2.0 * A[1, i] + 2.0 * A[2, i] + A[3, i])
+            for c in range(N_WORK):
+                work[c] = work[c] + sixth * (P[0, c] + 2.0 * P[1, c] + 2.0 * P[2, c] + P[3, c])
+            for i in range(n):
+                if not (np.isfinite(q[i]) and np.isfinite(v[i]) and abs(v[i]) <= vmax):
+                    return row, k, i
     return row, -1, -1

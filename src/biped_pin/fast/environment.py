@@ -266,21 +266,26 @@ def stage(
     V: np.ndarray,
     TAU: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The run's compiled stage (:func:`biped_pin.fast._env_loop.accel`) at m states (t (m,)
-    [s], Q, V (m, n), scenario order) under ``law`` tracking ``re`` (None: a still reference,
-    for zero gains), plus the generalised force ``TAU`` (m, n) (None: zero): accelerations
-    (m, n), the ground reaction per foot (m, 2, 3) = (F_y [N], F_z [N], COP y [m]) in
-    ``SIDES`` order, and (support force [N], contact power [W]) (m, 2)."""
+    """The run's compiled stage at m states (t (m,) [s], Q, V (m, n), scenario order) under
+    ``law`` tracking ``re`` (None: a still reference, for zero gains), plus the generalised
+    force ``TAU`` (m, n) (None: zero): accelerations (m, n), the ground reaction per foot (m,
+    2, 3) = (F_y [N], F_z [N], COP y [m]) in ``SIDES`` order, and (support force [N], contact
+    power [W]) (m, 2). The very compiled function of :func:`run`
+    (:func:`biped_pin.fast._env_loop.run` with zero steps: each state gives its first sample)."""
     Q = np.ascontiguousarray(Q, dtype=float)
     m, n = Q.shape
     V = np.ascontiguousarray(V, dtype=float)
     TAU = np.zeros((m, n)) if TAU is None else np.ascontiguousarray(TAU, dtype=float)
     if re is None:
         re = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, law.legs.size)), False)
-    A, GRF, SP = np.empty((m, n)), np.zeros((m, 2, _env_loop.N_GRF)), np.zeros((m, 2))
+    rec, scal, GRF = _buffers(m, n)
+    work = np.zeros((m, _env_loop.N_WORK))
+    sat = np.zeros(law.legs.shape[0], dtype=np.int64)
     ws = _env_loop.workspace(n, law.cbody.shape[0])
-    _env_loop.accel(ker.tree, law, re, np.ascontiguousarray(t, dtype=float), Q, V, TAU, A, GRF,
-                    SP, ws)  # fmt: skip
+    grid = Steps(1.0, 0, 0, 1, math.inf)
+    _env_loop.run(ker.tree, law, re, np.ascontiguousarray(t, dtype=float), Q, V, TAU, grid, rec,
+                  scal, GRF, work, sat, ws)  # fmt: skip
+    A, SP = rec[2], np.ascontiguousarray(scal[[1, 5]].T)
     return A, GRF, SP
 
 
@@ -326,6 +331,11 @@ class EnvRun:
     wall: float
 
 
+def _buffers(n_rec: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return (np.zeros((7, n_rec, n)), np.zeros((_env_loop.N_SCAL, n_rec)),
+            np.zeros((n_rec, 2, _env_loop.N_GRF)))  # fmt: skip
+
+
 def run(
     ker: EnvKernel, law: EnvLaw, re: Curve, q0: np.ndarray, v0: np.ndarray, grid: Steps
 ) -> EnvRun:
@@ -334,15 +344,15 @@ def run(
     records every ``grid.every``-th step and the last."""
     n = ker.tree.parent.size
     n_rec = -(-grid.n_steps // grid.every) + 1
-    rec, scal = np.zeros((7, n_rec, n)), np.zeros((5, n_rec))
-    grf = np.zeros((n_rec, 2, _env_loop.N_GRF))
+    rec, scal, grf = _buffers(n_rec, n)
     work = np.zeros((n_rec, _env_loop.N_WORK))
     sat = np.zeros(law.legs.shape[0], dtype=np.int64)
-    q, v = np.array(q0, dtype=float), np.array(v0, dtype=float)
+    q = np.array(q0, dtype=float).reshape(1, n)
+    v = np.array(v0, dtype=float).reshape(1, n)
     wall = time.perf_counter()
     ws = _env_loop.workspace(n, law.cbody.shape[0])
-    row, fail, coord = _env_loop.run(ker.tree, law, re, q, v, grid, rec, scal, grf, work, sat,
-                                     ws)  # fmt: skip
+    row, fail, coord = _env_loop.run(ker.tree, law, re, np.zeros(1), q, v, np.zeros((1, n)),
+                                     grid, rec, scal, grf, work, sat, ws)  # fmt: skip
     wall = time.perf_counter() - wall
     failure = None if fail < 0 else ((fail + 1) * grid.dt, int(coord))
     r, s = rec[:, :row], scal[:, :row]
