@@ -1,5 +1,7 @@
 """Target 8 of ``tools/bench.py`` (issue 14): a 10 s treadmill walking run, x real time, and
-the same scenario in MuJoCo in the same process.
+the same scenario in MuJoCo in the same process; the environment kernel's compilation on a
+cold machine (8c: a fresh process, empty numba cache folder, no cache of checks; issue 16,
+<= 3 s) and the CPU spent around the compiled loop (8d).
 
 Workload: the shipped biped with an exoskeleton actuator at every joint (5e-6 kg m^2 behind
 100:1: 0.05 kg m^2 reflected), pelvis ``treadmill`` (free vertically, the head-arms-trunk on
@@ -135,6 +137,50 @@ def mujoco_run(bm: Any, ref: Any, env: Environment, root0: float) -> tuple[Calla
     return go, m
 
 
+_COLD = """
+import sys, time
+sys.path.insert(0, {tools!r})
+from numba.core import event
+from _bench_treadmill import _workload
+from biped_pin.sim.closed_loop import simulate
+bm, ref, ctrl, env = _workload()
+depth, spent = [0], [0.0]
+
+class Top(event.Listener):  # the compile time of the outermost compilations (no double count)
+    def on_start(self, e):
+        depth[0] += 1
+        if depth[0] == 1:
+            self.t0 = (time.perf_counter(), time.process_time())
+    def on_end(self, e):
+        depth[0] -= 1
+        if depth[0] == 0:
+            spent[0] += time.process_time() - self.t0[1]
+
+event.register("numba:compile", Top())
+c0, t0 = time.process_time(), time.perf_counter()
+simulate(bm, ref, ctrl, environment=env, duration=1.0)
+print(spent[0], time.process_time() - c0, time.perf_counter() - t0)
+"""
+
+
+def cold_first_use() -> tuple[float, float, float]:
+    """A fresh process with an empty numba cache folder and no cache of checks: numba's
+    compilation CPU [s] (the outermost compile events), the first ``simulate`` call's CPU [s]
+    and wall [s] of a 1 s treadmill run (step check included)."""
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    code = _COLD.format(tools=str(Path(__file__).resolve().parent))
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache, "BIPED_PIN_CACHE_DIR": "off"}
+        res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, check=True)  # fmt: skip
+    a, b, c = (float(x) for x in res.stdout.split()[-3:])
+    return a, b, c
+
+
 def _median_rounds(fns: dict[str, Callable[[], Any]], repeats: int) -> dict[str, float]:
     """Median wall [s] per function (key) and median CPU time of this process (``key_cpu``):
     on a shared machine the CPU time is the comparable number."""
@@ -164,8 +210,22 @@ def measure(repeats: int) -> tuple[dict[str, float], dict[str, Any]]:
     state = go()
     last: dict[str, Any] = {}
 
+    from biped_pin.fast import _env_loop
+
+    loop = _env_loop.run
+
+    def timed(*args: Any) -> Any:  # the compiled loop's own CPU time
+        c0 = time.process_time()
+        out = loop(*args)
+        last["cpu"] = time.process_time() - c0
+        return out
+
     def kernel() -> None:
-        last["wall"] = simulate(bm, ref, ctrl, check_step=False, **kw).info.wall_time
+        _env_loop.run = timed
+        try:
+            last["wall"] = simulate(bm, ref, ctrl, check_step=False, **kw).info.wall_time
+        finally:
+            _env_loop.run = loop
 
     fns = {
         "simulate": lambda: simulate(bm, ref, ctrl, **kw),
@@ -173,11 +233,13 @@ def measure(repeats: int) -> tuple[dict[str, float], dict[str, Any]]:
         "mujoco": go,
     }
     t = _median_rounds(fns, repeats)
-    walls = []
+    walls, cpus = [], []
     for _ in range(repeats):
         kernel()
         walls.append(last["wall"])
+        cpus.append(last["cpu"])
     t["kernel"] = statistics.median(walls)
+    t["kernel_cpu"] = statistics.median(cpus)
     fz = res.environment.grf_fz
     facts = {
         "kernel": res.info.kernel,
@@ -212,11 +274,21 @@ def print_target(repeats: int) -> None:
     )
     print(f"| 7d the same vs MuJoCo rollout in CPU time (ratio) | "
           f"{t['mujoco_cpu'] / t['no_check_cpu']:.2f} | (printed) | - |")  # fmt: skip
+    comp, cpu, wall = cold_first_use()
+    print(
+        f"| 8c environment kernel, first use on a cold machine: numba compilation CPU [s] "
+        f"(first call {cpu:.1f} s CPU, {wall:.1f} s wall) | {comp:.1f} | <= 3 | "
+        f"{'PASS' if comp <= 3.0 else 'FAIL'} |"
+    )
+    over = t["simulate_cpu"] - t["kernel_cpu"]
+    print(f"| 8d around the loop: simulate CPU - compiled loop CPU [ms] | {over * 1e3:.0f} | "
+          f"(printed) | - |")  # fmt: skip
     ms = {k: f"{v * 1e3:.0f} ms" for k, v in t.items()}
     print(
         f"\ntreadmill ({facts['kernel']}, dt {CONTACT_DT * 1e3:g} ms, {facts['samples']} "
         f"samples): simulate {ms['simulate']}, check_step=False {ms['no_check']}, compiled "
-        f"loop alone {ms['kernel']}, MuJoCo rollout {ms['mujoco']} (CPU: simulate "
+        f"loop alone {ms['kernel']}, MuJoCo rollout {ms['mujoco']} (CPU: loop {ms['kernel_cpu']}, "
+        f"simulate "
         f"{ms['simulate_cpu']}, check_step=False {ms['no_check_cpu']}, MuJoCo "
         f"{ms['mujoco_cpu']}); first call in this "
         f"process {facts['first']:.2f} s; vertical GRF peak {facts['fz_peak']:.2f} W; pelvis "
