@@ -15,8 +15,9 @@ The structures: ``tr`` a :class:`~biped_pin.fast.environment.SagittalTree`, ``en
 :class:`~biped_pin.fast.environment.EnvLaw`, ``re`` a :class:`~biped_pin.fast.structs.Curve`,
 ``grid`` a :class:`~biped_pin.fast.structs.Steps`.
 
-The stage (:func:`_stage`) allocates nothing and is compiled without numba's reference
-counting (``_nrt=False``): it only reads and writes the arrays its caller owns. With it, each
+The stage (:func:`_stage`) and the loop (:func:`run`) allocate nothing (their scratch arrays
+are made in Python) and are compiled without numba's reference counting (``_nrt=False``, a
+numba flag): they only read and write arrays their caller owns. With it, each
 of the ~50 arrays in the structures was incremented and decremented atomically per stage,
 half of the loop's time (measured with ``perf``: the run's CPU 88 -> 47 ms, the same numbers
 bit for bit).
@@ -34,7 +35,7 @@ from biped_pin.environment.resistance import joint_friction, riener_edrich, stre
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._sagittal import aba, energies, forward, gravity, project
 
-__all__ = ["N_GRF", "N_SCAL", "N_WORK", "legs_gravity", "run", "workspace"]
+__all__ = ["N_GRF", "N_SCAL", "N_WORK", "legs_gravity", "loop_scratch", "run", "workspace"]
 
 N_GRF = 3
 """Ground reaction per foot: (F_y [N], F_z [N], centre of pressure y [m])."""
@@ -193,9 +194,19 @@ def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pra
     return hint, lift
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def loop_scratch(n: int) -> tuple[np.ndarray, ...]:
+    """Scratch arrays of :func:`run` for n bodies (made in Python: the loop allocates nothing
+    and is compiled without reference counting): the workspace W (kn.NW, n), g, tau (n,), the
+    stage's GRF (2, 3), q, v (n,), the RK4 stages Q, V, A (4, n), their powers P (4, 4) and the
+    work (4,)."""
+    return (np.zeros((kn.NW, max(n, 1))), np.zeros(n), np.zeros(n), np.zeros((2, 3)),
+            np.zeros(n), np.zeros(n), np.zeros((4, n)), np.zeros((4, n)), np.zeros((4, n)),
+            np.zeros((4, N_WORK)), np.zeros(N_WORK))  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
 def run(
-    tr, en, re, T0, Q0, V0, TAU0, grid, rec, scal, grf_rec, work_rec, sat, ws
+    tr, en, re, T0, Q0, V0, TAU0, grid, rec, scal, grf_rec, work_rec, sat, ws, sc
 ):  # pragma: no cover
     """RK4 from each initial state (T0[s] [s], Q0[s], V0[s]) in turn over ``grid``
     (continuous control) under the law plus the constant generalised force ``TAU0[s]`` (zero
@@ -205,22 +216,15 @@ def run(
     support force [N], kinetic, potential, contact elastic energy [J], contact power [W];
     ``grf_rec`` (N, 2, 3) per foot (right, left); ``work_rec`` (N, 4) cumulative work [J] of
     :data:`N_WORK` (RK4-weighted stage powers); ``sat`` (n_legs,) saturated-sample counts;
-    ``ws`` from :func:`workspace`. With ``grid.n_steps`` = 0 each state gives its one sample:
-    the closed loop's stage at m states (the verification and the step check). Returns (rows
-    written, failed step or -1, failed coordinate)."""
+    ``ws`` from :func:`workspace`, ``sc`` from :func:`loop_scratch`. With ``grid.n_steps`` =
+    0 each state gives its one sample: the closed loop's stage at m states (the verification
+    and the step check). Returns (rows written, failed step or -1, failed coordinate)."""
     dt, n_steps, every, vmax = grid.dt, grid.n_steps, grid.every, grid.vmax
     n = Q0.shape[1]
     nl = en.legs.shape[0]
     nc = en.cbody.shape[0]
     ch, cstiff, exponent, legs = ws[9], en.cstiff, en.claw[0], en.legs
-    W = np.zeros((kn.NW, max(n, 1)))
-    g = np.zeros(n)
-    tau = np.zeros(n)
-    grf = np.zeros((2, 3))
-    q, v = np.empty(n), np.empty(n)
-    Q, V, A = np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
-    P = np.zeros((4, N_WORK))
-    work = np.zeros(N_WORK)
+    W, g, tau, grf, q, v, Q, V, A, P, work = sc
     half, sixth = 0.5 * dt, dt / 6.0
     hint, row = np.int64(0), 0  # int64, not Literal[int](0): one compiled _stage
     for s0 in range(Q0.shape[0]):

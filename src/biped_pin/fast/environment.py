@@ -284,7 +284,7 @@ def stage(
     ws = _env_loop.workspace(n, law.cbody.shape[0])
     grid = Steps(1.0, 0, 0, 1, math.inf)
     _env_loop.run(ker.tree, law, re, np.ascontiguousarray(t, dtype=float), Q, V, TAU, grid, rec,
-                  scal, GRF, work, sat, ws)  # fmt: skip
+                  scal, GRF, work, sat, ws, _env_loop.loop_scratch(n))  # fmt: skip
     A, SP = rec[2], np.ascontiguousarray(scal[[1, 5]].T)
     return A, GRF, SP
 
@@ -352,7 +352,8 @@ def run(
     wall = time.perf_counter()
     ws = _env_loop.workspace(n, law.cbody.shape[0])
     row, fail, coord = _env_loop.run(ker.tree, law, re, np.zeros(1), q, v, np.zeros((1, n)),
-                                     grid, rec, scal, grf, work, sat, ws)  # fmt: skip
+                                     grid, rec, scal, grf, work, sat, ws,
+                                     _env_loop.loop_scratch(n))  # fmt: skip
     wall = time.perf_counter() - wall
     failure = None if fail < 0 else ((fail + 1) * grid.dt, int(coord))
     r, s = rec[:, :row], scal[:, :row]
