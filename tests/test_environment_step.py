@@ -129,3 +129,51 @@ def test_environment_verification_is_kept_on_disk_and_redone_for_a_changed_envir
     fe._CACHE.clear()
     fe.try_environment(scn, env)
     assert calls == [1, 1, 1]
+
+
+_SECOND = """
+import json, sys
+from numba.core import event
+compiled = []
+class _Count(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__qualname__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", _Count())
+import biped_pin
+from biped_pin.control.laws import PDGravity
+from biped_pin.environment import BodyWeightSupport, Environment
+from biped_pin.fast import environment as fe
+from biped_pin.gait.normative import gait_reference
+verified = []
+real = fe._verify
+fe._verify = lambda *a: verified.append(1) or real(*a)
+bm = biped_pin.load_model(actuator=biped_pin.Actuator(100.0, 5e-6))
+env = Environment(pelvis="treadmill", belt_speed=1.1, support=BodyWeightSupport(0.3))
+res = biped_pin.simulate(bm, gait_reference(bm), PDGravity(1600.0, 80.0), environment=env,
+                         duration=0.05)
+print(json.dumps({"compiled": compiled, "verified": len(verified), "kernel": res.info.kernel,
+                  "z": float(res.environment.root_q[-1, 0])}))
+"""
+
+
+def test_a_second_process_neither_compiles_nor_verifies_the_environment_kernel(
+    tmp_path: Path,
+) -> None:
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "BIPED_PIN_CACHE_DIR": str(tmp_path / "checks")}
+    runs = []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", _SECOND], capture_output=True, text=True,
+                             env=env, check=True)  # fmt: skip
+        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    first, second = runs
+    assert first["kernel"] == second["kernel"] == "compiled-environment"
+    assert first["verified"] == 1 and second["verified"] == 0  # the outcome read from disk
+    assert second["compiled"] == []  # numba's cache: nothing compiled
+    assert second["z"] == first["z"]  # the same run, bit for bit
