@@ -223,7 +223,9 @@ def measure(repeats: int) -> tuple[dict[str, float], dict[str, Any]]:
     def kernel() -> None:
         _env_loop.run = timed
         try:
+            c0 = time.process_time()
             last["wall"] = simulate(bm, ref, ctrl, check_step=False, **kw).info.wall_time
+            last["around"] = time.process_time() - c0 - last["cpu"]
         finally:
             _env_loop.run = loop
 
@@ -233,13 +235,15 @@ def measure(repeats: int) -> tuple[dict[str, float], dict[str, Any]]:
         "mujoco": go,
     }
     t = _median_rounds(fns, repeats)
-    walls, cpus = [], []
+    walls, cpus, around = [], [], []
     for _ in range(repeats):
         kernel()
         walls.append(last["wall"])
         cpus.append(last["cpu"])
+        around.append(last["around"])
     t["kernel"] = statistics.median(walls)
     t["kernel_cpu"] = statistics.median(cpus)
+    t["around_cpu"] = statistics.median(around)
     fz = res.environment.grf_fz
     facts = {
         "kernel": res.info.kernel,
@@ -280,9 +284,8 @@ def print_target(repeats: int) -> None:
         f"(first call {cpu:.1f} s CPU, {wall:.1f} s wall) | {comp:.1f} | <= 3 | "
         f"{'PASS' if comp <= 3.0 else 'FAIL'} |"
     )
-    over = t["simulate_cpu"] - t["kernel_cpu"]
-    print(f"| 8d around the loop: simulate CPU - compiled loop CPU [ms] | {over * 1e3:.0f} | "
-          f"(printed) | - |")  # fmt: skip
+    print(f"| 8d around the loop: CPU of `simulate(check_step=False)` outside the compiled loop, "
+          f"same calls [ms] | {t['around_cpu'] * 1e3:.0f} | (printed) | - |")  # fmt: skip
     ms = {k: f"{v * 1e3:.0f} ms" for k, v in t.items()}
     print(
         f"\ntreadmill ({facts['kernel']}, dt {CONTACT_DT * 1e3:g} ms, {facts['samples']} "
