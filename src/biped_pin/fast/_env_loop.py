@@ -26,6 +26,7 @@ bit for bit).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -36,6 +37,9 @@ from biped_pin.fast import kernel as kn
 from biped_pin.fast._sagittal import aba, energies, forward, gravity, project
 
 __all__ = ["N_GRF", "N_SCAL", "N_WORK", "legs_gravity", "loop_scratch", "run", "workspace"]
+
+_NO_REFCOUNT: dict[str, Any] = {"_nrt": False}
+"""numba's flag compiling a function without reference counting (module docstring)."""
 
 N_GRF = 3
 """Ground reaction per foot: (F_y [N], F_z [N], centre of pressure y [m])."""
@@ -157,7 +161,7 @@ def workspace(n: int, nc: int) -> tuple[np.ndarray, ...]:
             np.zeros((n, 3)), np.zeros(nc), np.zeros((nc, 2)), np.zeros((nc, 2)))  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, **_NO_REFCOUNT)
 def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pragma: no cover
     """Closed-loop acceleration at (t, q, v) plus the generalised force ``tau0``: reference
     into W, leg torques into W[W_TAU] (law + stance feedforward, clipped; bm order), GRF,
@@ -204,7 +208,7 @@ def loop_scratch(n: int) -> tuple[np.ndarray, ...]:
             np.zeros((4, N_WORK)), np.zeros(N_WORK))  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, **_NO_REFCOUNT)
 def run(
     tr, en, re, T0, Q0, V0, TAU0, grid, rec, scal, grf_rec, work_rec, sat, ws, sc
 ):  # pragma: no cover
