@@ -94,7 +94,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from biped_pin.config import load_config
     from biped_pin.errors import DivergenceError
     from biped_pin.model.robot_files import check_meshes
-    from biped_pin.run import build_model, run_config, write_outputs
+    from biped_pin.run import build_model, run_config, start_output_workers, write_outputs
 
     if args.config is not None:
         check_path(args.config, "config file")
@@ -134,6 +134,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     model = build_model(config)
     if not args.no_report:  # the report shows the meshes: a missing one before integrating
         check_meshes(model.urdf_xml, source=model.source, package_dirs=model.package_dirs)
+    start_output_workers(model, figures=not args.no_figures, report=not args.no_report)
     try:
         result = run_config(config, model=model, progress=not args.quiet)
     except DivergenceError as exc:

@@ -19,6 +19,7 @@ __all__ = [
     "build_reference",
     "prepare",
     "run_config",
+    "start_output_workers",
     "with_gait_file_record",
     "write_outputs",
 ]
@@ -172,15 +173,33 @@ def write_outputs(
 
     Each figure is drawn once (PNG and SVG from one drawing); the report plots the time
     figures from the data in the browser and shows the PNG of the others (Fig. 8); figures
-    and the report's animation scene are built in parallel where that pays
-    (:mod:`biped_pin.outputs._parallel`). ``model``: the run's (default: reloaded from the result;
-    Fig. 8
-    and the report need it). The report is skipped when the visualisation extras are not
-    installed.
+    and the report's animation scene are built in worker processes where that pays
+    (:mod:`biped_pin.outputs._parallel`; those of :func:`start_output_workers` if it was
+    called) while this process writes the data files. ``model``: the run's (default:
+    reloaded from the result; Fig. 8 and the report need it). The report is skipped when the
+    visualisation extras are not installed.
     """
     from biped_pin.io.export import export_run
 
     out = ensure_output_dir(out_dir)
+    if report:
+        try:
+            from biped_pin.viz import report as report_mod
+        except ImportError:
+            report = False
+    collect: Any = None
+    if figures or report:  # drawn in workers while this process writes the data files
+        from biped_pin.outputs.figures import start_figures
+        from biped_pin.viz.results import model_for_result
+
+        bm = model if model is not None else model_for_result(result)
+        if report:
+            collect = report_mod.start_report_parts(
+                result, bm, parallel=parallel, all_figures=figures
+            )
+        else:
+            start = start_figures(result, bm, parallel=parallel)
+            collect = lambda: (start(), None)  # noqa: E731
     summary = result.summary()
     written = [
         *export_run(result, out, config.output.resolved()),
@@ -193,24 +212,11 @@ def write_outputs(
 
         record = json.dumps(result.info.extra["gait_file"], indent=2) + "\n"
         written.append(atomic_write_text(out / "gait_file.json", record))
-    if report:
-        try:
-            from biped_pin.viz import report as report_mod
-        except ImportError:
-            report = False
-    if not (figures or report):
+    if collect is None:
         return written
-    from biped_pin.outputs.figures import render_figures, write_rendered
-    from biped_pin.viz.results import model_for_result
+    from biped_pin.outputs.figures import write_rendered
 
-    bm = model if model is not None else model_for_result(result)
-    if report:
-        rendered, scene = report_mod.render_report_parts(
-            result, bm, parallel=parallel, all_figures=figures
-        )
-    else:
-        rendered = render_figures(result, bm, parallel=parallel)
-        scene = None
+    rendered, scene = collect()
     if figures:
         written += write_rendered(rendered, out)
     if report:
@@ -220,6 +226,28 @@ def write_outputs(
             )
         )
     return written
+
+
+def start_output_workers(model: BipedModel, *, figures: bool = True, report: bool = True) -> bool:
+    """Before a run whose outputs :func:`write_outputs` will draw: fork the process that
+    imports matplotlib (and meshcat for the report) while this one simulates, and give it
+    ``model`` (Fig. 8 and the animation draw it); whether it was forked
+    (:func:`biped_pin.outputs._parallel.start_workers`)."""
+    if not (figures or report):
+        return False
+    from biped_pin.outputs._parallel import share, start_workers
+    from biped_pin.outputs.figures import preload
+
+    loads = [preload]
+    if report:
+        try:
+            from biped_pin.viz import animation
+        except ImportError:
+            pass
+        else:
+            loads.append(animation.preload)
+    share(model.fingerprint, model)
+    return start_workers(loads)
 
 
 def _config_json(config: RunConfig) -> str:

@@ -39,7 +39,7 @@ def plot_operating_points(result: SimulationResult) -> Any:
     envelope of its limits dashed, samples outside it black (module docstring)."""
     from matplotlib.figure import Figure
 
-    from biped_pin.outputs.figures import fixed_margins
+    from biped_pin.outputs.time_figure import fixed_margins
 
     table = getattr(result.info, "actuator", None) or {}
     kinds = [k for k in _KINDS if any(f"{s}_{k}" in table for s in SIDES)]

@@ -9,31 +9,41 @@ literature whatever the robot's joint conventions; joint moments are anatomical 
 when the run records the subject's mass. The transitions from rest into the gait and back are
 shaded grey: the summary's headline is over the steady cycles between them.
 
-:func:`render_figures` draws each figure once and saves it as PNG and SVG from that one
-drawing (the layout is computed for the PNG and kept for the SVG); the figures are rendered
-in forked worker processes where that pays (:mod:`biped_pin.outputs._parallel`).
-:func:`save_figures`
-writes them, and the run report embeds the same PNGs.
+:func:`render_figures` draws each figure once and writes its PNG and SVG from that one
+drawing (:mod:`biped_pin.outputs.render`: one walk of the artists for both files); the
+figures are rendered in forked worker processes where that pays
+(:mod:`biped_pin.outputs._parallel`). :func:`save_figures` writes them, and the run report
+embeds the same PNGs. The time figures are drawn by :mod:`biped_pin.outputs.time_figure`.
 """
 
 from __future__ import annotations
 
-import io
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from biped_pin._files import atomic_write_bytes, ensure_output_dir
-from biped_pin.outputs._parallel import Task, run_tasks, share
+from biped_pin.outputs._parallel import Task, share, start_tasks
 from biped_pin.outputs.figure_data import (
     ANGLES,
     MOMENTS,
+    Panel,
+    Series,
     TimePlot,
     lyapunov_plot,
     roles_on,
     torque_plot,
     tracking_plot,
+)
+from biped_pin.outputs.time_figure import (
+    draw_time_plot,
+    fixed_margins,
+    plot_lyapunov,
+    plot_torques,
+    plot_tracking,
 )
 from biped_pin.sim.result import SimulationResult
 
@@ -53,94 +63,11 @@ __all__ = [
     "render_figures",
     "render_tasks",
     "save_figures",
+    "start_figures",
     "write_rendered",
 ]
 
 _DPI = 120
-
-
-def _figure(width: float, height: float) -> Any:
-    """A matplotlib Figure outside pyplot: no backend switch, no GUI, safe in any thread.
-
-    Notebooks display it as a cell result or with ``IPython.display.display(fig)``. Its
-    margins are fixed (:func:`fixed_margins`): a layout engine measures every text twice
-    per drawing and cost a third of the rendering time.
-    """
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=(width, height))
-
-
-def fixed_margins(
-    fig: Any,
-    left: float,
-    right: float,
-    bottom: float,
-    top: float,
-    hspace: float = 0.0,
-    wspace: float = 0.0,
-) -> None:
-    """Place the subplots of ``fig`` with margins and gaps given in inches [in]."""
-    w, h = fig.get_size_inches()
-    rows, cols = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
-    plot_h = (h - bottom - top - (rows - 1) * hspace) / rows
-    plot_w = (w - left - right - (cols - 1) * wspace) / cols
-    fig.subplots_adjust(
-        left=left / w,
-        right=1 - right / w,
-        bottom=bottom / h,
-        top=1 - top / h,
-        hspace=hspace / plot_h,
-        wspace=wspace / plot_w,
-    )
-
-
-def draw_time_plot(plot: TimePlot) -> Any:
-    """A matplotlib Figure of a :class:`~biped_pin.outputs.figure_data.TimePlot`: one axis per panel
-    (shared time axis), ``label [unit]`` (and the panel's sign note) on each y axis, the
-    transitions shaded grey, [unit/kg] on the right axis of a panel with ``per_kg``."""
-    fig = _figure(*plot.size)
-    axes = fig.subplots(len(plot.panels), 1, sharex=True, squeeze=False)[:, 0]
-    for ax, panel in zip(axes, plot.panels, strict=True):
-        for s in panel.series:
-            ax.plot(plot.t, s.y, "--" if s.dashed else "-", color=s.colour, lw=s.width,
-                    alpha=s.alpha, label=s.label)  # fmt: skip
-        note = f"\n({panel.note})" if panel.note else ""
-        ax.set_ylabel(f"{panel.label} [{panel.unit}]{note}", fontsize=9)
-        if panel.per_kg:
-            m = panel.per_kg
-            per_kg = ax.secondary_yaxis(
-                "right", functions=(lambda x, m=m: x / m, lambda x, m=m: x * m)
-            )
-            per_kg.set_ylabel(f"[{panel.unit}/kg]", fontsize=9)
-        if panel.zero_line:
-            ax.axhline(0.0, color="0.5", lw=0.8)
-        if panel.legend == "outside":
-            ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
-        else:
-            ax.legend(fontsize=8, loc=panel.legend, ncol=3 if panel.per_kg is not None else 1)
-        ax.grid(True, alpha=0.3)
-        for a, b in plot.shaded:
-            ax.axvspan(a, b, color="0.5", alpha=0.12, lw=0)
-    axes[-1].set_xlabel("time [s]")
-    # y given: no automatic title placement (it measured every axis' extent on each drawing)
-    axes[0].set_title(plot.title, fontsize=plot.title_size, y=1.0)
-    left, right, bottom, top, hspace = plot.margins
-    fixed_margins(fig, left=left, right=right, bottom=bottom, top=top, hspace=hspace)
-    return fig
-
-
-def plot_tracking(result: SimulationResult, side: str = "right") -> Any:
-    """Fig. 7 for one leg: desired vs actual anatomical angle [deg] (top) and the error
-    desired - actual [deg] (bottom); transitions shaded."""
-    return draw_time_plot(tracking_plot(result, side))
-
-
-def plot_torques(result: SimulationResult, *, mass: float | None = None) -> Any:
-    """Joint moments of both legs [N m], anatomical (extensor +, ankle plantarflexor +), one
-    panel per side; [N m/kg] on the right axis with the subject's ``mass`` [kg] (default:
-    the one the run records); transitions shaded; effort limits not drawn."""
-    return draw_time_plot(torque_plot(result, mass=mass))
 
 
 LYAPUNOV_NOTE = (
@@ -149,11 +76,6 @@ LYAPUNOV_NOTE = (
     "falls, so it checks the controller, not the actuator demand."
 )
 """The one sentence that explains the Lyapunov figure (its caption in the report)."""
-
-
-def plot_lyapunov(result: SimulationResult) -> Any:
-    """V = 1/2 v'Mv + 1/2 e'Kp e [J] (eq. 29) and dV/dt [W] against time."""
-    return draw_time_plot(lyapunov_plot(result))
 
 
 # -- the figure list -----------------------------------------------------------------------
@@ -310,26 +232,41 @@ def figure_specs(result: SimulationResult, model: Any = None) -> list[FigureSpec
 def _draw_bytes(
     spec: FigureSpec, result: SimulationResult, model: Any, cycle: Any
 ) -> tuple[bytes, bytes]:
-    """PNG and SVG of one drawing: the layout engine runs for the PNG, then is switched off
-    so the SVG reuses the same axes positions instead of computing them again."""
-    import matplotlib
+    """PNG and SVG of one drawing (:func:`biped_pin.outputs.render.png_and_svg`: one walk of
+    the figure's artists for both files)."""
+    from biped_pin.outputs.render import png_and_svg
 
-    fig = spec.draw(result, model, cycle)
-    png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=_DPI, pil_kwargs={"compress_level": 1})
-    fig.set_layout_engine("none")
-    svg = io.BytesIO()
-    with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": spec.stem}):
-        fig.savefig(svg, format="svg", dpi=_DPI, metadata={"Date": None})
-    return png.getvalue(), svg.getvalue()
+    return png_and_svg(spec.draw(result, model, cycle), dpi=_DPI, salt=spec.stem)
 
 
 def preload() -> None:
-    """Import matplotlib's Figure and its PNG and SVG backends (a parent process does it once
-    before forking renderers: :func:`biped_pin.outputs._parallel.run_tasks`)."""
-    import matplotlib.backends.backend_agg
-    import matplotlib.backends.backend_svg
-    import matplotlib.figure  # noqa: F401
+    """Import matplotlib's Figure and its PNG and SVG backends and the modules that draw
+    :data:`FIGURES`, and draw one small figure (fonts, renderers), so that the figures'
+    workers start warm (a process does it once before forking them:
+    :mod:`biped_pin.outputs._parallel`)."""
+    import contextlib
+    import importlib
+
+    from biped_pin.outputs.render import png_and_svg
+    from biped_pin.outputs.time_figure import draw_time_plot
+
+    for module in ("biped_pin.outputs.actuator_figure", "biped_pin.outputs.ground_figure",
+                   "biped_pin.viz.sequence"):  # fmt: skip
+        with contextlib.suppress(ImportError):  # the viz extra: Fig. 8 fails in its task
+            importlib.import_module(module)
+    png_and_svg(draw_time_plot(_WARM_UP), dpi=_DPI, salt="warm-up")
+
+
+_WARM_UP = TimePlot(
+    title="warm-up",
+    t=np.array([0.0, 1.0]),
+    panels=(
+        Panel("x", "rad", (Series("x", np.array([0.0, 1.0]), "#000000"),), legend="upper right"),
+    ),
+    shaded=(),
+    size=(2.0, 1.5),
+    margins=(0.5, 0.1, 0.4, 0.3, 0.1),
+)
 
 
 def model_of(result: SimulationResult) -> Any:
@@ -364,6 +301,26 @@ def render_tasks(
     ]
 
 
+def start_figures(
+    result: SimulationResult,
+    model: Any = None,
+    *,
+    cycle: Any = None,
+    parallel: bool = True,
+) -> Callable[[], list[RenderedFigure]]:
+    """Start drawing every applicable figure once (in forked workers where that pays) and
+    return at once; the returned function waits for the PNG and SVG bytes (so the caller
+    writes its other files meanwhile). Arguments as :func:`render_figures`."""
+    tasks = render_tasks(result, model, cycle)
+    pending = start_tasks([task for _, task in tasks], parallel=parallel, preload=(preload,))
+
+    def collect() -> list[RenderedFigure]:
+        pairs = zip(tasks, pending.results(), strict=True)
+        return [RenderedFigure(spec, png, svg) for (spec, _), (png, svg) in pairs]
+
+    return collect
+
+
 def render_figures(
     result: SimulationResult,
     model: Any = None,
@@ -376,10 +333,7 @@ def render_figures(
     ``model``: the run's (needed by Fig. 8); ``cycle``: the cycle Fig. 8 shows (see
     :func:`biped_pin.viz.sequence.cycle_window`).
     """
-    tasks = render_tasks(result, model, cycle)
-    done = run_tasks([task for _, task in tasks], parallel=parallel, preload=(preload,))
-    pairs = zip(tasks, done, strict=True)
-    return [RenderedFigure(spec, png, svg) for (spec, _), (png, svg) in pairs]
+    return start_figures(result, model, cycle=cycle, parallel=parallel)()
 
 
 def write_rendered(rendered: Sequence[RenderedFigure], out_dir: str | Path) -> list[Path]:

@@ -47,7 +47,7 @@ def plot_ground_forces(result: SimulationResult) -> Any:
     docstring)."""
     from matplotlib.figure import Figure
 
-    from biped_pin.outputs.figures import fixed_margins
+    from biped_pin.outputs.time_figure import fixed_margins
 
     rec = result.environment
     assert rec is not None, "plot_ground_forces needs a run with an environment"

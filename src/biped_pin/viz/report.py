@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import base64
 import html
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,7 @@ import numpy as np
 
 from biped_pin.errors import ConfigError
 from biped_pin.model.loader import BipedModel
-from biped_pin.outputs._parallel import Task, run_tasks
+from biped_pin.outputs._parallel import Task, start_tasks
 from biped_pin.outputs.actuator_summary import motor_text
 from biped_pin.outputs.statistics import recorded_subject
 from biped_pin.outputs.summary import CONVENTIONS, Summary
@@ -46,6 +46,7 @@ __all__ = [
     "render_report_parts",
     "report_html",
     "run_settings",
+    "start_report_parts",
     "summary_tables",
     "write_report",
 ]
@@ -207,7 +208,10 @@ def _scene_task(result: SimulationResult, fps: float) -> tuple[str, AnimationInf
     return build_scene_html(result, model_of(result), AnimationOptions(fps=fps))
 
 
-def render_report_parts(
+Parts = tuple[list[Any], tuple[str, AnimationInfo] | None]
+
+
+def start_report_parts(
     result: SimulationResult,
     model: BipedModel,
     *,
@@ -216,12 +220,9 @@ def render_report_parts(
     cycle: Any = None,
     parallel: bool = True,
     all_figures: bool = False,
-) -> tuple[list[Any], tuple[str, AnimationInfo] | None]:
-    """The figures the report shows as images (those without a ``plot``: Fig. 8; with
-    ``all_figures`` every figure, for the files too;
-    :func:`biped_pin.outputs.figures.render_figures`)
-    and the animation scene (:func:`~biped_pin.viz.animation.build_scene_html`, if
-    ``animation``), built together in forked workers where that pays."""
+) -> Callable[[], Parts]:
+    """Start :func:`render_report_parts` (in forked workers where that pays) and return at
+    once; the returned function waits for its figures and scene."""
     from biped_pin.outputs import figures
     from biped_pin.outputs.figures import RenderedFigure, render_tasks
     from biped_pin.viz import animation as anim
@@ -236,10 +237,41 @@ def render_report_parts(
         AnimationOptions(fps=fps)  # checks fps here, not in a worker
         tasks.insert(0, (_scene_task, (result, fps)))  # the longest task first
     loads = ([figures.preload] if figs else []) + ([anim.preload] if animation else [])
-    done = run_tasks(tasks, parallel=parallel, preload=loads)
-    scene = done.pop(0) if animation else None
-    pairs = zip(figs, done, strict=True)
-    return [RenderedFigure(spec, png, svg) for (spec, _), (png, svg) in pairs], scene
+    pending = start_tasks(tasks, parallel=parallel, preload=loads)
+
+    def collect() -> Parts:
+        done = pending.results()
+        scene = done.pop(0) if animation else None
+        pairs = zip(figs, done, strict=True)
+        return [RenderedFigure(spec, png, svg) for (spec, _), (png, svg) in pairs], scene
+
+    return collect
+
+
+def render_report_parts(
+    result: SimulationResult,
+    model: BipedModel,
+    *,
+    animation: bool = True,
+    fps: float = 30,
+    cycle: Any = None,
+    parallel: bool = True,
+    all_figures: bool = False,
+) -> Parts:
+    """The figures the report shows as images (those without a ``plot``: Fig. 8; with
+    ``all_figures`` every figure, for the files too;
+    :func:`biped_pin.outputs.figures.render_figures`)
+    and the animation scene (:func:`~biped_pin.viz.animation.build_scene_html`, if
+    ``animation``), built together in forked workers where that pays."""
+    return start_report_parts(
+        result,
+        model,
+        animation=animation,
+        fps=fps,
+        cycle=cycle,
+        parallel=parallel,
+        all_figures=all_figures,
+    )()
 
 
 def _plot_note(result: SimulationResult) -> str:

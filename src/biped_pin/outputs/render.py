@@ -1,0 +1,135 @@
+"""One drawing of a matplotlib Figure, written as PNG and SVG.
+
+``savefig`` twice (PNG, then SVG) walks the figure's artists twice, and the second walk at
+72 dpi measures every text again: about a third of a figure's rendering time here.
+:func:`png_and_svg` walks them once with a renderer that hands every drawing call to
+matplotlib's Agg renderer (the PNG, the same bytes as ``savefig(format="png")``) and to its
+SVG renderer. The SVG therefore has the PNG's layout exactly; its coordinates are the PNG's
+pixels (``viewBox``), its ``width``/``height`` the figure's size in points as in matplotlib's
+own SVG, and line widths, dash patterns and font sizes, which matplotlib gives in points,
+are scaled to those pixels (``dpi / 72``). Text stays text (``svg.fonttype = "none"``).
+"""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+__all__ = ["png_and_svg"]
+
+
+def _renderers() -> tuple[type, type]:
+    """The two renderer classes (defined on first use: matplotlib is imported only to draw)."""
+    global _CLASSES
+    if _CLASSES is not None:
+        return _CLASSES
+    from matplotlib.backends.backend_agg import RendererAgg
+    from matplotlib.backends.backend_svg import RendererSVG
+
+    class ScaledGC:
+        """A graphics context whose line width and dashes [pt] are in pixels."""
+
+        def __init__(self, gc: Any, scale: float) -> None:
+            self._gc, self._scale = gc, scale
+
+        def __getattr__(self, name: str) -> Any:
+            return getattr(self._gc, name)
+
+        def get_linewidth(self) -> float:
+            return float(self._gc.get_linewidth()) * self._scale
+
+        def get_dashes(self) -> tuple[Any, Any]:
+            offset, seq = self._gc.get_dashes()
+            if seq is None:
+                return offset, seq
+            return (offset or 0.0) * self._scale, [v * self._scale for v in seq]
+
+    class PixelSVG(RendererSVG):
+        """matplotlib's SVG renderer fed the Agg drawing's pixel coordinates."""
+
+        def __init__(self, width: float, height: float, fh: Any, dpi: float, meta: Any) -> None:
+            super().__init__(width, height, fh, image_dpi=dpi, metadata=meta)
+            self._scale = dpi / 72.0
+
+        def _get_style_dict(self, gc: Any, rgbFace: Any) -> Any:
+            return super()._get_style_dict(ScaledGC(gc, self._scale), rgbFace)
+
+        def draw_text(self, gc: Any, x: float, y: float, s: str, prop: Any, angle: float,
+                      ismath: Any = False, mtext: Any = None) -> None:  # fmt: skip
+            prop = prop.copy()
+            prop.set_size(prop.get_size_in_points() * self._scale)
+            super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
+
+    class Tee(RendererAgg):
+        """The Agg renderer (it answers every layout question), each drawing call also sent
+        to the SVG renderer."""
+
+        def __init__(self, width: float, height: float, dpi: float, svg: Any) -> None:
+            super().__init__(width, height, dpi)
+            self.svg = svg
+
+        def _update_methods(self) -> None:  # Agg binds its C++ methods on the instance
+            super()._update_methods()
+            for name in ("draw_gouraud_triangles", "draw_image", "draw_markers",
+                         "draw_path_collection", "draw_quad_mesh"):  # fmt: skip
+                setattr(self, name, _both(getattr(self, name), name, self))
+
+        def draw_path(self, gc: Any, path: Any, transform: Any, rgbFace: Any = None) -> None:
+            super().draw_path(gc, path, transform, rgbFace)
+            self.svg.draw_path(gc, path, transform, rgbFace)
+
+        def draw_text(self, gc: Any, x: float, y: float, s: str, prop: Any, angle: float,
+                      ismath: Any = False, mtext: Any = None) -> None:  # fmt: skip
+            super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
+            self.svg.draw_text(gc, x, y, s, prop, angle, ismath, mtext)
+
+        def open_group(self, s: str, gid: Any = None) -> None:
+            self.svg.open_group(s, gid)
+
+        def close_group(self, s: str) -> None:
+            self.svg.close_group(s)
+
+    _CLASSES = (Tee, PixelSVG)
+    return _CLASSES
+
+
+_CLASSES: tuple[type, type] | None = None
+
+
+def _both(agg_method: Any, name: str, tee: Any) -> Any:
+    def call(*args: Any, **kwargs: Any) -> Any:
+        agg_method(*args, **kwargs)
+        getattr(tee.svg, name)(*args, **kwargs)
+
+    return call
+
+
+def png_and_svg(fig: Any, *, dpi: float, salt: str, png_level: int = 1) -> tuple[bytes, bytes]:
+    """PNG (``dpi`` [1/in], zlib level ``png_level``) and SVG bytes of ``fig`` from one walk
+    of its artists. ``salt``: the SVG's id salt (``svg.hashsalt``: the same figure gives the
+    same bytes). The figure must have no layout engine (fixed margins) and no rasterised
+    artist."""
+    import matplotlib as mpl
+    from matplotlib.image import imsave
+
+    tee_cls, svg_cls = _renderers()
+    fig.set_dpi(dpi)
+    width, height = fig.bbox.size  # [px]
+    w_pt, h_pt = (float(v) * 72.0 for v in fig.get_size_inches())
+    text = io.StringIO()
+    with mpl.rc_context({"svg.fonttype": "none", "svg.hashsalt": salt}):
+        svg = svg_cls(width, height, text, dpi, {"Date": None})
+        renderer = tee_cls(width, height, dpi, svg)
+        fig.draw(renderer)
+        svg.finalize()
+    png = io.BytesIO()
+    imsave(png, renderer.buffer_rgba(), format="png", origin="upper", dpi=dpi,
+           pil_kwargs={"compress_level": png_level})  # fmt: skip
+    page = text.getvalue()
+    from matplotlib.backends.backend_svg import _short_float_fmt as fmt
+
+    size = f'width="{fmt(width)}pt" height="{fmt(height)}pt"'
+    if size not in page[:1000]:  # pragma: no cover - matplotlib changed its header
+        raise RuntimeError("unexpected SVG header from matplotlib")
+    page = page.replace(size, f'width="{fmt(w_pt)}pt" height="{fmt(h_pt)}pt"', 1)
+    return png.getvalue(), page.encode("utf-8")
