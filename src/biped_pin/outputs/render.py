@@ -48,7 +48,8 @@ def _renderers() -> tuple[type, type]:
         """matplotlib's SVG renderer fed the Agg drawing's pixel coordinates."""
 
         def __init__(self, width: float, height: float, fh: Any, dpi: float, meta: Any) -> None:
-            super().__init__(width, height, fh, image_dpi=dpi, metadata=meta)
+            # images come in the drawing's pixels, which are the user units: 72 "dpi"
+            super().__init__(width, height, fh, image_dpi=72, metadata=meta)
             self._scale = dpi / 72.0
 
         def _get_style_dict(self, gc: Any, rgbFace: Any) -> Any:
@@ -62,11 +63,17 @@ def _renderers() -> tuple[type, type]:
 
     class Tee(RendererAgg):
         """The Agg renderer (it answers every layout question), each drawing call also sent
-        to the SVG renderer."""
+        to the SVG renderer; a rasterised artist (``rasterized=True``) goes to the SVG as an
+        image of the same pixels, as matplotlib's mixed-mode renderer does."""
 
         def __init__(self, width: float, height: float, dpi: float, svg: Any) -> None:
             super().__init__(width, height, dpi)
             self.svg = svg
+            self.raster: Any = None  # while rasterising: the SVG's image
+
+        def vector(self) -> Any:
+            """Where the SVG's share of a drawing call goes."""
+            return self.svg if self.raster is None else self.raster
 
         def _update_methods(self) -> None:  # Agg binds its C++ methods on the instance
             super()._update_methods()
@@ -76,18 +83,34 @@ def _renderers() -> tuple[type, type]:
 
         def draw_path(self, gc: Any, path: Any, transform: Any, rgbFace: Any = None) -> None:
             super().draw_path(gc, path, transform, rgbFace)
-            self.svg.draw_path(gc, path, transform, rgbFace)
+            self.vector().draw_path(gc, path, transform, rgbFace)
 
         def draw_text(self, gc: Any, x: float, y: float, s: str, prop: Any, angle: float,
                       ismath: Any = False, mtext: Any = None) -> None:  # fmt: skip
             super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
-            self.svg.draw_text(gc, x, y, s, prop, angle, ismath, mtext)
+            self.vector().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
 
         def open_group(self, s: str, gid: Any = None) -> None:
-            self.svg.open_group(s, gid)
+            self.vector().open_group(s, gid)
 
         def close_group(self, s: str) -> None:
-            self.svg.close_group(s)
+            self.vector().close_group(s)
+
+        def start_rasterizing(self) -> None:
+            self.raster = RendererAgg(self.width, self.height, self.dpi)
+
+        def stop_rasterizing(self) -> None:
+            import numpy as np
+            from matplotlib.cbook import _get_nonzero_slices
+
+            image = np.asarray(self.raster.buffer_rgba())
+            self.raster = None
+            rows, cols = _get_nonzero_slices(image[..., 3])
+            cropped = image[rows, cols]
+            if cropped.size:
+                gc = self.svg.new_gc()
+                self.svg.draw_image(gc, cols.start, self.height - rows.stop, cropped[::-1])
+                gc.restore()
 
     _CLASSES = (Tee, PixelSVG)
     return _CLASSES
@@ -99,7 +122,7 @@ _CLASSES: tuple[type, type] | None = None
 def _both(agg_method: Any, name: str, tee: Any) -> Any:
     def call(*args: Any, **kwargs: Any) -> Any:
         agg_method(*args, **kwargs)
-        getattr(tee.svg, name)(*args, **kwargs)
+        getattr(tee.vector(), name)(*args, **kwargs)
 
     return call
 
@@ -107,8 +130,8 @@ def _both(agg_method: Any, name: str, tee: Any) -> Any:
 def png_and_svg(fig: Any, *, dpi: float, salt: str, png_level: int = 1) -> tuple[bytes, bytes]:
     """PNG (``dpi`` [1/in], zlib level ``png_level``) and SVG bytes of ``fig`` from one walk
     of its artists. ``salt``: the SVG's id salt (``svg.hashsalt``: the same figure gives the
-    same bytes). The figure must have no layout engine (fixed margins) and no rasterised
-    artist."""
+    same bytes). The figure must have no layout engine (its margins fixed, as every figure
+    of a run: :func:`biped_pin.outputs.time_figure.fixed_margins`)."""
     import matplotlib as mpl
     from matplotlib.image import imsave
 
