@@ -11,7 +11,8 @@ warm-up: of 3 x ``--repeats`` rounds for the single runs, of ``--repeats`` round
 1000-run batches; the ratios of the issue's targets are computed from these medians, in this
 run. Target 4 fits wall time against duration and batch size and measures peak memory.
 Target 5 times ``biped-pin simulate --out DIR`` (every output) as a user runs it: fresh
-processes after a warm-up (``--end-to-end``: this target alone). Target 6 times the first
+processes after a warm-up, and (5b) the first run after an install but the compilation: empty
+matplotlib and check caches (``--end-to-end``: this target alone). Target 6 times the first
 ``biped-pin simulate --no-report --no-figures`` with an empty numba cache folder and the
 second one with the cache it wrote, and (6c) adds a run with every output and an empty
 matplotlib cache to that compilation: the first run end to end (``--first-run``: this target
@@ -438,11 +439,38 @@ def _end_to_end(repeats: int) -> tuple[float, float, float]:
     return statistics.median(walls), min(walls), statistics.median(cpus)
 
 
+def _end_to_end_first(repeats: int) -> tuple[float, float]:
+    """The first ``biped-pin simulate --out DIR`` after an install except numba's compilation
+    (row 6a): empty matplotlib cache folder (its font list is built on first import) and
+    empty cache of URDF checks and kernel verifications, the numba cache warm; median wall
+    and CPU [s] of ``repeats`` fresh processes, each with fresh empty caches."""
+    import resource
+
+    cmd = [sys.executable, "-m", "biped_pin.cli", "simulate", "--quiet", "--out"]
+    walls, cpus = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run([*cmd, f"{tmp}/warm-up"], capture_output=True, check=True)  # numba
+        for k in range(repeats):
+            mpl, checks = f"{tmp}/mpl{k}", f"{tmp}/checks{k}"
+            env = {**os.environ, "MPLCONFIGDIR": mpl, "BIPED_PIN_CACHE_DIR": checks}
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            subprocess.run([*cmd, f"{tmp}/run{k}"], env=env, capture_output=True, check=True)
+            walls.append(time.perf_counter() - t0)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpus.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
+    return statistics.median(walls), statistics.median(cpus)
+
+
 def _print_end_to_end(repeats: int) -> None:
     wall, best, cpu = _end_to_end(repeats)
     print(f"| 5  `biped-pin simulate --out DIR` end to end, warm, every output [s] (median of "
           f"{repeats}; least {best:.2f} s, CPU {cpu:.2f} s) | {wall:.2f} | <= 1 | "
           f"{'PASS' if wall <= 1.0 else 'FAIL'} |")  # fmt: skip
+    first, first_cpu = _end_to_end_first(3)
+    print(f"| 5b first run after an install but numba's compilation (6a): empty matplotlib "
+          f"and check caches [s] (median of 3; CPU {first_cpu:.2f} s; + 6a = the first run) "
+          f"| {first:.2f} | <= 10 with 6a | 6c |")  # fmt: skip
 
 
 def _first_run() -> list[tuple[str, float, float, bool]]:

@@ -387,6 +387,18 @@ def _parser_for(argv: Sequence[str]) -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
+    if argv is None:  # the program itself, which exits after this: biped_pin._gc
+        from biped_pin import _gc
+
+        _gc.for_command()
+        try:
+            return _main(argv)
+        finally:
+            _gc.before_exit()
+    return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = _parser_for(sys.argv[1:] if argv is None else argv)
     try:
         args = parser.parse_args(argv)

@@ -23,11 +23,12 @@ Two ways to fork:
 from __future__ import annotations
 
 import contextlib
+import gc
 import multiprocessing
 import os
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import Any
@@ -86,6 +87,20 @@ def forking(n_tasks: int = 2) -> bool:
     )
 
 
+@contextlib.contextmanager
+def _frozen() -> Iterator[None]:
+    """Fork inside: this process's objects frozen (``gc.freeze``) while it forks, so that a
+    child's collections do not scan them (nor write to their pages, which copying-on-write
+    then copies: the gc module's advice for fork without exec); unfrozen here after."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+
+
 def _call(task: Task) -> Outcome:
     try:
         fn, args = task
@@ -117,7 +132,10 @@ def _serve(tasks: Sequence[Task]) -> list[Outcome]:
     os.write(fill, bytes(range(len(tasks))))
     os.close(fill)
     results, sender = multiprocessing.Pipe(duplex=False)
-    pid = os.fork() if len(tasks) > 1 and usable_cpus() >= 2 else -1
+    split = len(tasks) > 1 and usable_cpus() >= 2
+    if split:
+        gc.freeze()  # as _frozen, for good: this process ends after the tasks
+    pid = os.fork() if split else -1
     if pid == 0:  # the helper
         code = 1
         try:
@@ -165,9 +183,8 @@ def start_workers(preload: Sequence[Callable[[], Any]] = ()) -> bool:
     process = multiprocessing.get_context("fork").Process(
         target=_host, args=(theirs, ours, tuple(preload)), daemon=True, name="biped_pin-outputs"
     )
-    sys.stdout.flush()
-    sys.stderr.flush()
-    process.start()
+    with _frozen():
+        process.start()
     theirs.close()
     _HOST = (process, ours)
     return True
@@ -255,10 +272,9 @@ def start_tasks(
         return Pending(tasks)
     for load in preload:
         load()
-    sys.stdout.flush()
-    sys.stderr.flush()
     _TASKS = tasks
-    pool = multiprocessing.get_context("fork").Pool(min(len(tasks), usable_cpus()))
+    with _frozen():
+        pool = multiprocessing.get_context("fork").Pool(min(len(tasks), usable_cpus()))
     mapped = pool.map_async(_run, range(len(tasks)), chunksize=1)
 
     def collect() -> list[Outcome]:
