@@ -101,7 +101,7 @@ def _renderers() -> tuple[type, type]:
 
         def stop_rasterizing(self) -> None:
             import numpy as np
-            from matplotlib.cbook import _get_nonzero_slices
+            from matplotlib.cbook import _get_nonzero_slices  # type: ignore[attr-defined]
 
             image = np.asarray(self.raster.buffer_rgba())
             self.raster = None
