@@ -23,15 +23,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from biped_pin._files import atomic_write_bytes, ensure_output_dir
 from biped_pin.outputs._parallel import Task, share, start_tasks
 from biped_pin.outputs.figure_data import (
     ANGLES,
     MOMENTS,
-    Panel,
-    Series,
     TimePlot,
     lyapunov_plot,
     roles_on,
@@ -247,26 +243,13 @@ def preload() -> None:
     import contextlib
     import importlib
 
-    from biped_pin.outputs.render import png_and_svg
-    from biped_pin.outputs.time_figure import draw_time_plot
+    from biped_pin.outputs.render import warm_up
 
     for module in ("biped_pin.outputs.actuator_figure", "biped_pin.outputs.ground_figure",
                    "biped_pin.viz.sequence"):  # fmt: skip
         with contextlib.suppress(ImportError):  # the viz extra: Fig. 8 fails in its task
             importlib.import_module(module)
-    png_and_svg(draw_time_plot(_WARM_UP), dpi=_DPI, salt="warm-up")
-
-
-_WARM_UP = TimePlot(
-    title="warm-up",
-    t=np.array([0.0, 1.0]),
-    panels=(
-        Panel("x", "rad", (Series("x", np.array([0.0, 1.0]), "#000000"),), legend="upper right"),
-    ),
-    shaded=(),
-    size=(2.0, 1.5),
-    margins=(0.5, 0.1, 0.4, 0.3, 0.1),
-)
+    warm_up(_DPI)
 
 
 def model_of(result: SimulationResult) -> Any:

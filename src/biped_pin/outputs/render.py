@@ -15,7 +15,7 @@ from __future__ import annotations
 import io
 from typing import Any
 
-__all__ = ["png_and_svg"]
+__all__ = ["png_and_svg", "warm_up"]
 
 
 def _renderers() -> tuple[type, type]:
@@ -156,3 +156,19 @@ def png_and_svg(fig: Any, *, dpi: float, salt: str, png_level: int = 1) -> tuple
         raise RuntimeError("unexpected SVG header from matplotlib")
     page = page.replace(size, f'width="{fmt(w_pt)}pt" height="{fmt(h_pt)}pt"', 1)
     return png.getvalue(), page.encode("utf-8")
+
+
+def warm_up(dpi: float) -> None:
+    """Draw one small figure with a line, a legend and labels through :func:`png_and_svg`
+    (loads the fonts, the glyph caches and the renderers), so that processes forked after
+    this start their first figure warm."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(2.0, 1.5))
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0], "--", label="x")
+    ax.set_xlabel("time [s]")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title("warm-up", fontsize=9)
+    fig.subplots_adjust(left=0.25, right=0.95, bottom=0.25, top=0.85)
+    png_and_svg(fig, dpi=dpi, salt="warm-up")
