@@ -141,6 +141,8 @@ def test_a_spastic_joint_the_robot_lacks_is_named(biped) -> None:
         (["--support", "0.3"], "support = 0.3 needs a free pelvis; set pelvis = 'treadmill'"),
         (["--pelvis", "treadmill", "--support", "1.2"], "must be a fraction of body weight"),
         (["--spasticity-gain", "2"], "spasticity_gain needs spasticity_threshold"),
+        (["--reference", "belt"], "reference = 'belt' adapts the gait to a moving belt"),
+        (["--pelvis", "treadmill", "--reference", "x"], "argument --reference: invalid choice"),
     ],
 )
 def test_bad_environment_flags_are_one_line_exit_2(tmp_path, capsys, args, words) -> None:

@@ -168,3 +168,21 @@ def test_run_config_reference_belt_adapts_the_gait(setting):
     assert adapted.options["environment"].belt_speed == pytest.approx(belt, rel=1e-12)
     assert np.abs(adapted.reference(t)[0] - expected(t)[0]).max() < 1e-12
     assert np.abs(adapted.reference(t)[0] - plain.reference(t)[0]).max() > 0.03  # [rad]
+
+
+def test_the_adaptation_is_stated_in_the_run_and_its_summary(setting):
+    """The changed joint angles change every torque: the run's notes and summary say so."""
+    from biped_pin.control import PDGravity
+    from biped_pin.sim.closed_loop import simulate
+
+    bm, ref, belt, _ = setting
+    adapted = adapt_to_belt(bm, ref, belt)
+    assert ref.adaptation == ""
+    note = adapted.reference.adaptation
+    assert f"{belt:.3g} m/s" in note
+    hip = adapted.max_change_deg["right_hip"]
+    assert f"right_hip {hip:.2f}" in note and "knee" not in note.split("[deg]:")[1]
+    res = simulate(bm, adapted.reference, PDGravity(400.0, 40.0), duration=0.01, dt=5e-4)
+    assert note in res.info.notes and note in res.summary().notes
+    plain = simulate(bm, ref, PDGravity(400.0, 40.0), duration=0.01, dt=5e-4)
+    assert not any("adapted" in n for n in plain.info.notes)

@@ -15,6 +15,7 @@ from biped_pin.errors import ConfigError
 __all__ = [
     "CONTROLLERS",
     "CONTROL_MODES",
+    "ENVIRONMENT_REFERENCES",
     "EXPORT_FORMATS",
     "FEEDFORWARDS",
     "GAIT_FILE_MODES",
@@ -48,6 +49,9 @@ KERNELS: tuple[str, ...] = (
 PELVIS_MODES: tuple[str, ...] = ("fixed", "treadmill", "planar")
 """Pelvis of :func:`biped_pin.environment.build_scenario`: fixed (the paper), on a treadmill
 (free vertically), planar (free in y, z and pitch)."""
+ENVIRONMENT_REFERENCES: tuple[str, ...] = ("normative", "belt")
+"""Gait references of an environment run (``[environment] reference``): the prescribed angles,
+or :func:`biped_pin.gait.treadmill.adapt_to_belt`'s (the stance foot moves with the belt)."""
 GAIT_FILE_MODES: tuple[str, ...] = ("cycle", "trial")
 """A user's gait file (:mod:`biped_pin.gait.files`): one mean cycle replayed periodically, or
 the trial followed in time as measured."""

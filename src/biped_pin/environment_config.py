@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from biped_pin._checks import non_negative, positive
-from biped_pin.choices import PELVIS_MODES, check_choice
+from biped_pin.choices import ENVIRONMENT_REFERENCES, PELVIS_MODES, check_choice
 from biped_pin.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -136,9 +136,7 @@ class EnvironmentConfig:
             except ConfigError as exc:
                 raise ConfigError(f"{_W} {exc}") from exc
         self._check_spasticity()
-        from biped_pin.gait.treadmill import REFERENCES
-
-        check_choice(f"{_W} reference", self.reference, REFERENCES)
+        check_choice(f"{_W} reference", self.reference, ENVIRONMENT_REFERENCES)
         if self.reference == "belt" and not (self.free_pelvis and self.has_contact):
             raise ConfigError(
                 f"{_W} reference = 'belt' adapts the gait to a moving belt under the feet; set "

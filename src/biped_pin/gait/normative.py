@@ -78,6 +78,9 @@ class GaitReference(RoleTrajectory):
     left_cycle: QuinticSpline | None = None
     source_file: Any = None
     """The :class:`biped_pin.gait.files.GaitFile` the cycle came from (None: a shipped table)."""
+    adaptation: str = ""
+    """How the joint angles were changed from the table's (empty: as tabulated); the run's
+    ``info.notes``, summary and report state it (:func:`biped_pin.gait.treadmill.adapt_to_belt`)."""
 
     @property
     def cycle_start(self) -> float:

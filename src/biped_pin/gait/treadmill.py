@@ -45,6 +45,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from biped_pin._checks import non_negative
+from biped_pin.choices import ENVIRONMENT_REFERENCES
 from biped_pin.errors import ConfigError, ModelError
 from biped_pin.gait.normative import GaitReference
 from biped_pin.gait.spline import QuinticSpline
@@ -59,9 +60,8 @@ BELT_STANCE_END = 0.6
 """Default end of stance [fraction of the cycle]: toe-off at 60 % (Perry 1992, *Gait
 Analysis*: 60-62 % of the cycle at normal speed)."""
 
-REFERENCES: tuple[str, ...] = ("normative", "belt")
-"""Gait references of an environment run (``[environment] reference``): the prescribed
-angles, or :func:`adapt_to_belt`'s."""
+REFERENCES = ENVIRONMENT_REFERENCES
+"""Gait references of an environment run (:data:`biped_pin.choices.ENVIRONMENT_REFERENCES`)."""
 
 _KNOTS_PER_CYCLE = 400
 
@@ -328,6 +328,12 @@ def adapt_to_belt(
     cq, cv, ca = (cq[:, right] - off) / sign, cv[:, right] / sign, ca[:, right] / sign
     cq[-1] = cq[0]
     cycle = QuinticSpline(c - ref.cycle_start, cq, cv, ca, periodic=True, mode="matlab")
-    adapted = dataclasses.replace(ref, trajectory=spline, cycle=cycle)
+    largest = ", ".join(f"{r} {c:.2f}" for r, c in change.items() if c > 0.0) or "none"
+    note = (
+        f"gait reference adapted to the belt ({belt:.3g} m/s): in stance each leg turned about "
+        f"the hip so the foot moves with the belt (knee and foot angle kept); largest change "
+        f"[deg]: {largest}"
+    )
+    adapted = dataclasses.replace(ref, trajectory=spline, cycle=cycle, adaptation=note)
     return BeltAdaptation(adapted, belt, float(stance_end), float(blend), float(pivot_band),
                           MappingProxyType(change))  # fmt: skip

@@ -124,6 +124,7 @@ def run_info(
         gait=GaitTiming.of(reference),
         subject=None if model.subject is None else model.subject.to_dict(),
         actuator={r: a.to_dict() for r, a in model.actuators.items()} or None,
+        notes=(adapted,) if (adapted := getattr(reference, "adaptation", "")) else (),
     )
 
 

@@ -202,6 +202,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 _ENVIRONMENT_FLAGS = (
     "pelvis",
+    "reference",
     "contact",
     "belt_speed",
     "support",
@@ -229,6 +230,11 @@ def _roles(text: str) -> list[str]:
 def _environment_args(p: argparse.ArgumentParser) -> None:
     env = p.add_argument_group("environment (docs/configuration.md, [environment])")
     env.add_argument("--pelvis", choices=choices.PELVIS_MODES, help="pelvis mode (fixed)")
+    env.add_argument(
+        "--reference",
+        choices=choices.ENVIRONMENT_REFERENCES,
+        help="gait angles as tabulated, or adapted so the stance foot rides the belt (normative)",
+    )
     env.add_argument(
         "--contact",
         action=argparse.BooleanOptionalAction,
