@@ -1,7 +1,9 @@
 """Where runs execute: in-process, a local process pool, or Dask's distributed scheduler.
 
-Every backend runs :func:`biped_pin.batch.worker.execute` on a :class:`RunTask` and hands back
-a :class:`RunOutcome`; the driver keeps at most ``capacity`` runs in flight (memory stays
+Every backend runs :func:`biped_pin.batch.grouped.execute_chunk` on a
+:class:`~biped_pin.batch.grouped.RunChunk` (one run through ``simulate``, or a group on the
+batched kernel) and hands back its :class:`RunOutcome` s; the driver keeps at most
+``capacity`` chunks in flight (memory stays
 bounded whatever the sweep size). A worker process that dies raises :class:`WorkerLost` for
 the runs it held: the driver resubmits them (the pool is rebuilt) or, after
 ``max_attempts``, records them as failed. On Dask the scheduler itself reschedules the runs
@@ -31,7 +33,8 @@ from concurrent.futures import FIRST_COMPLETED, CancelledError, Future, ProcessP
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from biped_pin.batch.worker import RunOutcome, RunTask, execute
+from biped_pin.batch.grouped import RunChunk, execute_chunk
+from biped_pin.batch.worker import RunOutcome
 from biped_pin.errors import MissingDependencyError, SweepError, WorkerLost
 
 __all__ = [
@@ -49,20 +52,20 @@ BACKENDS: tuple[str, ...] = ("serial", "process", "dask-local", "dask")
 
 
 class SerialBackend:
-    """Runs each task in this process when submitted."""
+    """Runs each chunk in this process when submitted."""
 
     name = "serial"
     capacity = 1
 
-    def submit(self, task: RunTask) -> Future[RunOutcome]:
-        fut: Future[RunOutcome] = Future()
-        fut.set_result(execute(task))
+    def submit(self, chunk: RunChunk) -> Future[list[RunOutcome]]:
+        fut: Future[list[RunOutcome]] = Future()
+        fut.set_result(execute_chunk(chunk))
         return fut
 
     def wait(self, handles: Iterable[Any]) -> list[Any]:
         return list(handles)
 
-    def outcome(self, handle: Any) -> RunOutcome:
+    def outcome(self, handle: Any) -> list[RunOutcome]:
         return handle.result()
 
     def close(self) -> None:
@@ -128,7 +131,7 @@ class PoolBackend:
         self.capacity = 2 * self.workers
         self._pool: ProcessPoolExecutor | None = None
         self._generation = 0
-        self._born: dict[Future[RunOutcome], int] = {}
+        self._born: dict[Future[list[RunOutcome]], int] = {}
 
     def _executor(self) -> ProcessPoolExecutor:
         if self._pool is None:
@@ -140,12 +143,12 @@ class PoolBackend:
             )
         return self._pool
 
-    def submit(self, task: RunTask) -> Future[RunOutcome]:
+    def submit(self, chunk: RunChunk) -> Future[list[RunOutcome]]:
         try:
-            fut = self._executor().submit(execute, task)
+            fut = self._executor().submit(execute_chunk, chunk)
         except BrokenProcessPool:
             self._restart(self._generation)
-            fut = self._executor().submit(execute, task)
+            fut = self._executor().submit(execute_chunk, chunk)
         self._born[fut] = self._generation
         return fut
 
@@ -153,7 +156,7 @@ class PoolBackend:
         done, _ = wait(list(handles), return_when=FIRST_COMPLETED)
         return list(done)
 
-    def outcome(self, handle: Any) -> RunOutcome:
+    def outcome(self, handle: Any) -> list[RunOutcome]:
         generation = self._born.pop(handle, self._generation)
         try:
             return handle.result()
@@ -240,10 +243,10 @@ class DaskBackend:
         KeyboardInterrupt there makes distributed log tracebacks from its event loop)."""
         self._interrupted = True
 
-    def submit(self, task: RunTask) -> Any:
-        return self.client.submit(
-            execute, task, key=f"biped-run-{task.index}-{task.key}", pure=False, retries=0
-        )
+    def submit(self, chunk: RunChunk) -> Any:
+        first = chunk.tasks[0]
+        key = f"biped-run-{first.index}-{first.key}-{len(chunk.tasks)}"
+        return self.client.submit(execute_chunk, chunk, key=key, pure=False, retries=0)
 
     def wait(self, handles: Iterable[Any]) -> list[Any]:
         from distributed import wait as dwait
@@ -260,7 +263,7 @@ class DaskBackend:
             if done:
                 return list(done)
 
-    def outcome(self, handle: Any) -> RunOutcome:
+    def outcome(self, handle: Any) -> list[RunOutcome]:
         from distributed import KilledWorker
 
         try:

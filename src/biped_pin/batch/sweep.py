@@ -8,13 +8,15 @@ import tempfile
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from biped_pin.batch.backends import WorkerLost, make_backend
+from biped_pin.batch.grouped import BATCHED, RunChunk, execute_chunk, plan_chunks
 from biped_pin.batch.spec import RunSpec, SweepSpec, load_spec
 from biped_pin.batch.table import FORMAT, SweepTable, infer_param_type, load_sweep, table_columns
-from biped_pin.batch.worker import RunTask, execute, failed_outcome
+from biped_pin.batch.worker import RunOutcome, RunTask, execute, failed_outcome
 from biped_pin.errors import BipedError, SweepError
 
 __all__ = ["check_runs", "format_summary", "run_sweep"]
@@ -75,6 +77,7 @@ def run_sweep(
     oversubscribe: bool = False,
     chunk_rows: int = 64,
     on_row: Callable[[Mapping[str, Any]], None] | None = None,
+    batched: bool = True,
 ) -> Any:
     """Run a sweep and return its table as a pandas DataFrame (one row per run).
 
@@ -92,6 +95,13 @@ def run_sweep(
         oversubscribe: allow more ``workers`` than cores.
         chunk_rows: rows per Parquet chunk.
         on_row: called with each finished row (e.g. a live plot).
+        batched: runs that differ only in their gains go through the batched kernel in
+            chunks (:mod:`biped_pin.batch.grouped`; the same table to rounding); ``False``:
+            every run through ``simulate``, one at a time.
+
+    ``df.attrs`` holds the throughput of the runs executed now (``simulated_s``, ``wall_s``,
+    ``sim_s_per_wall_s``) and ``paths``: runs per path (``"batched"``, or why a run went
+    through ``simulate`` alone).
     """
     spec = _as_spec(spec)
     check_runs(spec)
@@ -124,7 +134,7 @@ def run_sweep(
             todo = [r for r in spec.runs if r.key not in skip]
             bar = _Progress(progress, len(todo), len(spec.runs) - len(todo))
             try:
-                _drive(runner, todo, spec, types, table, bar, on_row)
+                _drive(runner, todo, spec, types, table, bar, on_row, batched)
             finally:
                 table.close()
                 bar.close()
@@ -132,6 +142,7 @@ def run_sweep(
             runner.close()
         df = load_sweep(folder)
         df.attrs.update(bar.throughput())
+        df.attrs["paths"] = dict(sorted(bar.paths.items()))
         return df
 
 
@@ -143,49 +154,60 @@ def _drive(
     table: SweepTable,
     bar: _Progress,
     on_row: Callable[[Mapping[str, Any]], None] | None,
+    batched: bool,
 ) -> None:
-    queue = deque(
+    tasks = [
         RunTask(r.index, r.key, r.case, r.config.to_dict(), r.scale, spec.trajectories)
         for r in todo
-    )
+    ]
+    queue = deque(plan_chunks(todo, tasks, batched=batched, capacity=runner.capacity))
     by_key = {r.key: r for r in todo}
 
-    def record(task: RunTask, outcome: Any) -> None:
-        run = by_key[task.key]
-        row = {
-            **outcome.row,
-            **{c: _encode(v, types[c]) for c, v in run.params.items()},
-            "config": run.config_json(),
-        }
-        table.add(row, outcome.trajectory)
-        bar.update(row["status"] != "ok", row.get("duration") or 0.0)
-        if on_row is not None:
-            on_row(row)
+    def record(chunk: RunChunk, outcomes: list[RunOutcome]) -> None:
+        for task, outcome in zip(chunk.tasks, outcomes, strict=True):
+            run = by_key[task.key]
+            row = {
+                **outcome.row,
+                **{c: _encode(v, types[c]) for c, v in run.params.items()},
+                "config": run.config_json(),
+            }
+            table.add(row, outcome.trajectory)
+            bar.update(row["status"] != "ok", row.get("duration") or 0.0, outcome.path)
+            if on_row is not None:
+                on_row(row)
 
     if queue and runner.name != "serial":
-        # The first run in this process: it compiles (or loads) the compiled kernel the runs
-        # use and writes numba's cache, which the workers then load instead of each compiling
-        # it at once (biped_pin.fast._disk_cache). Same row as on a worker.
-        task = queue.popleft()
-        record(task, execute(task))
+        # The first chunk in this process: it compiles (or loads) the compiled kernels the
+        # runs use and writes numba's cache, which the workers then load instead of each
+        # compiling them at once (biped_pin.fast._disk_cache). Same rows as on a worker.
+        chunk = queue.popleft()
+        record(chunk, _here(chunk))
     attempts: Counter[str] = Counter()
-    inflight: dict[Any, RunTask] = {}
+    inflight: dict[Any, RunChunk] = {}
     while queue or inflight:
         while queue and len(inflight) < runner.capacity:
-            task = queue.popleft()
-            inflight[runner.submit(task)] = task
+            chunk = queue.popleft()
+            inflight[runner.submit(chunk)] = chunk
         for handle in runner.wait(list(inflight)):
-            task = inflight.pop(handle)
+            chunk = inflight.pop(handle)
             try:
-                outcome = runner.outcome(handle)
+                outcomes = runner.outcome(handle)
             except WorkerLost as exc:
-                attempts[task.key] += 1
-                if attempts[task.key] < _MAX_ATTEMPTS and "KilledWorker" not in str(exc):
-                    queue.appendleft(task)
+                key = chunk.tasks[0].key
+                attempts[key] += 1
+                if attempts[key] < _MAX_ATTEMPTS and "KilledWorker" not in str(exc):
+                    queue.appendleft(chunk)
                     continue
                 name = "KilledWorker" if "KilledWorker" in str(exc) else "WorkerLost"
-                outcome = failed_outcome(task, name, str(exc), 0.0)
-            record(task, outcome)
+                outcomes = [failed_outcome(t, name, str(exc), 0.0) for t in chunk.tasks]
+            record(chunk, outcomes)
+
+
+def _here(chunk: RunChunk) -> list[RunOutcome]:
+    """``chunk`` in this process (a lone run through this module's ``execute``)."""
+    if not chunk.batched:
+        return [replace(execute(t), path=chunk.reason) for t in chunk.tasks]
+    return execute_chunk(chunk)
 
 
 class _Progress:
@@ -195,16 +217,18 @@ class _Progress:
         self.enabled, self.total, self.skipped = enabled, total, skipped
         self.done = self.failed = 0
         self.simulated = 0.0  # [s] of simulated time of the finished runs
+        self.paths: Counter[str] = Counter()  # runs per path (batched, or why not)
         self.start = time.perf_counter()
         self.tty = enabled and sys.stderr.isatty()
         self._last = -1
         if enabled and skipped:
             sys.stderr.write(f"resuming: {skipped} runs already in the table\n")
 
-    def update(self, failed: bool, simulated: float = 0.0) -> None:
+    def update(self, failed: bool, simulated: float = 0.0, path: str = "") -> None:
         self.done += 1
         self.failed += failed
         self.simulated += simulated
+        self.paths[path or "simulate"] += 1
         if not self.enabled:
             return
         pct = 100 * self.done // max(self.total, 1)
@@ -216,8 +240,8 @@ class _Progress:
         eta = (self.total - self.done) / rate if rate > 0 else float("nan")
         bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
         line = (
-            f"sweep [{bar}] {self.done}/{self.total} runs ({self.failed} failed) "
-            f"{rate:.2f} run/s ETA {eta:.1f} s"
+            f"sweep [{bar}] {self.done}/{self.total} runs ({self.failed} failed, "
+            f"{self.paths[BATCHED]} batched) {rate:.2f} run/s ETA {eta:.1f} s"
         )
         sys.stderr.write(("\r" + line) if self.tty else line + "\n")
         sys.stderr.flush()
@@ -248,6 +272,14 @@ def format_summary(df: Any, *, rank_by: str = "max_rms_error_deg", n: int = 3) -
             f"throughput: {df.attrs['simulated_s']:.4g} simulated s in {df.attrs['wall_s']:.3g} s "
             f"of wall time, {df.attrs['sim_s_per_wall_s']:.4g} simulated s per wall s "
             "(all workers together)"
+        )
+    paths = dict(df.attrs.get("paths") or {})
+    if paths:
+        n_batched = paths.pop(BATCHED, 0)
+        alone = "; ".join(f"{why}: {k}" for why, k in sorted(paths.items(), key=lambda x: -x[1]))
+        lines.append(
+            f"batched kernel: {n_batched} of {n_batched + sum(paths.values())} runs"
+            + (f"; through simulate one at a time: {alone}" if alone else "")
         )
     params = [c for c in df.columns if "." in c and ":" not in c]
     if len(ok):

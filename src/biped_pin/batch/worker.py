@@ -23,7 +23,18 @@ import numpy as np
 
 from biped_pin.errors import BipedError
 
-__all__ = ["METRIC_KEYS", "ROLE_METRICS", "RunOutcome", "RunTask", "execute", "failed_outcome"]
+__all__ = [
+    "CAUGHT",
+    "METRIC_KEYS",
+    "ROLE_METRICS",
+    "RunOutcome",
+    "RunTask",
+    "execute",
+    "failed_outcome",
+    "finished_outcome",
+    "model_of",
+    "reference_of",
+]
 
 ROLE_METRICS: tuple[str, ...] = (
     "rms_error_deg",
@@ -61,7 +72,8 @@ METRIC_KEYS: tuple[str, ...] = (
 )
 """Whole-run columns: maxima over joints, totals, Lyapunov quantities (eq. 29-31)."""
 
-_CAUGHT = (BipedError, FloatingPointError, np.linalg.LinAlgError)
+CAUGHT: tuple[type[BaseException], ...] = (BipedError, FloatingPointError, np.linalg.LinAlgError)
+"""The failures a run records in its row (anything else is a bug and stops the sweep)."""
 _CACHE: OrderedDict[tuple[Any, ...], Any] = OrderedDict()
 _CACHE_SIZE = 16  # models, scaled models and gait references
 _TRAJECTORY_KEYS = ("t", "q", "v", "tau", "q_des", "error")
@@ -81,10 +93,13 @@ class RunTask:
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """A finished run: its table row and, if asked for, its decimated trajectory."""
+    """A finished run: its table row and, if asked for, its decimated trajectory; ``path``:
+    ``"batched"`` (:mod:`biped_pin.batch.grouped`) or why the run went through ``simulate``
+    alone."""
 
     row: Mapping[str, Any]
     trajectory: Mapping[str, Any] | None = None
+    path: str = ""
 
 
 def _cached(key: tuple[Any, ...], make: Any) -> Any:
@@ -97,7 +112,7 @@ def _cached(key: tuple[Any, ...], make: Any) -> Any:
     return value
 
 
-def _model(config: Any, scale: Mapping[str, Mapping[str, float]]) -> Any:
+def model_of(config: Any, scale: Mapping[str, Mapping[str, float]]) -> Any:
     """The run's model, loaded once per process and thread (Pinocchio data is not shared)."""
     from biped_pin.batch.perturb import scale_model
     from biped_pin.run import build_model
@@ -110,7 +125,7 @@ def _model(config: Any, scale: Mapping[str, Mapping[str, float]]) -> Any:
     return _cached(key, lambda: scale_model(base, scale))
 
 
-def _reference(config: Any, model: Any) -> Any:
+def reference_of(config: Any, model: Any) -> Any:
     """The run's gait reference, built once per process, thread, model and gait table (it
     depends on the model's joint names and roles only, not on a scale)."""
     from biped_pin.run import build_reference
@@ -149,18 +164,31 @@ def execute(task: RunTask) -> RunOutcome:
     start = time.perf_counter()
     try:
         config = RunConfig.from_dict(task.config, source=f"run {task.key}")
-        model = _model(config, task.scale)
-        result = run_config(config, model=model, reference=_reference(config, model))
-        row = {**_base_row(task), **_metrics(result)}
-    except _CAUGHT as exc:
+        model = model_of(config, task.scale)
+        result = run_config(config, model=model, reference=reference_of(config, model))
+    except CAUGHT as exc:
         return failed_outcome(task, type(exc).__name__, str(exc), time.perf_counter() - start)
-    row.update(status="ok", error_type="", error="", wall_time=time.perf_counter() - start)
+    return finished_outcome(task, result, 0.0, start)
+
+
+def finished_outcome(
+    task: RunTask, result: Any, spent: float, start: float, *, path: str = ""
+) -> RunOutcome:
+    """The row (and decimated trajectory) of a run that returned ``result``; ``wall_time``
+    is ``spent`` [s] plus the time since ``start`` (``time.perf_counter()``)."""
+    try:
+        row = {**_base_row(task), **_metrics(result)}
+    except CAUGHT as exc:
+        wall = spent + time.perf_counter() - start
+        return RunOutcome(failed_outcome(task, type(exc).__name__, str(exc), wall).row, path=path)
+    wall = spent + time.perf_counter() - start
+    row.update(status="ok", error_type="", error="", wall_time=wall)
     traj = None
     if task.trajectory_every > 0:
         k = task.trajectory_every
         traj = {name: np.array(getattr(result, name)[::k]) for name in _TRAJECTORY_KEYS}
         traj["joint_names"] = np.array(result.joint_names)
-    return RunOutcome(row, traj)
+    return RunOutcome(row, traj, path)
 
 
 def _metrics(result: Any) -> dict[str, Any]:
