@@ -95,8 +95,8 @@ def plan_chunks(
     runs: Sequence[RunSpec], tasks: Sequence[RunTask], *, batched: bool, capacity: int
 ) -> list[RunChunk]:
     """Chunks of ``tasks`` (``tasks[i]`` is ``runs[i]``) in run order: runs that differ only
-    in their gains share a group, cut into chunks of 2 to :data:`MAX_CHUNK` runs, about two
-    per in-flight slot (``capacity``: every worker busy, and the progress bar moves at least
+    in their gains share a group, cut into near-equal chunks of 2 to :data:`MAX_CHUNK` runs,
+    about two per in-flight slot (``capacity``: every worker busy, and the progress bar moves at least
     twice per slot); every other run alone."""
     if not batched:
         return [RunChunk((t,), False, "one at a time (batched=False)") for t in tasks]
@@ -113,13 +113,10 @@ def plan_chunks(
         if len(members) == 1:
             reasons[members[0]] = "no other run differs from it in the gains only"
             continue
-        size = min(MAX_CHUNK, max(2, math.ceil(len(members) / (2 * max(1, capacity)))))
-        for a in range(0, len(members), size):
-            part = members[a : a + size]
-            if len(part) == 1:  # a lone remainder joins the previous chunk's size class
-                reasons[part[0]] = "no other run left in its group's last chunk"
-                continue
-            first[part[0]] = RunChunk(tuple(tasks[i] for i in part), True)
+        target = min(MAX_CHUNK, math.ceil(len(members) / (2 * max(1, capacity))))
+        k = max(1, min(len(members) // 2, math.ceil(len(members) / max(2, target))))
+        for part in np.array_split(np.array(members), k):  # sizes differ by one at most
+            first[int(part[0])] = RunChunk(tuple(tasks[int(i)] for i in part), True)
     chunks = []
     for i, task in enumerate(tasks):
         if i in reasons:
@@ -318,8 +315,11 @@ def _leg_terms(
     grav_power = np.zeros(len(q))
     for p, ix in zip(planar.legs, planar.index, strict=True):
         ql, vl = q[:, ix], v[:, ix]
-        acc[:, ix] = paper.forward_dynamics(p, ql, vl, tau[:, ix])
-        kin += paper.kinetic_energy(p, ql, vl)
+        M = paper.mass_matrix(p, ql)  # once: paper.forward_dynamics and kinetic_energy, fused
+        g = paper.gravity(p, ql)
+        bias = np.einsum("nij,nj->ni", paper.coriolis_matrix(p, ql, vl), vl) + g
+        acc[:, ix] = np.linalg.solve(M, (tau[:, ix] - bias)[..., None])[..., 0]
+        kin += 0.5 * np.einsum("ni,nij,nj->n", vl, M, vl)
         pot += paper.potential_energy(p, ql)
-        grav_power += np.einsum("ni,ni->n", vl, paper.gravity(p, ql))
+        grav_power += np.einsum("ni,ni->n", vl, g)
     return acc, kin, pot, grav_power
