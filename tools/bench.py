@@ -18,7 +18,8 @@ matplotlib cache to that compilation: the first run end to end (``--first-run``:
 alone). Target 7 compares the compiled tree kernel with MuJoCo's rollout on three URDFs
 (``tools/_bench_tree.py``; ``--tree``: this target alone). Target 8 runs a 10 s treadmill
 walking run with contact against MuJoCo (``tools/_bench_treadmill.py``; ``--treadmill``: this
-target alone).
+target alone). Target 9 runs the README's sweep examples batched and one run at a time
+(``tools/_bench_sweep.py``; ``--sweep``: this target alone).
 Agreement: compiled vs Pinocchio path (all arrays), and biped_pin vs MuJoCo final states in
 the same controller discretisation.
 """
@@ -531,7 +532,14 @@ def main() -> int:
     ap.add_argument("--first-run", action="store_true", help="only target 6 (compile, cache)")
     ap.add_argument("--tree", action="store_true", help="only target 7 (tree kernel, any URDF)")
     ap.add_argument("--treadmill", action="store_true", help="only target 8 (environment run)")
+    ap.add_argument("--sweep", action="store_true", help="only target 9 (sweeps, batched)")
     args = ap.parse_args()
+    if args.sweep:
+        from _bench_sweep import print_target as print_sweep
+
+        print("| target | value | needed | result |\n|---|---|---|---|")
+        print_sweep(max(3, args.repeats))
+        return 0
     if args.tree:
         return _tree(args.repeats, args.duration)
     if args.treadmill:
@@ -664,6 +672,9 @@ def main() -> int:
     from _bench_treadmill import print_target
 
     print_target(R)
+    from _bench_sweep import print_target as print_sweep
+
+    print_sweep(max(3, R // 2))
     print("\nagreement (max abs difference):")
     print(f"  compiled vs Pinocchio path, all {len(ARRAY_KEYS)} arrays: {diff_arrays:.2e}")
     d_tree = max(float(np.max(np.abs(getattr(tree, k) - getattr(slow, k)))) for k in ARRAY_KEYS)

@@ -55,6 +55,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--rank-by", default="max_rms_error_deg", help="column ranking best/worst")
     p.add_argument("--dry-run", action="store_true", help="validate and count the runs only")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--one-at-a-time",
+        action="store_true",
+        help="every run through simulate (default: runs differing only in gains batched)",
+    )
     p.set_defaults(func=_cmd_sweep)
 
 
@@ -97,6 +102,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         timeout=args.timeout,
         oversubscribe=args.oversubscribe,
+        batched=not args.one_at_a_time,
     )
     print(format_summary(df, rank_by=args.rank_by))
     print(f"table: {args.out}/table ({len(df)} rows), {time.perf_counter() - start:.1f} s")
