@@ -96,8 +96,8 @@ def plan_chunks(
 ) -> list[RunChunk]:
     """Chunks of ``tasks`` (``tasks[i]`` is ``runs[i]``) in run order: runs that differ only
     in their gains share a group, cut into near-equal chunks of 2 to :data:`MAX_CHUNK` runs,
-    about two per in-flight slot (``capacity``: every worker busy, and the progress bar moves at least
-    twice per slot); every other run alone."""
+    about two per in-flight slot (``capacity``: every worker busy, and the progress bar moves
+    at least twice per slot); every other run alone."""
     if not batched:
         return [RunChunk((t,), False, "one at a time (batched=False)") for t in tasks]
     groups: dict[str, list[int]] = {}
