@@ -173,3 +173,10 @@ def test_chunks_group_runs_that_differ_in_their_gains_only() -> None:
     assert all(len(set(p)) == 1 for p in periods)
     alone = plan_chunks(spec.runs, tasks, batched=False, capacity=1)
     assert alone == [RunChunk((t,), False, "one at a time (batched=False)") for t in tasks]
+
+
+def test_dask_local_batched_gives_the_same_table(one_at_a_time: Any, tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    df = run_sweep(_spec(GAINS, trajectories=3), tmp_path / "d", backend="dask-local", workers=2)
+    _close(df, one_at_a_time)
+    assert df.attrs["paths"][BATCHED] == 4
