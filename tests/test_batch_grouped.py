@@ -180,3 +180,22 @@ def test_dask_local_batched_gives_the_same_table(one_at_a_time: Any, tmp_path: P
     df = run_sweep(_spec(GAINS, trajectories=3), tmp_path / "d", backend="dask-local", workers=2)
     _close(df, one_at_a_time)
     assert df.attrs["paths"][BATCHED] == 4
+
+
+def test_zoh_saturated_and_computed_torque_runs_batched_alike(tmp_path: Path) -> None:
+    """Torque held over 2 steps and clipped at the URDF limits (the paper's gains hit them in
+    the transitions: saturation counted on the recorded samples), and computed torque."""
+    sim = {**BASE["simulation"], "control": "zoh", "control_period": 0.002, "saturate": True}
+    base = {**BASE, "simulation": {**sim, "dt": 0.001}}
+    spec = _spec({"controller.kp": [900.0, 1600.0], "controller.kv": [20.0, 40.0]}, base)
+    a = run_sweep(spec, tmp_path / "b", backend="serial")
+    b = run_sweep(spec, tmp_path / "s", backend="serial", batched=False)
+    _close(a, b)
+    assert a.attrs["paths"] == {BATCHED: 4}
+    assert (a["saturation_count"] > 0).any()
+    ct = {**BASE, "controller": {"kind": "computed-torque"}}
+    spec = _spec({"controller.kp": [400.0, 900.0], "controller.kv": [40.0]}, ct)
+    a = run_sweep(spec, tmp_path / "cb", backend="serial")
+    b = run_sweep(spec, tmp_path / "cs", backend="serial", batched=False)
+    _close(a, b)
+    assert a.attrs["paths"] == {BATCHED: 2}
