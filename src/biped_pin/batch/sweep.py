@@ -164,14 +164,16 @@ def _drive(
     by_key = {r.key: r for r in todo}
 
     def record(chunk: RunChunk, outcomes: list[RunOutcome]) -> None:
+        rows = []
         for task, outcome in zip(chunk.tasks, outcomes, strict=True):
             run = by_key[task.key]
-            row = {
+            rows.append({
                 **outcome.row,
                 **{c: _encode(v, types[c]) for c, v in run.params.items()},
                 "config": run.config_json(),
-            }
-            table.add(row, outcome.trajectory)
+            })  # fmt: skip
+        table.add_many(rows, [o.trajectory for o in outcomes])
+        for row, outcome in zip(rows, outcomes, strict=True):
             bar.update(row["status"] != "ok", row.get("duration") or 0.0, outcome.path)
             if on_row is not None:
                 on_row(row)

@@ -4,9 +4,10 @@ Layout of a sweep folder::
 
     DIR/sweep.json                  spec digest, name, run count, columns (written first)
     DIR/table/part-000000.parquet   row chunks, each written atomically (tmp file + rename)
-    DIR/journal.jsonl               rows finished since the last chunk, one fsync'd JSON line
-                                    each (survives a killed process; folded into a chunk on
-                                    the next flush, resume or load)
+    DIR/journal.jsonl               rows finished since the last chunk, one JSON line each,
+                                    fsync'd per run (per batched chunk: its rows finish
+                                    together); survives a killed process; folded into a chunk
+                                    on the next flush, resume or load
     DIR/trajectories/<key>.npz      decimated trajectories (if the spec asks for them)
     DIR/.lock                       the writer's advisory lock (flock) and its process id
 
@@ -31,7 +32,7 @@ import json
 import os
 import sys
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -184,21 +185,30 @@ class SweepTable:
 
     def add(self, row: Mapping[str, Any], trajectory: Mapping[str, Any] | None = None) -> None:
         """Record one finished run (trajectory first, then the journal line)."""
-        if trajectory is not None:
-            import numpy as np
+        self.add_many([row], [trajectory])
 
-            buf = io.BytesIO()
-            np.savez_compressed(buf, **trajectory)
-            folder = self.out / "trajectories"
-            folder.mkdir(exist_ok=True)
-            atomic_write_bytes(folder / f"{row['key']}.npz", buf.getvalue())
-        clean = {name: row.get(name) for name, _ in self.columns}
-        line = {**clean, _JOURNAL_DIGEST: self.meta["spec_digest"]}
+    def add_many(
+        self, rows: Sequence[Mapping[str, Any]], trajectories: Sequence[Mapping[str, Any] | None]
+    ) -> None:
+        """Record runs that finished together (a batched chunk): their trajectories first,
+        then their journal lines in one write and one fsync."""
+        lines = []
+        for row, trajectory in zip(rows, trajectories, strict=True):
+            if trajectory is not None:
+                import numpy as np
+
+                buf = io.BytesIO()
+                np.savez_compressed(buf, **trajectory)
+                folder = self.out / "trajectories"
+                folder.mkdir(exist_ok=True)
+                atomic_write_bytes(folder / f"{row['key']}.npz", buf.getvalue())
+            clean = {name: row.get(name) for name, _ in self.columns}
+            lines.append(json.dumps({**clean, _JOURNAL_DIGEST: self.meta["spec_digest"]}) + "\n")
+            self._buffer.append(clean)
         with open(self.out / "journal.jsonl", "a", encoding="utf-8") as fh:
-            fh.write(json.dumps(line) + "\n")
+            fh.write("".join(lines))
             fh.flush()
             os.fsync(fh.fileno())
-        self._buffer.append(clean)
         due = time.monotonic() - self._last_flush > self.flush_seconds
         if len(self._buffer) >= self.chunk_rows or due:
             self.flush()
