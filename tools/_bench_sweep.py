@@ -2,7 +2,9 @@
 ``simulate`` per run, as aggregate simulated seconds per wall second.
 
 Each spec (``examples/sweep_gains.toml``: 12 runs of the shipped biped differing only in their
-gains; ``examples/sweep_robots.toml``: 8 runs on four robots, none sharing a group) runs
+gains; the same with a 10 x 10 grid of Kp in 400-2500 N m/rad and Kv in 20-80 N m s/rad, 100
+runs, where the sweep's fixed costs weigh less; ``examples/sweep_robots.toml``: 8 runs on four
+robots, none sharing a group) runs
 through :func:`biped_pin.batch.run_sweep` into a fresh temporary folder, both ways in
 alternating rounds in this process (``batched=True``, the default, and ``batched=False``), on
 the serial backend and on a 2-process pool; the value is the median over the rounds of the
@@ -19,13 +21,27 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
-from biped_pin.batch import load_spec, run_sweep
+from biped_pin.batch import SweepSpec, load_spec, run_sweep
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-SPECS = ("sweep_gains.toml", "sweep_robots.toml")
+SPECS = ("sweep_gains.toml", "sweep_gains.toml 10 x 10", "sweep_robots.toml")
+_GRID = {
+    "controller.kp": {"low": 400.0, "high": 2500.0, "num": 10},
+    "controller.kv": {"low": 20.0, "high": 80.0, "num": 10},
+}
 _NOISE = 0.9
 BACKENDS: tuple[tuple[str, int | None], ...] = (("serial", None), ("process", 2))
+
+
+def _spec(name: str) -> SweepSpec:
+    file, *grid = name.split(" ", 1)
+    if not grid:
+        return load_spec(EXAMPLES / file)
+    data = tomllib.loads((EXAMPLES / file).read_text(encoding="utf-8"))
+    data["axes"] = _GRID
+    return SweepSpec.from_dict(data, base_dir=EXAMPLES, source=name)
 
 
 def _sweep(spec: Any, backend: str, workers: int | None, batched: bool) -> Any:
@@ -62,7 +78,7 @@ def rows(repeats: int) -> list[tuple[str, float, float, bool]]:
     run batched measures that noise)."""
     out = []
     for name in SPECS:
-        spec = load_spec(EXAMPLES / name)
+        spec = _spec(name)
         for backend, workers in BACKENDS:
             a = _sweep(spec, backend, workers, True)  # warm-up (kernels loaded), agreement
             b = _sweep(spec, backend, workers, False)

@@ -261,14 +261,24 @@ def _integrate(model: Any, planar: Any, ref: Any, runs: list[_Checked]) -> list[
         record_every=r0.record_every,
         threads=1,
     )
-    share = res.wall_time / len(runs)
-    return [_row(model, planar, ref, res, b, r, share) for b, r in enumerate(runs)]
+    start = time.perf_counter()
+    desired = tuple(np.asarray(x) for x in ref(res.t))  # one grid for the whole chunk
+    share = (res.wall_time + time.perf_counter() - start) / len(runs)
+    return [_row(model, planar, ref, desired, res, b, r, share) for b, r in enumerate(runs)]
 
 
 def _row(
-    model: Any, planar: Any, ref: Any, res: Any, b: int, run: _Checked, share: float
+    model: Any,
+    planar: Any,
+    ref: Any,
+    desired: tuple[np.ndarray, ...],
+    res: Any,
+    b: int,
+    run: _Checked,
+    share: float,
 ) -> RunOutcome:
-    """Run ``b`` of ``res`` as the one-at-a-time path's outcome."""
+    """Run ``b`` of ``res`` as the one-at-a-time path's outcome (``desired``: q, v, a of
+    the reference on ``res.t``)."""
     from biped_pin.errors import DivergenceError
     from biped_pin.run import with_gait_file_record
     from biped_pin.sim._job import package, raise_if_diverged, run_info
@@ -276,8 +286,10 @@ def _row(
     start = time.perf_counter()
     X = res.trajectories[b]
     n = X.shape[0] if res.status[b] == 0 else int(np.argmax(~np.isfinite(X[:, 0, 0])))
-    t, q, v, tau = res.t[:n], X[:n, 0], X[:n, 1], X[:n, 2]
-    q_des, v_des, a_des = ref(t)
+    # contiguous (n, nq) copies, the layout of the single run's arrays
+    q, v, tau = (np.ascontiguousarray(X[:n, k]) for k in range(3))
+    t = res.t[:n].copy()
+    q_des, v_des, a_des = (x[:n].copy() for x in desired)
     acc, kin, pot, grav_power = _leg_terms(planar, q, v, tau)
     failure = None
     if res.status[b] != 0:
@@ -289,8 +301,8 @@ def _row(
     if run.limit is not None:  # samples whose (held) torque is clipped, as the kernel counts
         sat = np.sum(np.abs(tau) >= run.limit, axis=0)
         info = replace(info, saturation_counts=tuple(int(s) for s in sat))
-    result = package(t, q, v, acc, tau, np.asarray(q_des), np.asarray(v_des),
-                     np.asarray(a_des), kin, pot, grav_power, run.bound, None, info)  # fmt: skip
+    result = package(t, q, v, acc, tau, q_des, v_des, a_des, kin, pot, grav_power, run.bound,
+                     None, info)  # fmt: skip
     try:
         raise_if_diverged(result, failure, 1e3)  # simulate's default max_velocity
     except DivergenceError as exc:
