@@ -199,3 +199,30 @@ def test_zoh_saturated_and_computed_torque_runs_batched_alike(tmp_path: Path) ->
     b = run_sweep(spec, tmp_path / "cs", backend="serial", batched=False)
     _close(a, b)
     assert a.attrs["paths"] == {BATCHED: 2}
+
+
+def test_cli_states_the_paths_and_one_at_a_time_forces_simulate(
+    tmp_path: Path, capsys: Any
+) -> None:
+    from biped_pin.cli import main
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        "[base.gait]\ncycles = 1\nperiod = 0.6\ntransition_time = 0.1\n"
+        "[base.simulation]\ndt = 0.002\nrecord_every = 5\n"
+        "[base.actuator]\ngear_ratio = 100.0\nrotor_inertia = 5e-6\n"
+        "[axes]\n'controller.kv' = [40.0, 80.0, 400.0]\n"
+    )
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "b"), "--workers", "1"]) == 0
+    text = capsys.readouterr()
+    assert "simulated s per wall s" in text.out
+    assert (
+        "batched kernel: 2 of 3 runs; through simulate one at a time: refused by simulate's "
+        "checks (its error recorded): 1" in text.out
+    )
+    assert "2 batched)" in text.err  # the progress line
+    out = tmp_path / "s"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--one-at-a-time"]) == 0
+    text = capsys.readouterr()
+    assert "batched kernel: 0 of 3 runs; through simulate one at a time: one at a time" in text.out
+    _close(load_sweep(tmp_path / "b"), load_sweep(out))
