@@ -155,3 +155,21 @@ def test_partial_map_locks_the_rest(tmp_path) -> None:
 def test_every_error_is_a_biped_error() -> None:
     for cls in (UrdfError, InertiaError, JointMapError, ModelError):
         assert issubclass(cls, biped_pin.BipedError)
+
+
+@pytest.mark.parametrize(
+    ("spec", "words"),
+    [
+        ({"roles": {"right_hip": {"joint": "right_hip", "sign": 10**400}}}, "has sign 1000"),
+        ({"roles": {"right_hip": {"joint": "right_hip", "offset": -(10**400)}}}, "has offset"),
+        ({"roles": {"right_hip": "right_hip"}, "armature": 10**400}, "must be a finite number"),
+        ({"roles": {"right_hip": "right_hip"}, "up": [10**400, 0, 0]}, "give an axis"),
+    ],
+    ids=["sign", "offset", "armature", "axis"],
+)
+def test_an_integer_beyond_a_float_in_a_joint_map_is_a_joint_map_error(spec, words) -> None:
+    """float(10**400) overflows: the map names the value instead of an OverflowError."""
+    from biped_pin.model.joint_map import load_joint_map
+
+    with pytest.raises(JointMapError, match=words):
+        load_joint_map(spec)

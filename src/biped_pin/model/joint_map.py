@@ -28,6 +28,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from biped_pin._checks import finite, non_negative
 from biped_pin._toml import read_toml
 from biped_pin.errors import JointMapError
 
@@ -171,9 +172,13 @@ def _axis(key: str, value: Any, source: str) -> tuple[float, float, float]:
         return (vec[0], vec[1], vec[2])
     numbers = isinstance(value, list | tuple) and len(value) == 3
     if numbers and all(isinstance(x, int | float) and not isinstance(x, bool) for x in value):
-        norm = math.sqrt(sum(float(x) ** 2 for x in value))
+        try:
+            x, y, z = (finite(key, c, JointMapError) for c in value)
+        except JointMapError:  # inf, nan, an integer beyond a float
+            x = y = z = 0.0
+        norm = math.sqrt(x * x + y * y + z * z)
         if math.isfinite(norm) and norm > 0:
-            return (value[0] / norm, value[1] / norm, value[2] / norm)
+            return (x / norm, y / norm, z / norm)
     raise JointMapError(
         f"joint map {source}: {key} = {value!r}; give an axis of the base frame, one of "
         f"{sorted(_AXES)} or three numbers"
@@ -200,19 +205,18 @@ def _role_spec(role: str, spec: Any, source: str) -> RoleSpec:
             f'joint map {source}: role {role!r} needs joint = "<URDF joint name>", got {joint!r}'
         )
     sign = spec.get("sign", 1.0)
-    if (
-        isinstance(sign, bool)
-        or not isinstance(sign, int | float)
-        or float(sign) not in (-1.0, 1.0)
-    ):
+    # compared, not converted: float() of a huge integer overflows
+    if isinstance(sign, bool) or not isinstance(sign, int | float) or sign not in (-1.0, 1.0):
         raise JointMapError(f"joint map {source}: role {role!r} has sign {sign!r}; use 1 or -1")
     offset = spec.get("offset", 0.0)
-    if isinstance(offset, bool) or not isinstance(offset, int | float) or not math.isfinite(offset):
+    try:
+        angle = finite("offset", offset, JointMapError)
+    except JointMapError:
         raise JointMapError(
             f"joint map {source}: role {role!r} has offset {offset!r}; give a "
             "finite angle in radians"
-        )
-    return RoleSpec(joint=joint, sign=float(sign), offset=float(offset))
+        ) from None
+    return RoleSpec(joint=joint, sign=float(sign), offset=angle)
 
 
 def _check_armature(armature: Any, source: str) -> None:
@@ -225,14 +229,12 @@ def _check_armature(armature: Any, source: str) -> None:
     for value in values:
         if value is None:
             continue
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not (math.isfinite(value) and value >= 0.0)
-        ):
+        try:
+            non_negative("armature", value, JointMapError)
+        except JointMapError:
             raise JointMapError(
                 f"joint map {source}: armature {value!r} must be a finite number >= 0 [kg m^2]"
-            )
+            ) from None
 
 
 def load_joint_map(path: str | Path | Mapping[str, Any] | JointMap) -> JointMap:
