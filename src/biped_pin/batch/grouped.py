@@ -198,11 +198,10 @@ def _check(task: RunTask, model: Any, ref: Any) -> tuple[_Checked | None, str]:
     from biped_pin.config import RunConfig
     from biped_pin.control.laws import bind_controller
     from biped_pin.control.stability import check_rk4_step, check_zoh_period
-    from biped_pin.errors import ConfigError
     from biped_pin.fast import single
     from biped_pin.run import prepare
     from biped_pin.sim import _compiled_path
-    from biped_pin.sim.closed_loop import check_run_size
+    from biped_pin.sim.closed_loop import check_run_size, torque_limit, zoh_hold
 
     config = RunConfig.from_dict(task.config, source=f"run {task.key}")
     run = prepare(config, model, ref)
@@ -213,22 +212,11 @@ def _check(task: RunTask, model: Any, ref: Any) -> tuple[_Checked | None, str]:
     dt = positive("dt", o["dt"] if o["dt"] is not None else 1e-3)
     duration = positive("duration", o["duration"])
     check_run_size(duration, dt, o["record_every"])
-    hold = 0
-    if o["control"] == "zoh":
-        cp = o["control_period"]
-        period = positive("control_period", cp if cp is not None else dt)
-        hold = round(period / dt)
-        if hold < 1 or abs(hold * dt - period) > 1e-9 * period:
-            raise ConfigError(
-                f"control_period = {period:g} s must be a whole multiple of dt = {dt:g} s"
-            )
+    hold = zoh_hold(o["control"], o["control_period"], dt)
     positive("rtol", o["rtol"])
     positive("atol", o["atol"])
     bound = bind_controller(run.controller, model)
-    limit = None
-    if o["saturate"]:
-        limit = model.effort_limit
-        limit = np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
+    limit = torque_limit(model, o["saturate"])
     n_steps = max(1, round(duration / dt))
     prep, reason = single.prepare(model, ref, bound, limit, n_steps * dt, "rk4")
     if prep is None:

@@ -22,6 +22,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from biped_pin._checks import positive
 from biped_pin.choices import CONTROL_MODES, INTEGRATORS, KERNELS, check_choice
@@ -36,7 +37,7 @@ from biped_pin.sim._environment_path import CONTACT_DT
 from biped_pin.sim._job import Job, Progress
 from biped_pin.sim.result import SimulationResult
 
-__all__ = ["INTEGRATORS", "KERNELS", "check_run_size", "simulate"]
+__all__ = ["INTEGRATORS", "KERNELS", "check_run_size", "simulate", "torque_limit", "zoh_hold"]
 
 MAX_STEPS = 1e9
 """Most integration steps of one run (about a day of Pinocchio RK4)."""
@@ -147,21 +148,11 @@ def simulate(
             raise ConfigError("duration is required when the reference has no duration")
     duration = positive("duration", duration)
     check_run_size(duration, dt, record_every)
-    hold = 0  # continuous control; ZOH holds the torque over `hold` >= 1 steps
-    if control == "zoh":
-        period = positive("control_period", control_period if control_period is not None else dt)
-        hold = round(period / dt)
-        if hold < 1 or abs(hold * dt - period) > 1e-9 * period:
-            raise ConfigError(
-                f"control_period = {period:g} s must be a whole multiple of dt = {dt:g} s"
-            )
+    hold = zoh_hold(control, control_period, dt)
     positive("rtol", rtol)
     positive("atol", atol)
     bound = bind_controller(controller, model)
-    limit = None
-    if saturate:
-        limit = model.effort_limit
-        limit = np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
+    limit = torque_limit(model, saturate)
     n_steps = max(1, round(duration / dt))
     q_des0, v_des0, _ = ref(0.0)
     q = _initial(q0, q_des0, model.nq, "q0")
@@ -269,6 +260,29 @@ def _simulate_environment(
         info = dataclasses.replace(result.info, notes=(*result.info.notes, why))
         return dataclasses.replace(result, info=info)
     return _environment_path.run(job, erun, note)
+
+
+def zoh_hold(control: str, control_period: float | None, dt: float) -> int:
+    """Steps [-] over which ZOH holds the torque: ``control_period`` (default ``dt``) [s] /
+    ``dt`` [s]; 0 for continuous control. ConfigError unless a whole multiple of ``dt``."""
+    if control != "zoh":
+        return 0
+    period = positive("control_period", control_period if control_period is not None else dt)
+    hold = round(period / dt)
+    if hold < 1 or abs(hold * dt - period) > 1e-9 * period:
+        raise ConfigError(
+            f"control_period = {period:g} s must be a whole multiple of dt = {dt:g} s"
+        )
+    return hold
+
+
+def torque_limit(model: BipedModel, saturate: bool) -> NDArray[np.float64] | None:
+    """The joint torque limits [N m] a saturating run clips to (the URDF's effort; inf where it
+    gives none or 0), None without saturation."""
+    if not saturate:
+        return None
+    limit = model.effort_limit
+    return np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
 
 
 def check_run_size(duration: float, dt: float, record_every: int = 1) -> None:
