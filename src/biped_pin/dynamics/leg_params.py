@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from biped_pin.errors import ConfigError, ModelError
+from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 
 __all__ = ["LegParams"]
 
@@ -104,10 +105,10 @@ class LegParams:
         """
         import pinocchio as pin
 
-        if side not in ("right", "left"):
+        if side not in SIDES:
             raise ConfigError(f"side = {side!r} must be 'right' or 'left'")
         model = bm.model
-        names = [f"{side}_{j}" for j in ("hip", "knee", "ankle")]
+        names = [f"{side}_{j}" for j in JOINT_KINDS]
         missing = [n for n in names if n not in bm.roles]
         if missing:
             raise ModelError(f"joint roles {missing} missing from the model's joint map")

@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from biped_pin.errors import ConfigError
-from biped_pin.model.joint_map import SIDES
+from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 from biped_pin.model.loader import BipedModel
 
 __all__ = [
@@ -120,7 +120,7 @@ def forward_kinematics(bm: BipedModel, q: object) -> dict[str, Mapping[str, np.n
     out: dict[str, Mapping[str, np.ndarray]] = {}
     for side in SIDES:
         points: dict[str, np.ndarray] = {}
-        for kind in ("hip", "knee", "ankle"):
+        for kind in JOINT_KINDS:
             role = bm.roles.get(f"{side}_{kind}")
             if role is not None:
                 points[kind] = bm.data.oMi[role.joint_id].translation.copy()

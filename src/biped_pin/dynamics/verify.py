@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from biped_pin import dynamics
 from biped_pin.errors import ConfigError, ModelError
+from biped_pin.model.joint_map import SIDES
 from biped_pin.model.loader import BipedModel
 
 __all__ = ["Check", "VerifyReport", "verify_model"]
@@ -225,7 +226,7 @@ def _closed_form_check(bm: BipedModel, samples: int, seed: int) -> Check:
 
     name = "closed form (paper) = Pinocchio"
     try:
-        legs = {side: paper.LegParams.from_model(bm, side) for side in ("right", "left")}
+        legs = {side: paper.LegParams.from_model(bm, side) for side in SIDES}
     except ModelError as exc:
         return Check(name, 0.0, 1e-10, f"not applicable: {exc}", applicable=False)
     worst = 0.0

@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from biped_pin._checks import positive
 from biped_pin.gait.tables import load_gait_table
+from biped_pin.model.joint_map import JOINT_KINDS
 from biped_pin.model.loader import BipedModel
 
 __all__ = ["belt_speed", "gait_belt_speed", "stride_length"]
@@ -38,9 +39,7 @@ def stride_length(bm: BipedModel, source: str = "opensim", phase_shift: float = 
 
     def ankle_y(row: int, side: str) -> float:
         angles = np.radians(table.angles[row])
-        q = bm.anatomical_to_q(
-            {f"{side}_{j}": a for j, a in zip(("hip", "knee", "ankle"), angles, strict=True)}
-        )
+        q = bm.anatomical_to_q({f"{side}_{j}": a for j, a in zip(JOINT_KINDS, angles, strict=True)})
         pin.forwardKinematics(bm.model, data, q)
         return float(data.oMi[bm.roles[f"{side}_ankle"].joint_id].translation[1])
 

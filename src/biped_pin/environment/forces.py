@@ -42,7 +42,7 @@ from biped_pin.environment.scenario import (
     check_foot_points,
 )
 from biped_pin.errors import ConfigError
-from biped_pin.model.joint_map import SIDES
+from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 
 __all__ = [
     "BodyWeightSupport",
@@ -255,7 +255,7 @@ def resistance_forces(scn: Scenario, env: Environment, q: np.ndarray, v: np.ndar
     roles = scn.bm.roles
     if env.passive is not None:
         for side in SIDES:
-            names = [f"{side}_{k}" for k in ("hip", "knee", "ankle")]
+            names = [f"{side}_{k}" for k in JOINT_KINDS]
             if not all(r in roles for r in names):
                 continue
             idx = [scn.index(n) for n in names]

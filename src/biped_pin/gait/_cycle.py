@@ -18,13 +18,14 @@ from numpy.typing import NDArray
 from biped_pin.errors import TrajectoryError
 from biped_pin.gait.spline import QuinticSpline
 from biped_pin.gait.tables import STEP_PCT, GaitTable
+from biped_pin.model.joint_map import JOINT_KINDS
 
 __all__ = ["JOINTS", "FloatArray", "Waypoints", "closed_angles", "cycle_spline", "waypoint_rows"]
 
 FloatArray = NDArray[np.float64]
 Waypoints = float | str | Sequence[float]
 """A step [% of the cycle], ``"events"`` or a list of cycle percentages."""
-JOINTS = ("hip", "knee", "ankle")
+JOINTS = JOINT_KINDS
 """The joints of a gait table's columns, proximal to distal."""
 
 

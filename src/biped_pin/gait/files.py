@@ -40,6 +40,7 @@ from biped_pin.gait.tables import STEP_PCT, GaitTable, read_only
 from biped_pin.io.coordinates import opensim_coordinate
 from biped_pin.io.csv_table import read_csv_table
 from biped_pin.io.storage import StorageTable, read_storage
+from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 
 __all__ = [
     "CLOSURE_LIMIT_DEG",
@@ -49,8 +50,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-_JOINTS = ("hip", "knee", "ankle")
-_SIDES = ("right", "left")
 _GRID = np.arange(51) * STEP_PCT
 
 MAX_GAP_PCT = 5.0
@@ -137,8 +136,8 @@ def _read(path: Path) -> StorageTable:
 def _columns(table: StorageTable) -> dict[str, tuple[str, float]]:
     """Role -> (column, sign): anatomical = sign * column."""
     found: dict[str, tuple[str, float]] = {}
-    for side in _SIDES:
-        for joint in _JOINTS:
+    for side in SIDES:
+        for joint in JOINT_KINDS:
             role = f"{side}_{joint}"
             osim, sign = opensim_coordinate(role)
             names = [n for n in (f"{role}_angle", osim) if table.has(n)]
@@ -149,12 +148,12 @@ def _columns(table: StorageTable) -> dict[str, tuple[str, float]]:
                 )
             if names:
                 found[role] = (names[0], 1.0 if names[0].endswith("_angle") else sign)
-    for side in _SIDES:
-        have = [j for j in _JOINTS if f"{side}_{j}" in found]
+    for side in SIDES:
+        have = [j for j in JOINT_KINDS if f"{side}_{j}" in found]
         if (side == "right" or have) and len(have) < 3:
             missing = [
                 f"{side}_{j}_angle (or {opensim_coordinate(f'{side}_{j}')[0]})"
-                for j in _JOINTS
+                for j in JOINT_KINDS
                 if j not in have
             ]
             why = "the right leg is the reference leg" if side == "right" else "all or none"
@@ -317,9 +316,9 @@ def read_gait_file(
                     "(heel_strikes) to cut it into cycles, or follow it in time (mode 'trial')"
                 )
         name = path.stem
-        for side in _SIDES:
+        for side in SIDES:
             if f"{side}_hip" in cyc:
-                stack = np.stack([cyc[f"{side}_{j}"] for j in _JOINTS], axis=-1)
+                stack = np.stack([cyc[f"{side}_{j}"] for j in JOINT_KINDS], axis=-1)
                 if side == "right":
                     right = _table(name, stack, src)
                 else:

@@ -49,7 +49,7 @@ from biped_pin.choices import ENVIRONMENT_REFERENCES
 from biped_pin.errors import ConfigError, ModelError
 from biped_pin.gait.normative import GaitReference
 from biped_pin.gait.spline import QuinticSpline
-from biped_pin.model.joint_map import SIDES
+from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 from biped_pin.model.loader import BipedModel
 
 __all__ = ["BELT_STANCE_END", "REFERENCES", "BeltAdaptation", "adapt_to_belt"]
@@ -122,7 +122,7 @@ def _leg(bm: BipedModel, side: str) -> _Leg:
     data = model.createData()
     pin.framesForwardKinematics(model, data, np.zeros(model.nq))
     pts = []
-    for j in ("hip", "knee", "ankle"):
+    for j in JOINT_KINDS:
         jid = bm.roles[f"{side}_{j}"].joint_id
         if model.joints[jid].shortname() != "JointModelRX" or not np.allclose(
             data.oMi[jid].rotation, np.eye(3)
@@ -320,11 +320,11 @@ def adapt_to_belt(
         role: float(np.degrees(np.abs(q[:, bm.index(role)] - normative[:, bm.index(role)]).max()))
         for role in ref.roles
     }
-    right = [bm.index(f"right_{j}") for j in ("hip", "knee", "ankle")]
+    right = [bm.index(f"right_{j}") for j in JOINT_KINDS]
     c = ref.cycle_start + np.linspace(0.0, T, _KNOTS_PER_CYCLE + 1)
     cq, cv, ca = spline(c)
-    sign = np.array([bm.roles[f"right_{j}"].sign for j in ("hip", "knee", "ankle")])
-    off = np.array([bm.roles[f"right_{j}"].offset for j in ("hip", "knee", "ankle")])
+    sign = np.array([bm.roles[f"right_{j}"].sign for j in JOINT_KINDS])
+    off = np.array([bm.roles[f"right_{j}"].offset for j in JOINT_KINDS])
     cq, cv, ca = (cq[:, right] - off) / sign, cv[:, right] / sign, ca[:, right] / sign
     cq[-1] = cq[0]
     cycle = QuinticSpline(c - ref.cycle_start, cq, cv, ca, periodic=True, mode="matlab")

@@ -17,10 +17,10 @@ import numpy as np
 from biped_pin._files import atomic_write_bytes
 from biped_pin.inverse.normative import load_moment_power_band
 from biped_pin.inverse.solve import InverseResult
+from biped_pin.model.joint_map import JOINT_KINDS
 
 __all__ = ["plot_moments_powers", "plot_residual", "save_inverse_figures"]
 
-_KINDS = ("hip", "knee", "ankle")
 _STYLE = {"right": ("-", "tab:blue"), "left": ("--", "tab:orange")}
 _LABEL = {"hip": "hip extensor +", "knee": "knee extensor +", "ankle": "ankle plantarflexor +"}
 
@@ -46,7 +46,7 @@ def plot_moments_powers(result: InverseResult) -> Any:
     fig = _figure(12, 6.5)
     axes = fig.subplots(2, 3, sharex=True)
     moments, powers = result.per_kg("moments"), result.per_kg("powers")
-    for col, kind in enumerate(_KINDS):
+    for col, kind in enumerate(JOINT_KINDS):
         for row, (values, normative, unit) in enumerate(
             ((moments, band.moment, "N m/kg"), (powers, band.power, "W/kg"))
         ):

@@ -44,6 +44,7 @@ from biped_pin.io.coordinates import opensim_coordinate
 from biped_pin.io.csv_table import write_csv_table
 from biped_pin.io.matlab import write_mat
 from biped_pin.io.storage import write_storage
+from biped_pin.model.joint_map import ROLES
 
 __all__ = [
     "UNITS",
@@ -64,7 +65,6 @@ UNITS = {
 }  # fmt: skip
 """Unit of every array of a result (``docs/conventions.md``)."""
 
-_ROLE_ORDER = tuple(f"{s}_{j}" for s in ("right", "left") for j in ("hip", "knee", "ankle"))
 _SIGN_TEXT = {"hip": "flexion +", "knee": "flexion +", "ankle": "dorsiflexion +"}
 _MOMENT_TEXT = {"hip": "extensor +", "knee": "extensor +", "ankle": "plantarflexor +"}
 _OSIM_MOMENT = {"hip": "flexor +", "knee": "extensor +", "ankle": "dorsiflexor +"}
@@ -75,7 +75,7 @@ def _roles(result: Any) -> list[tuple[str, int, float, float]]:
     roles = result.info.roles
     return [
         (r, int(roles[r]["index"]), float(roles[r]["sign"]), float(roles[r]["offset"]))
-        for r in _ROLE_ORDER
+        for r in ROLES
         if r in roles
     ]
 

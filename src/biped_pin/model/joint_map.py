@@ -32,20 +32,17 @@ from biped_pin._checks import finite, non_negative
 from biped_pin._toml import read_toml
 from biped_pin.errors import JointMapError
 
-__all__ = ["ROLES", "SIDES", "JointMap", "RoleSpec", "load_joint_map"]
+__all__ = ["JOINT_KINDS", "ROLES", "SIDES", "JointMap", "RoleSpec", "load_joint_map"]
 
 SIDES: tuple[str, ...] = ("right", "left")
 """Leg sides, right first (the paper's theta1..3 are the right leg)."""
 
-ROLES: tuple[str, ...] = (
-    "right_hip",
-    "right_knee",
-    "right_ankle",
-    "left_hip",
-    "left_knee",
-    "left_ankle",
-)
-"""The six leg roles, in the paper's order theta1..theta6."""
+JOINT_KINDS: tuple[str, ...] = ("hip", "knee", "ankle")
+"""The joints of a leg, hip first (the paper's theta1..3 of the right leg)."""
+
+ROLES: tuple[str, ...] = tuple(f"{side}_{kind}" for side in SIDES for kind in JOINT_KINDS)
+"""The six leg roles, in the paper's order theta1..theta6: right_hip, right_knee,
+right_ankle, left_hip, left_knee, left_ankle."""
 
 _TOP_KEYS = {
     "name",

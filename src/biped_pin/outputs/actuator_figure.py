@@ -17,14 +17,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from biped_pin.model.actuator import Actuator
-from biped_pin.model.joint_map import SIDES
+from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 
 if TYPE_CHECKING:
     from biped_pin.sim.result import SimulationResult
 
 __all__ = ["has_actuator", "plot_operating_points"]
 
-_KINDS = ("hip", "knee", "ankle")
 _COLOURS = {"hip": "tab:blue", "knee": "tab:green", "ankle": "tab:red"}
 
 
@@ -42,7 +41,7 @@ def plot_operating_points(result: SimulationResult) -> Any:
     from biped_pin.outputs.time_figure import fixed_margins
 
     table = getattr(result.info, "actuator", None) or {}
-    kinds = [k for k in _KINDS if any(f"{s}_{k}" in table for s in SIDES)]
+    kinds = [k for k in JOINT_KINDS if any(f"{s}_{k}" in table for s in SIDES)]
     fig = Figure(figsize=(3.4 * max(len(kinds), 1), 6.2))
     axes = np.atleast_2d(fig.subplots(2, max(len(kinds), 1), squeeze=False))
     t = result.t

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from biped_pin.model.joint_map import SIDES
+from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 from biped_pin.outputs.statistics import subject_mass
 from biped_pin.sim.result import SimulationResult
 
@@ -33,7 +33,7 @@ __all__ = [
     "transitions",
 ]
 
-KINDS = ("hip", "knee", "ankle")
+KINDS = JOINT_KINDS
 COLOURS = {"hip": "#1f77b4", "knee": "#2ca02c", "ankle": "#d62728"}
 """Joint colours (matplotlib's tab:blue, tab:green, tab:red), in every plot of a run."""
 _PURPLE, _GREY, _ORANGE = "#9467bd", "#7f7f7f", "#ff7f0e"
