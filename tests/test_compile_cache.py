@@ -71,7 +71,7 @@ def test_a_second_process_loads_every_kernel_without_compiling() -> None:
         "biped_pin.fast._tree_loop.run",
         "biped_pin.fast._lanes.run_lanes",
         "biped_pin.fast._batch_kernel.run_batch",
-        "biped_pin.fast.kernel.jacobians",
+        "biped_pin.fast.points.jacobians",
     ):
         assert second["used"][entry] >= 1, entry  # called, so loaded from the cache
     third = _run()

@@ -57,9 +57,9 @@ def test_closed_form_is_verified_against_pinocchio(biped: Any) -> None:
         [biped.roles[f"{s}_{k}"].index for k in ("hip", "knee", "ankle")] for s in ("right", "left")
     ]
     q = np.random.default_rng(1).uniform(-2, 2, 6)
-    from biped_pin.fast import kernel
+    from biped_pin.fast import points
 
-    U = kernel.potential(pb.packed, pb.index, pb.potential_offset, q)
+    U = points.potential(pb.packed, pb.index, pb.potential_offset, q)
     expected = pin.computePotentialEnergy(biped.model, biped.data, q)
     assert abs(U - expected) < 1e-10
 

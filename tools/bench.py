@@ -530,6 +530,7 @@ def main() -> int:
     ap.add_argument("--end-to-end", action="store_true", help="only target 5 (the CLI's wall)")
     ap.add_argument("--first-run", action="store_true", help="only target 6 (compile, cache)")
     ap.add_argument("--tree", action="store_true", help="only target 7 (tree kernel, any URDF)")
+    ap.add_argument("--planar", action="store_true", help="only targets 1-3 (no 4-8, no compile)")
     ap.add_argument("--treadmill", action="store_true", help="only target 8 (environment run)")
     args = ap.parse_args()
     if args.tree:
@@ -656,6 +657,8 @@ def main() -> int:
     print("\n| target | ratio | needed | result |\n|---|---|---|---|")
     for name, ratio, need in targets:
         print(f"| {name} | {ratio:.2f} | >= {need:g} | {'PASS' if ratio >= need else 'FAIL'} |")
+    if args.planar:
+        return 0
     if not args.no_scaling:
         for name, value, bound, ok in _target4(bm, ctrl, R):
             print(f"| {name} | {value:.3f} | <= {bound:g} | {'PASS' if ok else 'FAIL'} |")

@@ -43,7 +43,7 @@ def run_batch(mo, re, kind, Kp, Kv, lim, diag, Q0, V0, grid, m_out, s_out, traj)
             W[W_V, i] = V0[b, i]
         co = Law(kind, Kp[b], Kv[b], lim, diag[b])
         out = Outputs(ACCUMULATE, rec6, rec1, sat, m, s, traj, b)
-        row, fail, joint, _ = run(mo, re, co, grid, out, W, Mp, 0, n_steps, 0, 0)
+        row, fail, joint, _ = run(mo, re, co, True, grid, out, W, Mp, 0, n_steps, 0, 0)
         if fail >= 0:
             s[_ST] = 1.0
             s[_TF] = (fail + 1) * dt

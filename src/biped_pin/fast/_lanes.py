@@ -198,7 +198,7 @@ def run_lanes(mo, re, kind, Kp, Kv, lim, Q0, V0, grid, m_out, s_out, traj):
                             w[W_TAU, i], w[W_SAT, i], w[W_G, i] = tau[i, ln], sat[i, ln], gq[i, ln]
                             w[W_CS, i] = cs[i, ln]
                         co = Law(kind, Kp[runs[ln]], Kv[runs[ln]], lim, True)
-                        _, _, _, V, Vdot = sample(mo, re, co, t0, Mp[ln], w, 0)
+                        _, _, V, Vdot = sample(mo, co, Mp[ln], w)
                         accumulate(m[ln], s[ln], w, t0, V, Vdot, k)
                         if keep and ln < B - g * LANES:
                             b = runs[ln]

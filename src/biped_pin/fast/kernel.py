@@ -34,8 +34,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from biped_pin.fast.structs import Law, Legs
-from biped_pin.fast.trig import stage_sincos
 
 __all__ = [
     "COMPUTED_TORQUE",
@@ -56,17 +54,14 @@ __all__ = [
     "W_VD",
     "clip",
     "feedback",
-    "jacobians",
     "law",
     "ldl_solve",
     "leg",
     "leg_lean",
     "leg_terms",
     "pd_law",
-    "potential",
     "reference",
     "sample",
-    "terms",
     "unpack_mass",
     "workspace",
 ]
@@ -319,12 +314,10 @@ def leg_lean(P, idx, leg, kind, kp, kv, first, X, s, W, Mp):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def sample(mo, re, co, t, Mp, W, hint):
-    """Sample quantities at t, after the first stage stored its part (state in W[W_Q],
-    W[W_V]): reference in W[W_QD..W_AD], error in W[W_E]; returns (hint, kinetic [J],
-    potential [J], V [J], Vdot [W]) with the Pinocchio path's definitions."""
-    if t != W[W_TREF, 0]:
-        hint = reference(re.breaks, re.coeffs, re.periodic, t, W, hint)
+def sample(mo, co, Mp, W):
+    """Sample quantities after the first stage stored its part (state in W[W_Q], W[W_V], the
+    reference of the sample's time in W[W_QD..W_AD]): error into W[W_E]; returns (kinetic
+    [J], potential [J], V [J], Vdot [W]) with the Pinocchio path's definitions."""
     Kp, diag = co.kp, co.diag
     P, idx = mo.P, mo.idx
     for i in range(6):
@@ -358,80 +351,4 @@ def sample(mo, re, co, t, Mp, W, hint):
     for lg in range(2):  # the link cosines stored by the first stage
         pot -= P[lg, 6] * W[W_CS, 3 * lg] + P[lg, 7] * W[W_CS, 3 * lg + 1]
         pot -= P[lg, 8] * W[W_CS, 3 * lg + 2]
-    return hint, kin, pot, kin + 0.5 * ekp, power - grav + ekd
-
-
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _point(mo, co, X, W, Mp):
-    """Both legs at the state X[0] with the law ``co`` (reference in W). One specialisation
-    serves the step check and the model verification (a zero-gain PD there: zero torque)."""
-    if not co.diag:
-        feedback(co, X, 0, W)
-    stage_sincos(X, 0, W, W_SIN, W_COS)
-    leg(mo.P, mo.idx, 0, co, True, True, X, 0, W, Mp)
-    leg(mo.P, mo.idx, 1, co, True, True, X, 0, W, Mp)
-
-
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def jacobians(mo, co, R, h, J):
-    """Central-difference Jacobians of the closed loop x' = (v, a(x)) into J (T, 12, 12), at
-    x = (q_des, v_des) of each reference row R[t] = (q_des, v_des, a_des) (T, 3, 6), with
-    the step ``h`` and the torque law and limits of ``co`` (as
-    :func:`biped_pin.control.stability.closed_loop_eigenvalues` does with Python calls)."""
-    X = np.zeros((4, 18))
-    W = np.zeros((NW, 6))
-    Mp = np.zeros((2, 6))
-    fp = np.empty(12)
-    for t in range(R.shape[0]):
-        for i in range(6):
-            W[W_QD, i], W[W_VD, i], W[W_AD, i] = R[t, 0, i], R[t, 1, i], R[t, 2, i]
-        for k in range(12):
-            for sign in (1.0, -1.0):
-                for i in range(6):
-                    X[0, i], X[0, 6 + i] = R[t, 0, i], R[t, 1, i]
-                X[0, k] += sign * h
-                _point(mo, co, X, W, Mp)
-                if sign > 0.0:
-                    for i in range(12):
-                        fp[i] = X[0, 6 + i]
-                else:
-                    for i in range(12):
-                        J[t, i, k] = (fp[i] - X[0, 6 + i]) / (2.0 * h)
-
-
-def _at(
-    P: np.ndarray, idx: np.ndarray, q: np.ndarray, v: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, Legs]:
-    X = np.zeros((4, 18))
-    X[0, :6], X[0, 6:12] = q, v
-    W, Mp = workspace()
-    return X, W, Mp, Legs(np.array(P, dtype=float), np.array(idx, dtype=np.int64), 0.0)
-
-
-def _no_law() -> Law:
-    """PD with zero gains: zero torque at any state (the reference in W is zero)."""
-    return Law(PD, np.zeros((6, 6)), np.zeros((6, 6)), np.full(6, np.inf), True)
-
-
-def terms(
-    P: np.ndarray, idx: np.ndarray, q: np.ndarray, v: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Closed-form (M (6, 6) [kg m^2], C(q, v) v [N m], g [N m]) at one state, through the
-    kernel's own code (zero torque: M a = -C v - g)."""
-    X, W, Mp, mo = _at(P, idx, q, v)
-    _point(mo, _no_law(), X, W, Mp)
-    M = np.zeros((6, 6))
-    for lg in range(2):
-        M[np.ix_(mo.idx[lg], mo.idx[lg])] = unpack_mass(Mp[lg])
-    g = W[W_G].copy()
-    return M, -(M @ X[0, 12:]) - g, g
-
-
-def potential(P: np.ndarray, idx: np.ndarray, offset: float, q: np.ndarray) -> float:
-    """Gravitational potential energy [J] at q (Pinocchio's, given its ``offset``)."""
-    X, W, Mp, mo = _at(P, idx, q, np.zeros(6))
-    _point(mo, _no_law(), X, W, Mp)
-    u = float(offset)
-    for lg in range(2):
-        u -= float(mo.P[lg, 6:9] @ W[W_CS, 3 * lg : 3 * lg + 3])
-    return u
+    return kin, pot, kin + 0.5 * ekp, power - grav + ekd

@@ -36,10 +36,19 @@ from biped_pin.fast.kernel import (
     reference,
     sample,
 )
-from biped_pin.fast.structs import Outputs
+from biped_pin.fast.structs import Law, Outputs
 from biped_pin.fast.trig import stage_sincos
 
-__all__ = ["ACCUMULATE", "M_FIELDS", "RECORD", "S_FIELDS", "accumulate", "record_outputs", "run"]
+__all__ = [
+    "ACCUMULATE",
+    "M_FIELDS",
+    "RECORD",
+    "S_FIELDS",
+    "accumulate",
+    "general",
+    "record_outputs",
+    "run",
+]
 
 RECORD, ACCUMULATE = 0, 1
 
@@ -123,12 +132,26 @@ def _accumulate(m, s, W, t, V, Vdot, n):
     accumulate(m, s, W, t, V, Vdot, n)
 
 
+def general(co: Law, hold: int) -> bool | None:
+    """The ``general`` argument of :func:`run` for the law ``co`` and ZOH ``hold`` [steps]:
+    ``None`` when every stage takes the lean legs (:func:`~biped_pin.fast.kernel.leg_lean`:
+    continuous PD or PD + gravity, diagonal gains, no torque limit), else ``True``."""
+    lean = hold == 0 and co.diag and co.kind != COMPUTED_TORQUE
+    return None if lean and not np.any(np.isfinite(co.lim)) else True
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def run(mo, re, co, grid, out, W, Mp, k0, k1, row, hint):
+def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
     """Steps k0 <= k < k1 of the grid ``grid`` (:class:`~biped_pin.fast.structs.Steps`) from
     the state in W[W_Q], W[W_V] (and the held torque W[W_TAU]); the sample of k1 ==
     grid.n_steps closes the run. ``mo``, ``re``, ``co``: :class:`~biped_pin.fast.structs.Legs`,
     ``Curve``, ``Law``.
+
+    ``general`` (from :func:`general`): ``None`` compiles a loop of the lean legs only (numba
+    prunes the general legs, :func:`~biped_pin.fast.kernel.leg` and
+    :func:`~biped_pin.fast.kernel.feedback`, before typing them: the common run's first use
+    compiles about half the code); ``True`` a loop of both, chosen per run as before (computed
+    torque, full gains, limits, ZOH; the batch kernel).
 
     ``out`` (:class:`~biped_pin.fast.structs.Outputs`) RECORD: samples with k % every == 0
     (and the last) into rec6 (9, N, 6) / rec1 (5, N) from ``row``, saturated samples counted
@@ -174,18 +197,18 @@ def run(mo, re, co, grid, out, W, Mp, k0, k1, row, hint):
                     X[st, i] = x[i] + hs * X[st - 1, 6 + i]
                 t = t0 + hs
             tick = cont or (st == 0 and kh == 0)
-            if tick:
-                if t != W[W_TREF, 0]:
-                    hint = reference(re.breaks, re.coeffs, re.periodic, t, W, hint)
-                if not diag:
-                    feedback(co, X, st, W)
+            # the reference of every tick and of every sample (ZOH between ticks)
+            if (tick or st == 0) and t != W[W_TREF, 0]:
+                hint = reference(re.breaks, re.coeffs, re.periodic, t, W, hint)
             stage_sincos(X, st, W, W_SIN, W_COS)
-            if lean:
-                leg_lean(P, idx, 0, co.kind, kpd, kvd, st == 0, X, st, W, Mp)
-                leg_lean(P, idx, 1, co.kind, kpd, kvd, st == 0, X, st, W, Mp)
+            if general is None or lean:  # `general is None`: pruned to the lean legs
+                for lg in range(2):  # one inlined copy
+                    leg_lean(P, idx, lg, co.kind, kpd, kvd, st == 0, X, st, W, Mp)
             else:
-                leg(P, idx, 0, co, tick, st == 0, X, st, W, Mp)
-                leg(P, idx, 1, co, tick, st == 0, X, st, W, Mp)
+                if tick and not diag:
+                    feedback(co, X, st, W)
+                for lg in range(2):  # one specialisation of leg (not one per literal leg)
+                    leg(P, idx, lg, co, tick, st == 0, X, st, W, Mp)
             if st == 0:
                 keep = ke == 0 or last
                 if mode == ACCUMULATE or keep:
@@ -193,8 +216,8 @@ def run(mo, re, co, grid, out, W, Mp, k0, k1, row, hint):
                         W[W_Q, i] = x[i]
                         W[W_V, i] = x[6 + i]
                         W[W_A1, i] = X[0, 12 + i]
-                    hint, kin, pot, V, Vdot = sample(mo, re, co, t0, Mp, W, hint)
-                    if mode == RECORD:
+                    kin, pot, V, Vdot = sample(mo, co, Mp, W)
+                    if general is None or mode == RECORD:  # lean: RECORD (accumulate pruned)
                         _record(t0, kin, pot, V, Vdot, W, rec6, rec1, sat, row)
                         row += 1
                     else:

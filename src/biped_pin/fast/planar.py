@@ -159,17 +159,17 @@ def _verify(
     bm: BipedModel, legs: tuple[LegParams, LegParams], index: np.ndarray, packed: np.ndarray
 ) -> tuple[float, float]:
     """Potential offset [J] and the largest difference to Pinocchio over seeded states."""
-    from biped_pin.fast import kernel
+    from biped_pin.fast import points
 
     model, data = bm.model, bm.model.createData()
     rng = np.random.default_rng(_SEED)
-    offset = float(pin.computePotentialEnergy(model, data, np.zeros(6))) - kernel.potential(
+    offset = float(pin.computePotentialEnergy(model, data, np.zeros(6))) - points.potential(
         packed, index, 0.0, np.zeros(6)
     )
     worst = 0.0
     for _ in range(_N_STATES):
         q, v = rng.uniform(-np.pi, np.pi, 6), rng.uniform(-5.0, 5.0, 6)
-        M, h, g = kernel.terms(packed, index, q, v)
+        M, h, g = points.terms(packed, index, q, v)
         C = np.zeros((6, 6))
         for leg, p in enumerate(legs):
             ix = np.ix_(index[leg], index[leg])
@@ -182,7 +182,7 @@ def _verify(
             C - np.array(pin.computeCoriolisMatrix(model, data, q, v)),
             h + g - np.array(pin.nonLinearEffects(model, data, q, v)),
             g - g_pin,
-            kernel.potential(packed, index, offset, q)
+            points.potential(packed, index, offset, q)
             - float(pin.computePotentialEnergy(model, data, q)),
         )
         worst = max(worst, *(float(np.max(np.abs(e))) for e in errs))

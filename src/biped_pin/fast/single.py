@@ -53,12 +53,15 @@ _N_PROGRESS = 100
 class CompiledRun:
     """Checked kernel inputs: the verified model, and the structures the kernels take
     (:mod:`biped_pin.fast.structs`): the legs ``mo``, the reference ``re`` and the law
-    ``co``."""
+    ``co``; ``general``: the loop's specialisation for this law and ZOH hold
+    (:func:`biped_pin.fast.loop.general`: ``None`` lean legs only, ``True`` both), used by the
+    run and by its step check so that a run compiles one loop."""
 
     planar: PlanarBiped
     mo: Legs
     re: Curve
     co: Law
+    general: bool | None
 
 
 def legs_of(planar: PlanarBiped) -> Legs:
@@ -127,8 +130,10 @@ def prepare(
     limit: np.ndarray | None,
     t_end: float,
     integrator: str,
+    hold: int = 0,
 ) -> tuple[CompiledRun | None, str]:
-    """Kernel inputs for this run, or ``(None, reason)`` when the kernel does not apply."""
+    """Kernel inputs for this run (ZOH ``hold`` [steps], 0: continuous control), or
+    ``(None, reason)`` when the kernel does not apply."""
     if integrator != "rk4":
         return None, f"integrator {integrator!r}: the kernel integrates with fixed-step rk4 only"
     law = builtin_law(bound, model)
@@ -148,8 +153,8 @@ def prepare(
     if pw.coeffs.shape[2] != model.nq:
         return None, f"the reference has {pw.coeffs.shape[2]} joints, the model {model.nq}"
     lim = np.full(model.nq, np.inf) if limit is None else np.array(limit, dtype=float)
-    prep = CompiledRun(planar, legs_of(planar), pw, structs.law(code, law.kp, law.kv, lim))
-    return prep, ""
+    co = structs.law(code, law.kp, law.kv, lim)
+    return CompiledRun(planar, legs_of(planar), pw, co, lp.general(co, hold)), ""
 
 
 def run(
@@ -174,13 +179,14 @@ def run(
     W[kn.W_Q], W[kn.W_V] = q0, v0
     grid = structs.steps(dt, n_steps, hold, every, vmax)
     out = lp.record_outputs(rec6, rec1, sat)
+    general = lp.general(prep.co, hold) or prep.general
     chunk = n_steps if progress is None else max(1, -(-n_steps // _N_PROGRESS))
     row, hint, failure = 0, 0, None
     wall = time.perf_counter()
     for k0 in range(0, n_steps, chunk):
         k1 = min(n_steps, k0 + chunk)
-        row, fail, joint, hint = lp.run(prep.mo, prep.re, prep.co, grid, out, W, Mp, k0, k1, row,
-                                        hint)  # fmt: skip
+        row, fail, joint, hint = lp.run(prep.mo, prep.re, prep.co, general, grid, out, W, Mp, k0,
+                                        k1, row, hint)  # fmt: skip
         if fail >= 0:
             failure = ((fail + 1) * dt, int(joint))
             break

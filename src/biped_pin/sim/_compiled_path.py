@@ -40,7 +40,7 @@ def prepare_planar(job: Job) -> tuple[Any, str]:
     except ImportError as exc:  # numba missing or broken
         return None, f"the compiled kernel cannot be imported ({exc}); pip install numba"
     prep, reason = single.prepare(
-        job.model, job.ref, job.bound, job.limit, job.n_steps * job.dt, job.integrator
+        job.model, job.ref, job.bound, job.limit, job.n_steps * job.dt, job.integrator, job.hold
     )
     if prep is not None:
         _note_first_use(job, "planar")
@@ -66,10 +66,11 @@ def _note_first_use(job: Job, kernel: str) -> None:
 def jacobians(prep: Any, states: np.ndarray) -> np.ndarray:
     """Closed-loop Jacobians (T, 12, 12) at the reference states (T, 3, 6) through the planar
     kernel (the step check's central differences, compiled)."""
-    from biped_pin.fast import kernel
+    from biped_pin.fast import points
 
     out = np.empty((len(states), 12, 12))
-    kernel.jacobians(prep.mo, prep.co, np.ascontiguousarray(states, float), _JACOBIAN_STEP, out)
+    R = np.ascontiguousarray(states, float)
+    points.jacobians(prep.mo, prep.re, prep.co, prep.general, R, _JACOBIAN_STEP, out)
     return out
 
 
@@ -92,7 +93,7 @@ def windows(
     re = prep.re._replace(breaks=prep.re.breaks - float(ts))
     grid = structs.steps(h, steps, 0, every, np.inf)
     out = loop.record_outputs(rec6, rec1, sat)
-    _, fail, _, _ = loop.run(prep.mo, re, prep.co, grid, out, W, Mp, 0, steps, 0, 0)
+    _, fail, _, _ = loop.run(prep.mo, re, prep.co, prep.general, grid, out, W, Mp, 0, steps, 0, 0)
     end = (W[kernel.W_Q].copy(), W[kernel.W_V].copy())
     return (None if fail >= 0 else rec6[3].copy()), end
 
