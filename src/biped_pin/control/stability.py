@@ -14,6 +14,9 @@ against that joint's peak |tau| over the window (at least :data:`TORQUE_FLOOR` [
 stay below :data:`TORQUE_RTOL`: a refused step gets the largest round step that is stable *and*
 meets it; an allowed step that misses it raises an :class:`AccuracyWarning` naming that step.
 The hint never suggests changing the model (armature, masses): that would change every torque.
+
+The estimate is :mod:`biped_pin.control.step_doubling`, the zero-order-hold period check
+:mod:`biped_pin.control.zoh_check`; their public names are re-exported here.
 """
 
 from __future__ import annotations
@@ -27,6 +30,15 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from biped_pin.control.step_doubling import (
+    ACCURACY_WINDOW,
+    TORQUE_FLOOR,
+    TORQUE_RTOL,
+    WindowIntegrator,
+    pinocchio_windows,
+    rk4_torque_error,
+)
+from biped_pin.control.zoh_check import check_zoh_period
 from biped_pin.errors import StepSizeError
 from biped_pin.model.loader import BipedModel
 
@@ -46,15 +58,6 @@ __all__ = [
     "rk4_torque_error",
     "round_step_down",
 ]
-
-TORQUE_RTOL = 0.01
-"""Tolerated RK4 torque error, as a fraction of each joint's peak |tau| over the window."""
-
-TORQUE_FLOOR = 0.1
-"""[N m] The smallest peak a torque error is measured against (joints that barely move)."""
-
-ACCURACY_WINDOW = 0.05
-"""[s] Length of the step-doubling window (several time constants of the fast poles)."""
 
 
 class AccuracyWarning(UserWarning):
@@ -152,101 +155,6 @@ class StepCheck:
     fastest: complex
     stable: bool
     torque_error: float = float("nan")
-
-
-WindowIntegrator = Callable[
-    [float, np.ndarray, np.ndarray, float, int, int],
-    tuple["np.ndarray | None", tuple[np.ndarray, np.ndarray]],
-]
-"""``integrate(ts, q, v, h, steps, every) -> (tau, (q, v))``: classic RK4 of the closed loop
-(continuous control, the law's torque limits) over ``steps`` steps of ``h`` [s] from the state
-(q [rad], v [rad/s]) at time ``ts`` [s]; ``tau`` (steps // every + 1, n) [N m] is the torque at
-ts and after every ``every``-th step (``None`` once the state is not finite), (q, v) the final
-state. :func:`pinocchio_windows` is the reference; :func:`biped_pin.sim._compiled_path.windows`
-runs the same steps in the compiled planar kernel."""
-
-
-def pinocchio_windows(
-    bm: BipedModel,
-    law: Callable[..., np.ndarray],
-    reference: Any,
-    saturate: np.ndarray | None = None,
-) -> WindowIntegrator:
-    """The reference :data:`WindowIntegrator`: RK4 in Python with Pinocchio's ABA, the stages
-    of the Pinocchio path of :func:`biped_pin.simulate` (``q2 = q + h/2 v``, ...)."""
-    model, data = bm.model, bm.data
-
-    def torque(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        qd, vd, ad = reference(t)
-        tau = law(t, q, v, qd, vd, ad)
-        return tau if saturate is None else np.clip(tau, -saturate, saturate)
-
-    def accel(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.asarray(pin.aba(model, data, q, v, torque(t, q, v)))
-
-    def integrate(
-        ts: float, q: np.ndarray, v: np.ndarray, h: float, steps: int, every: int
-    ) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray]]:
-        out = [torque(ts, q, v)]
-        for k in range(steps):
-            t = ts + k * h
-            a1 = accel(t, q, v)
-            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-            a2 = accel(t + 0.5 * h, q2, v2)
-            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-            a3 = accel(t + 0.5 * h, q3, v3)
-            q4, v4 = q + h * v3, v + h * a3
-            a4 = accel(t + h, q4, v4)
-            q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-            v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-                return None, (q, v)
-            if (k + 1) % every == 0:
-                out.append(torque(t + h, q, v))
-        return np.array(out), (q, v)
-
-    return integrate
-
-
-def rk4_torque_error(
-    bm: BipedModel,
-    law: Callable[..., np.ndarray],
-    reference: Any,
-    dt: float,
-    t0: float,
-    window: float = ACCURACY_WINDOW,
-    settle: float = 0.0,
-    *,
-    saturate: np.ndarray | None = None,
-    integrate: WindowIntegrator | None = None,
-) -> float:
-    """Estimated RK4 torque error at step ``dt`` [s]: max over joints of
-    |tau_dt - tau_dt/2| * 16/15 / max(peak |tau|, TORQUE_FLOOR) over ``window`` [s] from ``t0``
-    (continuous control; step doubling, module docstring). Both runs start from the state
-    reached at ``t0`` by RK4 at dt/4 over ``settle`` [s] from the reference state at
-    ``t0 - settle``: a start on the reference itself would excite the fast poles, whose
-    transient the real run never has. ``inf`` when a run diverges.
-
-    The estimate is defined here once; ``integrate`` only runs the RK4 steps it asks for
-    (default :func:`pinocchio_windows`; the compiled path passes the planar kernel's, equal
-    to rounding: ``tests/test_stability.py``)."""
-    if integrate is None:
-        integrate = pinocchio_windows(bm, law, reference, saturate)
-    qd, vd, _ = reference(t0 - settle)
-    q, v = np.array(qd, dtype=float), np.array(vd, dtype=float)
-    if settle > 0.0:
-        pre = max(4, math.ceil(settle / (0.25 * dt)))
-        settled, (q, v) = integrate(t0 - settle, q, v, settle / pre, pre, pre)
-        if settled is None:
-            return float("inf")
-    steps = max(4, math.ceil(window / dt))
-    coarse, _ = integrate(t0, q, v, dt, steps, 1)
-    fine, _ = integrate(t0, q, v, 0.5 * dt, 2 * steps, 2)
-    if coarse is None or fine is None or not (np.all(np.isfinite(coarse))
-                                              and np.all(np.isfinite(fine))):  # fmt: skip
-        return float("inf")
-    err = np.abs(coarse - fine).max(axis=0) * 16.0 / 15.0
-    return float(np.max(err / np.maximum(np.abs(fine).max(axis=0), TORQUE_FLOOR)))
 
 
 def check_rk4_step(
@@ -374,82 +282,3 @@ def _accurate_step(
             break
         h = round_step_down(0.99 * h)
     return h, error
-
-
-def _zoh_radius(
-    bm: BipedModel,
-    law: Callable[..., np.ndarray],
-    reference: Any,
-    times: np.ndarray,
-    period: float,
-    h: float = 1e-6,
-) -> tuple[float, float]:
-    """Spectral radius of the sampled (zero-order-hold) linearised loop, and the largest real
-    part of the continuous loop's eigenvalues, over the sample times."""
-    from scipy.linalg import expm
-
-    n, model, data = bm.nq, bm.model, bm.data
-    radius, growth = 0.0, -np.inf
-    for t in np.asarray(times, dtype=float):
-        qd, vd, ad = reference(float(t))
-        x0 = np.concatenate([qd, vd])
-        tau0 = law(t, qd, vd, qd, vd, ad)
-
-        def plant(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
-            return np.concatenate([x[n:], pin.aba(model, data, x[:n], x[n:], tau)])
-
-        A = np.empty((2 * n, 2 * n))
-        K = np.empty((n, 2 * n))
-        for k in range(2 * n):
-            dx = np.zeros(2 * n)
-            dx[k] = h
-            A[:, k] = (plant(x0 + dx, tau0) - plant(x0 - dx, tau0)) / (2 * h)
-            xp, xm = x0 + dx, x0 - dx
-            K[:, k] = (law(t, xp[:n], xp[n:], qd, vd, ad) - law(t, xm[:n], xm[n:], qd, vd, ad)) / (
-                2 * h
-            )
-        M = pin.crba(model, data, qd)
-        Minv = np.linalg.inv(np.triu(M) + np.triu(M, 1).T)
-        B = np.vstack([np.zeros((n, n)), Minv])
-        aug = np.zeros((4 * n, 4 * n))
-        aug[: 2 * n, : 2 * n] = A
-        aug[: 2 * n, 2 * n :] = B @ K
-        E = expm(aug * period)
-        Phi = E[: 2 * n, : 2 * n] + E[: 2 * n, 2 * n :]
-        radius = max(radius, float(np.abs(np.linalg.eigvals(Phi)).max()))
-        growth = max(growth, float(np.linalg.eigvals(A + B @ K).real.max()))
-    return radius, growth
-
-
-def check_zoh_period(
-    bm: BipedModel,
-    law: Callable[..., np.ndarray],
-    reference: Any,
-    period: float,
-    t_end: float,
-    *,
-    samples: int = 6,
-) -> float:
-    """Refuse a zero-order-hold control period that destabilises a stable closed loop.
-
-    The linearised loop sampled every ``period`` [s] with the torque held has the transition
-    matrix Phi = exp(A T) + int_0^T exp(A s) ds B K; its spectral radius must not exceed 1.
-    Returns the radius; raises :class:`StepSizeError` with the largest stable period.
-    """
-    times = np.linspace(0.0, max(t_end, 0.0), samples)
-    radius, growth = _zoh_radius(bm, law, reference, times, period)
-    if radius <= 1.0 + 1e-9 or growth > 0.0:
-        return radius  # stable, or unstable in continuous time too (nothing to blame on T)
-    lo, hi = 0.0, period
-    for _ in range(16):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (
-            (mid, hi)
-            if _zoh_radius(bm, law, reference, times[::2], mid)[0] <= 1.0 + 1e-9
-            else (lo, mid)
-        )
-    raise StepSizeError(
-        f"control_period = {period:g} s makes the sampled loop unstable (spectral radius "
-        f"{radius:.4g} > 1 with the torque held); the largest stable period is about {lo:.3g} s:"
-        " shorten the control period or lower Kv"
-    )

@@ -34,7 +34,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-
 __all__ = [
     "COMPUTED_TORQUE",
     "NW",

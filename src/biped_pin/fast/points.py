@@ -5,8 +5,8 @@ the first RK4 stage of the state in W[W_Q], W[W_V], whose acceleration, packed M
 link cosines the loop leaves in W[W_A1], ``Mp``, W[W_G] and W[W_CS]. So the Jacobians of the
 step check and the closed form checked against Pinocchio are the run's own code (same legs,
 same law), and their first use compiles nothing beyond the loop the run needs anyway
-(:func:`jacobians` calls the loop's specialisation of the run; :func:`terms` and
-:func:`potential` the lean one, a zero-gain PD).
+(:func:`jacobians`, a small compiled loop of calls, takes the run's specialisation of the
+loop; :func:`terms` and :func:`potential`, Python calls, the lean one with a zero-gain PD).
 """
 
 from __future__ import annotations
@@ -16,33 +16,31 @@ from numba import njit
 
 from biped_pin.fast import kernel as kn
 from biped_pin.fast import loop as lp
-from biped_pin.fast.structs import Curve, Law, Legs, Outputs, Steps
+from biped_pin.fast.structs import Curve, Law, Legs, Outputs, Steps, steps
 
-__all__ = ["jacobians", "potential", "terms"]
+__all__ = ["first_stage", "jacobians", "potential", "terms"]
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _first_stage(mo, re, co, general, W, Mp, rec6, rec1, sat):
-    """The first stage of the state in W (reference of time 0 in W when W[W_TREF, 0] == 0)."""
-    grid = Steps(1.0, 0, 0, 1, np.inf)
-    out = Outputs(lp.RECORD, rec6, rec1, sat, np.empty((0, 6)), np.empty(0),
-                  np.empty((0, 0, 3, 6)), 0)  # fmt: skip
-    k = grid.n_steps  # 0, typed int64 like the run's own calls (a literal 0 would compile
-    lp.run(mo, re, co, general, grid, out, W, Mp, k, k, k, k)  # the loop a second time)
+def first_stage() -> tuple[Steps, Outputs]:
+    """The grid (no step) and the outputs (one row) of a call of
+    :func:`biped_pin.fast.loop.run` that evaluates the first stage of the state in W only."""
+    rec6, rec1, sat = np.empty((9, 1, 6)), np.empty((5, 1)), np.zeros(6, np.int64)
+    return steps(1.0, 0, 0, 1, np.inf), lp.record_outputs(rec6, rec1, sat)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def jacobians(mo, re, co, general, R, h, J):
+def jacobians(mo, re, co, general, grid, out, R, h, J):
     """Central-difference Jacobians of the closed loop x' = (v, a(x)) into J (T, 12, 12), at
     x = (q_des, v_des) of each reference row R[t] = (q_des, v_des, a_des) (T, 3, 6), with
     the step ``h`` [rad, rad/s] and the torque law and limits of ``co`` (``general``: of
     :func:`biped_pin.fast.loop.general`), as
     :func:`biped_pin.control.stability.closed_loop_eigenvalues` does with Python calls.
-    ``re`` only types the call: the reference of each row is R[t]."""
+    ``grid``, ``out``: of :func:`first_stage`; ``re`` only types the call of the loop (the
+    reference of each row is R[t])."""
     W = np.zeros((kn.NW, 6))
     Mp = np.zeros((2, 6))
-    rec6, rec1, sat = np.empty((9, 1, 6)), np.empty((5, 1)), np.zeros(6, np.int64)
     fp = np.empty(12)
+    k0 = grid.n_steps  # 0
     for t in range(R.shape[0]):
         for k in range(12):
             for sign in (1.0, -1.0):
@@ -54,7 +52,7 @@ def jacobians(mo, re, co, general, R, h, J):
                     W[kn.W_Q, k] += sign * h
                 else:
                     W[kn.W_V, k - 6] += sign * h
-                _first_stage(mo, re, co, general, W, Mp, rec6, rec1, sat)
+                lp.run(mo, re, co, general, grid, out, W, Mp, k0, k0, k0, k0)
                 for i in range(6):
                     if sign > 0.0:
                         fp[i], fp[6 + i] = W[kn.W_V, i], W[kn.W_A1, i]
@@ -73,8 +71,7 @@ def _at(
     W[kn.W_Q], W[kn.W_V] = q, v
     re = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, 6)), False)
     co = Law(kn.PD, np.zeros((6, 6)), np.zeros((6, 6)), np.full(6, np.inf), True)
-    rec6, rec1, sat = np.empty((9, 1, 6)), np.empty((5, 1)), np.zeros(6, np.int64)
-    _first_stage(mo, re, co, lp.general(co, 0), W, Mp, rec6, rec1, sat)
+    lp.run(mo, re, co, lp.general(co, 0), *first_stage(), W, Mp, 0, 0, 0, 0)
     return W, Mp, mo
 
 

@@ -70,7 +70,8 @@ def jacobians(prep: Any, states: np.ndarray) -> np.ndarray:
 
     out = np.empty((len(states), 12, 12))
     R = np.ascontiguousarray(states, float)
-    points.jacobians(prep.mo, prep.re, prep.co, prep.general, R, _JACOBIAN_STEP, out)
+    grid, rec = points.first_stage()
+    points.jacobians(prep.mo, prep.re, prep.co, prep.general, grid, rec, R, _JACOBIAN_STEP, out)
     return out
 
 
