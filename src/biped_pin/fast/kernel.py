@@ -20,8 +20,10 @@ tested against on every option (``tests/test_fast.py``).
 
 What is inlined (``inline="always"``) is what the common run steps through: the lean legs,
 the reference, the leg terms, the solve and the trigonometry. The general :func:`leg` and
-:func:`feedback` (computed torque, full gains, limits, ZOH) are called: inlining them too cost
-a quarter more compilation for every first use and nothing measurable in the common run.
+:func:`feedback` (computed torque, full gains, limits, ZOH) are called, and only from the
+general specialisation of :func:`biped_pin.fast.loop.run`: the common run's loop does not
+compile them at all (``general=None``, :func:`biped_pin.fast.loop.general`). The step check's
+Jacobians and the model check run through that loop too (:mod:`biped_pin.fast.points`).
 
 A stage state is a row of ``X`` (4, 18): q (0..5), v (6..11) and the computed acceleration
 (12..17). The workspace ``W`` (NW, 6) holds the reference, the state of the current sample
