@@ -173,3 +173,51 @@ def test_the_eta_leaves_out_the_time_before_stepping(monkeypatch: Any, capsys: A
     lines = capsys.readouterr().err.splitlines()
     assert lines[0] == "compiling the planar kernel (first use)"
     assert lines[-1].startswith("simulating [##") and lines[-1].endswith("ETA   9.0 s")
+
+
+_LEAN = r"""
+import json, warnings
+import numpy as np
+from numba.core import event
+
+compiled = []
+class _Count(event.Listener):
+    def on_start(self, ev):
+        f = ev.data["dispatcher"].py_func
+        compiled.append(f.__module__ + "." + f.__qualname__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", _Count())
+import biped_pin
+from biped_pin.control.laws import PDGravity
+from biped_pin.gait.normative import gait_reference
+
+bm = biped_pin.load_model(actuator=biped_pin.Actuator(100.0, 5e-6))  # the bench's plant
+ref = gait_reference(bm, cycles=1)
+warnings.simplefilter("ignore")
+biped_pin.simulate(bm, ref, PDGravity(1600.0, 80.0), duration=0.2)  # defaults: step check
+lean = list(compiled)
+biped_pin.simulate(bm, ref, PDGravity(1600.0, 80.0), duration=0.2, control="zoh",
+                   control_period=1e-3, check_step=False)
+print(json.dumps({"lean": lean, "zoh": compiled[len(lean):]}))
+"""
+
+
+def test_the_common_run_compiles_only_the_lean_loop(tmp_path: Path) -> None:
+    """A first `simulate` with its defaults (PD + gravity, diagonal gains, no limit: the lean
+    legs; step check and model check included), empty caches, compiles the loop once and
+    never the general legs (numba prunes them: `loop.run(general=None)`); a ZOH run then
+    compiles the general loop, with one specialisation of `kernel.leg` (not one per leg)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_DISABLE")}
+    env.update(NUMBA_CACHE_DIR=str(tmp_path / "numba"), BIPED_PIN_CACHE_DIR=str(tmp_path / "c"))
+    out = subprocess.run([sys.executable, "-c", _LEAN], capture_output=True, text=True,
+                         env=env, check=True)  # fmt: skip
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    lean = [f for f in got["lean"] if f.startswith("biped_pin.fast")]
+    assert lean.count("biped_pin.fast.loop.run") == 1, lean
+    assert "biped_pin.fast.points.jacobians" in lean  # compiled here: the cache was empty
+    general = {"biped_pin.fast.kernel.leg", "biped_pin.fast.kernel.feedback"}
+    assert not general & set(lean), lean
+    zoh = [f for f in got["zoh"] if f.startswith("biped_pin.fast")]
+    assert zoh.count("biped_pin.fast.loop.run") == 1, zoh
+    assert zoh.count("biped_pin.fast.kernel.leg") == 1, zoh
