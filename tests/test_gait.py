@@ -259,6 +259,8 @@ def test_scalar_and_vector_evaluation_agree(ref) -> None:
         ({"waypoints": [10, 31, 50]}, r"\[10\.0, 31\.0, 50\.0\]"),
         ({"waypoints": [10, 100]}, r"\[10\.0, 100\.0\]"),
         ({"waypoints": []}, r"waypoints \[\]"),
+        ({"waypoints": 10**400}, "waypoint step 1000"),  # beyond a float: no OverflowError
+        ({"waypoints": [0, 10**400]}, r"waypoints \[0, 1000"),
         ({"rest_pose": np.zeros(5)}, "give 6 finite"),
         ({"rest_pose": [0, 0, math.nan, 0, 0, 0]}, "nan"),
     ],

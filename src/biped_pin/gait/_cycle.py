@@ -54,7 +54,10 @@ def waypoint_rows(table: GaitTable, waypoints: Waypoints) -> NDArray[np.intp]:
             fill += [a + round(k * (b - a) / parts) for k in range(parts)]
         rows = np.array([*sorted(set(fill)), n])
     elif isinstance(waypoints, int | float) and not isinstance(waypoints, bool):
-        step = float(waypoints)
+        try:
+            step = float(waypoints)
+        except OverflowError:  # an integer beyond a float: refused below as not finite
+            step = math.inf
         if not (math.isfinite(step) and step > 0 and 100 % step == 0 and step % 2 == 0):
             raise TrajectoryError(
                 f"waypoint step {waypoints!r} %: must divide 100 and be a "
@@ -64,7 +67,7 @@ def waypoint_rows(table: GaitTable, waypoints: Waypoints) -> NDArray[np.intp]:
     else:
         try:
             pct = np.array(waypoints, dtype=float).ravel()
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise TrajectoryError(
                 f"waypoints {waypoints!r}: give a step [%], 'events' or a flat list of "
                 "cycle percentages (numbers)"
