@@ -246,3 +246,23 @@ def test_a_reference_exposing_a_trajectory_is_not_trusted_after_a_spot_check(bip
     _assert_same(auto, simulate(biped, ref, PDGravity(1600.0, 80.0), kernel="pinocchio", **kw))
     with pytest.raises(ConfigError, match="not a piecewise quintic the kernel reads"):
         simulate(biped, ref, PDGravity(1600.0, 80.0), kernel="compiled", **kw)
+
+
+def test_an_integer_beyond_a_float_is_refused_by_name_everywhere() -> None:
+    """float(10**400) overflows: every check of a user number names it instead (one
+    is_finite; found by the property tests in the joint map and the gait waypoints)."""
+    from biped_pin._checks import is_finite
+    from biped_pin.dynamics.paper import LegParams
+    from biped_pin.model.subject import Subject
+    from biped_pin.viz.animation import AnimationOptions
+
+    huge = 10**400
+    assert not is_finite(huge) and not is_finite(True) and not is_finite("1")
+    assert is_finite(3) and is_finite(np.float64(2.5)) and not is_finite(np.nan)
+    with pytest.raises(ConfigError, match="subject mass 1000"):
+        Subject(mass=huge, height=1.75)
+    with pytest.raises(ConfigError, match="fps = 1000"):
+        AnimationOptions(fps=huge)
+    leg = LegParams.from_model(biped_pin.load_model(), "right")
+    with pytest.raises(ConfigError, match="armature"):
+        dataclasses.replace(leg, armature=(huge, 0.0, 0.0))

@@ -10,7 +10,7 @@ import numpy as np
 
 from biped_pin.errors import BipedError, ConfigError
 
-__all__ = ["finite", "non_negative", "positive"]
+__all__ = ["finite", "is_finite", "non_negative", "positive"]
 
 
 def _number(name: str, value: Any, error: type[BipedError]) -> float:
@@ -22,6 +22,16 @@ def _number(name: str, value: Any, error: type[BipedError]) -> float:
         return float(value)
     except OverflowError:
         return math.inf
+
+
+def is_finite(value: Any) -> bool:
+    """True for a finite real number (not a bool; an int too large for a float is not)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def positive(name: str, value: Any, error: type[BipedError] = ConfigError) -> float:

@@ -67,7 +67,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from biped_pin._checks import finite, positive
+from biped_pin._checks import finite, is_finite, positive
 from biped_pin._toml import read_toml
 from biped_pin.choices import (
     CONTROL_MODES,
@@ -306,7 +306,7 @@ def _section(cls: type, data: Any, where: str) -> Any:
             raise ConfigError(f"{where} {key} = {value!r} must be {names_}")
         if isinstance(value, float) and not math.isfinite(value):
             raise ConfigError(f"{where} {key} = {value!r} must be finite")
-        if isinstance(value, int) and float in allowed and not _finite(value):
+        if isinstance(value, int) and float in allowed and not is_finite(int(value)):
             digits = len(str(abs(value)))
             raise ConfigError(
                 f"{where} {key} is an integer of {digits} digits, too large for a float; "
@@ -316,14 +316,6 @@ def _section(cls: type, data: Any, where: str) -> Any:
             value = tuple(value)
         values[key] = value
     return replace(cls(), **values)
-
-
-def _finite(x: float) -> bool:
-    """True for a finite number (an int too large for a float is not)."""
-    try:
-        return math.isfinite(x)
-    except OverflowError:
-        return False
 
 
 def _check_gain(name: str, gain: Any) -> None:
@@ -341,7 +333,7 @@ def _check_gain(name: str, gain: Any) -> None:
 
     walk(gain)
     for x in flat:
-        if isinstance(x, bool) or not isinstance(x, int | float) or not _finite(x):
+        if not isinstance(x, int | float) or not is_finite(x):
             raise ConfigError(f"{name} holds {x!r}; gains must be finite numbers")
     if not isinstance(gain, Mapping | list | tuple) and gain <= 0:
         raise ConfigError(f"{name} = {gain!r} must be > 0 (positive definite)")

@@ -3,12 +3,12 @@ a loaded model (:meth:`LegParams.from_model`); the model itself is :mod:`.paper`
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
+from biped_pin._checks import is_finite
 from biped_pin.errors import ConfigError, ModelError
 from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 
@@ -17,13 +17,6 @@ __all__ = ["LegParams"]
 _TIP_FRAMES = ("{side}_mtp", "{side}_toe", "{side}_foot_tip", "{side}_toe_tip", "{side}_tip")
 _PLANAR_TOL = 1e-9
 _MAX_PARAM = 1e50  # products of three parameters stay far below the float range
-
-
-def _finite(v: float) -> bool:
-    try:
-        return math.isfinite(v)
-    except OverflowError:  # an int beyond the float range
-        return False
 
 
 @dataclass(frozen=True)
@@ -57,7 +50,7 @@ class LegParams:
             if f.name == "armature":
                 continue
             v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v):
+            if not isinstance(v, int | float) or not is_finite(v):
                 raise ConfigError(f"LegParams.{f.name} = {v!r} must be a finite number")
             if abs(v) > _MAX_PARAM:
                 raise ConfigError(
@@ -75,8 +68,7 @@ class LegParams:
                 raise ConfigError(f"LegParams.lc{i} = {lc!r} must lie in [0, l{i} = {ln!r}] m")
         arm = tuple(self.armature)
         if len(arm) != 3 or not all(
-            isinstance(a, int | float) and not isinstance(a, bool) and math.isfinite(a) and a >= 0
-            for a in arm
+            isinstance(a, int | float) and is_finite(a) and a >= 0 for a in arm
         ):
             raise ConfigError(
                 f"LegParams.armature = {self.armature!r} must be three finite values >= 0"

@@ -20,6 +20,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from biped_pin._checks import is_finite
 from biped_pin.errors import DataFileError, TrajectoryError
 from biped_pin.gait._cycle import JOINTS, Waypoints
 from biped_pin.gait.files import GaitFile
@@ -155,7 +156,7 @@ def file_reference(
     ``waypoints`` % of ``period``; ``cycles`` and ``phase_shift`` unused)."""
     if data.mode == "trial":
         ttr = TRIAL_TRANSITION_TIME if transition_time is None else transition_time
-        if isinstance(waypoints, str) or not isinstance(waypoints, int | float):
+        if not isinstance(waypoints, int | float) or not is_finite(waypoints):
             raise TrajectoryError(
                 f"waypoints={waypoints!r}: a time-based trial takes a step [% of the period]"
             )

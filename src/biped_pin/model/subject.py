@@ -19,11 +19,11 @@ to height), which the user must judge.
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
+from biped_pin._checks import is_finite
 from biped_pin.errors import ConfigError
 
 __all__ = ["HEIGHT_RANGE", "MASS_RANGE", "Subject", "shipped_params"]
@@ -53,13 +53,12 @@ def _parsed(text: bytes) -> dict[str, Any]:
 def _check(name: str, value: Any, bounds: tuple[float, float], unit: str, hint: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(f"subject {name} {value!r} must be a number [{unit}]")
-    v = float(value)
     lo, hi = bounds
-    if not math.isfinite(v) or not lo <= v <= hi:
+    if not is_finite(value) or not lo <= value <= hi:
         raise ConfigError(
             f"subject {name} {value!r} [{unit}] is outside {lo:g}..{hi:g} {unit}; {hint}"
         )
-    return v
+    return float(value)
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from biped_pin._checks import is_finite
 from biped_pin._files import atomic_write_text
 from biped_pin.errors import ConfigError, ResultsFileError, VisualizationError
 from biped_pin.model.loader import BipedModel
@@ -69,7 +70,7 @@ class AnimationOptions:
 
     def __post_init__(self) -> None:
         fps = self.fps
-        if isinstance(fps, bool) or not isinstance(fps, int | float) or not math.isfinite(fps):
+        if not isinstance(fps, int | float) or not is_finite(fps):
             raise ConfigError(f"fps = {fps!r} must be a finite number [1/s]")
         if not 1.0 <= float(fps) <= 240.0:
             raise ConfigError(f"fps = {fps!r} must lie in [1, 240] frames per second")
