@@ -12,7 +12,7 @@ import numpy as np
 
 from biped_pin.environment import Environment, Scenario
 from biped_pin.fast import kernel as kn
-from biped_pin.model.joint_map import SIDES
+from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 
 __all__ = ["EnvLaw", "env_law"]
 
@@ -101,7 +101,7 @@ def env_law(scn: Scenario, env: Environment, tree: Any, body_of: dict[int, int])
     pidx, psign, poff = [], [], []
     if env.passive is not None:
         for side in SIDES:
-            names = [f"{side}_{k}" for k in ("hip", "knee", "ankle")]
+            names = [f"{side}_{k}" for k in JOINT_KINDS]
             if all(r in roles for r in names):
                 pidx.append([scn.index(r) for r in names])
                 psign.append([roles[r].sign for r in names])

@@ -28,6 +28,7 @@ from biped_pin import _check_cache
 from biped_pin.dynamics.paper import LegParams, coriolis_matrix
 from biped_pin.errors import ConfigError, ModelError
 from biped_pin.fast._cache import content_key, new_cache
+from biped_pin.model.joint_map import JOINT_KINDS, ROLES, SIDES
 from biped_pin.model.loader import BipedModel
 
 __all__ = ["SIDES", "TOLERANCE", "PlanarBiped", "planar_biped", "try_planar_biped"]
@@ -35,8 +36,6 @@ __all__ = ["SIDES", "TOLERANCE", "PlanarBiped", "planar_biped", "try_planar_bipe
 TOLERANCE = 1e-10
 """Largest accepted closed-form vs Pinocchio difference (M [kg m^2], C v, g [N m], U [J])."""
 
-SIDES: tuple[str, str] = ("right", "left")
-_KINDS = ("hip", "knee", "ankle")
 _N_STATES = 6
 _SEED = 20141023
 
@@ -107,14 +106,14 @@ def _coefficients(p: LegParams) -> list[float]:
 
 
 def _build(bm: BipedModel) -> PlanarBiped:
-    roles = [f"{s}_{k}" for s in SIDES for k in _KINDS]
+    roles = list(ROLES)
     missing = [r for r in roles if r not in bm.roles]
     if missing:
         raise ModelError(f"roles {missing} are missing (the closed form needs all six)")
     if bm.nq != 6 or int(bm.model.nv) != 6:
         raise ModelError(f"nq = {bm.nq}: the closed form covers exactly the six leg joints")
     legs = (LegParams.from_model(bm, "right"), LegParams.from_model(bm, "left"))
-    index = np.array([[bm.roles[f"{s}_{k}"].index for k in _KINDS] for s in SIDES], np.int64)
+    index = np.array([[bm.roles[f"{s}_{k}"].index for k in JOINT_KINDS] for s in SIDES], np.int64)
     packed = np.array([_coefficients(p) for p in legs], dtype=float)
     offset, err = _verified(bm, legs, index, packed)
     if err >= TOLERANCE:
