@@ -100,3 +100,33 @@ def browser() -> Iterator[Any]:
         b = pw.chromium.launch(executable_path=CHROMIUM, args=list(CHROMIUM_FLAGS), headless=True)
         yield b
         b.close()
+
+
+@pytest.fixture
+def can_fork_here(request: pytest.FixtureRequest) -> Any:
+    """``can_fork_here(n)``: True when ``n`` tasks fork in this process. When they cannot only
+    because earlier tests left Python threads running (a fork is refused then), the test is run
+    alone in a fresh pytest process, its outcome asserted here, and False returned: the caller
+    returns. Skipped where forking is impossible (not Linux, one CPU)."""
+    import subprocess
+    import sys
+
+    from biped_pin.outputs._parallel import forking, usable_cpus
+
+    def check(n_tasks: int = 2) -> bool:
+        if forking(n_tasks):
+            return True
+        if not sys.platform.startswith("linux") or min(n_tasks, usable_cpus()) < 2:
+            pytest.skip("no fork here (not Linux or one CPU)")
+        if os.environ.get("BIPED_PIN_FRESH_TEST"):  # already the fresh process
+            pytest.fail("threads run even in a fresh process: the forked path is not tested")
+        env = dict(os.environ, BIPED_PIN_FRESH_TEST="1")
+        cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", request.node.nodeid]
+        run = subprocess.run(
+            cmd, env=env, capture_output=True, text=True, cwd=request.config.rootpath
+        )
+        assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+        assert " passed" in run.stdout and "skipped" not in run.stdout, run.stdout[-2000:]
+        return False
+
+    return check

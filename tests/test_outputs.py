@@ -112,11 +112,9 @@ def test_a_long_run_is_plotted_at_every_kth_sample() -> None:
         assert len(range(0, n, stride(n))) <= MAX_POINTS
 
 
-def test_parallel_rendering_gives_the_serial_bytes(gait_run, biped) -> None:
-    from biped_pin.outputs._parallel import forking
-
-    if not forking(6):
-        pytest.skip("no fork here (not Linux, one CPU, or other threads running)")
+def test_parallel_rendering_gives_the_serial_bytes(gait_run, biped, can_fork_here) -> None:
+    if not can_fork_here(6):
+        return  # ran alone in a fresh process
     serial = figures.render_figures(gait_run, biped, parallel=False)
     forked = figures.render_figures(gait_run, biped, parallel=True)
     assert [f.spec.stem for f in forked] == [f.spec.stem for f in serial]

@@ -104,13 +104,9 @@ def _bad(value: int) -> int:
     raise ConfigError(f"bad value {value}; use 8")
 
 
-def _needs_fork() -> None:
-    if not _parallel.forking(2):
-        pytest.skip("no fork here (not Linux, one CPU, or other threads running)")
-
-
-def test_the_host_runs_each_task_once_outside_this_process() -> None:
-    _needs_fork()
+def test_the_host_runs_each_task_once_outside_this_process(can_fork_here) -> None:
+    if not can_fork_here(2):
+        return  # ran alone in a fresh process
     loaded: list[int] = []
     assert _parallel.start_workers([lambda: loaded.append(1)])
     done = _parallel.run_tasks([(_pid_of, (k,)) for k in range(20)])
@@ -123,8 +119,11 @@ def test_the_host_runs_each_task_once_outside_this_process() -> None:
     assert _parallel.run_tasks([(abs, (-1,)), (max, (2, 3))]) == [1, 3]
 
 
-def test_the_host_raises_a_tasks_own_error_here_and_takes_no_unpicklable_task() -> None:
-    _needs_fork()
+def test_the_host_raises_a_tasks_own_error_here_and_takes_no_unpicklable_task(
+    can_fork_here,
+) -> None:
+    if not can_fork_here(2):
+        return  # ran alone in a fresh process
     _parallel.start_workers()
     with pytest.raises(ConfigError, match="bad value 7; use 8"):
         _parallel.run_tasks([(abs, (-1,)), (_bad, (7,))])
@@ -137,12 +136,16 @@ def test_the_host_raises_a_tasks_own_error_here_and_takes_no_unpicklable_task() 
     assert multiprocessing.active_children() == []
 
 
-def test_outputs_from_the_host_are_the_serial_bytes(gait_run, biped, tmp_path: Path) -> None:
+def test_outputs_from_the_host_are_the_serial_bytes(
+    gait_run, biped, tmp_path: Path, can_fork_here
+) -> None:
+    if not can_fork_here(2):
+        return  # ran alone in a fresh process
     cfg = load_config(None)
     serial, early = tmp_path / "serial", tmp_path / "early"
     write_outputs(gait_run, serial, config=cfg, report=True, model=biped, parallel=False)
     forked = start_output_workers(biped, figures=True, report=True)
-    assert forked == _parallel.forking(2)
+    assert forked
     write_outputs(gait_run, early, config=cfg, report=True, model=biped)
     names = sorted(p.name for p in serial.iterdir())
     assert names == sorted(p.name for p in early.iterdir())
