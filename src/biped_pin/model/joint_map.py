@@ -28,7 +28,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from biped_pin._checks import finite, non_negative
+from biped_pin._checks import is_finite
 from biped_pin._toml import read_toml
 from biped_pin.errors import JointMapError
 
@@ -167,12 +167,8 @@ def _axis(key: str, value: Any, source: str) -> tuple[float, float, float]:
         vec = [0.0, 0.0, 0.0]
         vec["xyz".index(axis)] = 1.0 if sign == "+" else -1.0
         return (vec[0], vec[1], vec[2])
-    numbers = isinstance(value, list | tuple) and len(value) == 3
-    if numbers and all(isinstance(x, int | float) and not isinstance(x, bool) for x in value):
-        try:
-            x, y, z = (finite(key, c, JointMapError) for c in value)
-        except JointMapError:  # inf, nan, an integer beyond a float
-            x = y = z = 0.0
+    if isinstance(value, list | tuple) and len(value) == 3 and all(is_finite(c) for c in value):
+        x, y, z = (float(c) for c in value)
         norm = math.sqrt(x * x + y * y + z * z)
         if math.isfinite(norm) and norm > 0:
             return (x / norm, y / norm, z / norm)
@@ -206,14 +202,12 @@ def _role_spec(role: str, spec: Any, source: str) -> RoleSpec:
     if isinstance(sign, bool) or not isinstance(sign, int | float) or sign not in (-1.0, 1.0):
         raise JointMapError(f"joint map {source}: role {role!r} has sign {sign!r}; use 1 or -1")
     offset = spec.get("offset", 0.0)
-    try:
-        angle = finite("offset", offset, JointMapError)
-    except JointMapError:
+    if not is_finite(offset):
         raise JointMapError(
             f"joint map {source}: role {role!r} has offset {offset!r}; give a "
             "finite angle in radians"
-        ) from None
-    return RoleSpec(joint=joint, sign=float(sign), offset=angle)
+        )
+    return RoleSpec(joint=joint, sign=float(sign), offset=float(offset))
 
 
 def _check_armature(armature: Any, source: str) -> None:
@@ -226,12 +220,10 @@ def _check_armature(armature: Any, source: str) -> None:
     for value in values:
         if value is None:
             continue
-        try:
-            non_negative("armature", value, JointMapError)
-        except JointMapError:
+        if not (is_finite(value) and value >= 0.0):
             raise JointMapError(
                 f"joint map {source}: armature {value!r} must be a finite number >= 0 [kg m^2]"
-            ) from None
+            )
 
 
 def load_joint_map(path: str | Path | Mapping[str, Any] | JointMap) -> JointMap:
