@@ -141,13 +141,10 @@ def try_tree(job: Job) -> tuple[SimulationResult | None, str]:
         from biped_pin.fast import single, structs, tree
     except ImportError as exc:  # numba missing or broken: the Pinocchio path
         return None, f"the compiled tree kernel cannot be imported ({exc}); pip install numba"
-    law = builtin_law(job.bound, model)
-    code = None if law is None else tree.CONTROLLERS.get(law.kind)
-    if law is None or code is None:
-        return None, (
-            f"controller {job.bound.kind!r} is not a built-in law bound to this model (the "
-            f"tree kernel runs only {list(tree.CONTROLLERS)} from their gains)"
-        )
+    gains = _gain_law(job, "tree")
+    if isinstance(gains, str):
+        return None, gains
+    law, code, lim = gains
     if job.integrator != "rk4" or job.hold:
         return None, "the tree kernel integrates rk4 with continuous control only"
     pw = single.piecewise_of(job.ref, job.n_steps * job.dt)
@@ -159,8 +156,6 @@ def try_tree(job: Job) -> tuple[SimulationResult | None, str]:
     if kern is None:
         return None, reason
     _note_first_use(job, "tree")  # only now that the kernel will run
-    assert law.kp is not None and law.kv is not None
-    lim = np.full(model.nq, np.inf) if job.limit is None else np.array(job.limit, dtype=float)
     co = structs.law(code, law.kp, law.kv, lim)
     grid = structs.steps(job.dt, job.n_steps, 0, job.record_every, job.max_velocity)
     raw = tree.run(kern, co, pw, job.q0, job.v0, grid,
@@ -179,36 +174,49 @@ def try_tree(job: Job) -> tuple[SimulationResult | None, str]:
     return result, ""
 
 
+def _gain_law(job: Job, kernel: str) -> tuple[Any, int, np.ndarray] | str:
+    """``job``'s built-in law, its code in ``fast.tree.CONTROLLERS`` and the torque limits
+    [N m] (inf: none) for the compiled ``kernel`` ("tree", "environment"), or the reason
+    that kernel cannot run the controller."""
+    from biped_pin.fast import tree
+
+    law = builtin_law(job.bound, job.model)
+    code = None if law is None else tree.CONTROLLERS.get(law.kind)
+    if law is None or code is None:
+        return (
+            f"controller {job.bound.kind!r} is not a built-in law bound to this model (the "
+            f"{kernel} kernel runs only {list(tree.CONTROLLERS)} from their gains)"
+        )
+    assert law.kp is not None and law.kv is not None
+    nq = job.model.nq
+    lim = np.full(nq, np.inf) if job.limit is None else np.array(job.limit, dtype=float)
+    return law, code, lim
+
+
 def environment_loop(job: Job, erun: Any) -> tuple[tuple[Any, Any, Any] | None, str]:
     """The compiled environment kernel's closed loop for ``job`` in its scenario (``erun``:
     an :class:`biped_pin.sim._environment_path.EnvironmentRun`): ``(kernel, law, curve)``
     (:class:`biped_pin.fast.environment.EnvKernel`, its :class:`~biped_pin.fast.environment.
     EnvLaw` with the controller, the piecewise-quintic reference) for PD + gravity or PD
     (stance feedforward and torque limits included); else ``(None, reason)``."""
-    model = job.model
     try:
         from biped_pin.fast import environment as fenv
-        from biped_pin.fast import single, tree
+        from biped_pin.fast import single
     except ImportError as exc:  # numba missing or broken: the Pinocchio path
         return (
             None,
             f"the compiled environment kernel cannot be imported ({exc}); pip install numba",
         )
-    law = builtin_law(job.bound, model)
-    code = None if law is None else tree.CONTROLLERS.get(law.kind)
-    if law is None or code is None:
-        return None, (
-            f"controller {job.bound.kind!r} is not a built-in law bound to this model (the "
-            f"environment kernel runs only {list(tree.CONTROLLERS)} from their gains)"
-        )
+    gains = _gain_law(job, "environment")
+    if isinstance(gains, str):
+        return None, gains
+    law, code, lim = gains
     pw = single.piecewise_of(job.ref, job.n_steps * job.dt)
     if isinstance(pw, str):
         return None, pw
     ker, reason = fenv.try_environment(erun.scenario, erun.environment)
     if ker is None:
         return None, reason
-    assert law.kp is not None and law.kv is not None
-    lim = np.full(model.nq, np.inf) if job.limit is None else np.array(job.limit, dtype=float)
     return (ker, ker.with_law(code, law.kp, law.kv, lim, stance=erun.stance), pw), ""
 
 
