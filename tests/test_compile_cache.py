@@ -14,8 +14,8 @@ from typing import Any
 
 from biped_pin.fast import _disk_cache
 
-_SCRIPT = r"""
-import json, os
+_COUNT = r"""
+import json, os, sys
 import numpy as np
 from numba.core import event
 
@@ -26,6 +26,12 @@ class _Count(event.Listener):
     def on_end(self, ev):
         pass
 event.register("numba:compile", _Count())
+"""
+"""A child process's prologue: the module of every function numba compiles, in ``compiled``."""
+
+_SCRIPT = (
+    _COUNT
+    + r"""
 
 import biped_pin
 from biped_pin import simulate
@@ -51,6 +57,7 @@ used = {d.py_func.__module__ + "." + d.py_func.__qualname__: len(d.signatures)
         for d in _disk_cache.dispatchers()}
 print(json.dumps({"compiled": compiled, "files": files, "used": used}))
 """
+)
 
 
 def _run() -> dict[str, Any]:
@@ -99,23 +106,15 @@ def test_the_cache_key_covers_every_source_of_the_package(tmp_path: Path) -> Non
         assert disp._cache._cache_path == folder, disp.py_func.__qualname__
 
 
-_SMALL = r"""
-import json, sys
-import numpy as np
-from numba.core import event
-
-compiled = []
-class _Count(event.Listener):
-    def on_start(self, ev):
-        compiled.append(ev.data["dispatcher"].py_func.__module__)
-    def on_end(self, ev):
-        pass
-event.register("numba:compile", _Count())
+_SMALL = (
+    _COUNT
+    + r"""
 import biped_pin.fast
 from biped_pin.fast import region
 region.ray_limits(np.array([-1.0, 0.0]), np.array([0.0, 1.0]))
 print(json.dumps({"file": region.__file__, "compiled": compiled}))
 """
+)
 
 
 def _install(tmp_path: Path, name: str) -> Path:
