@@ -31,9 +31,10 @@ __all__ = [
 CONTROLLERS: tuple[str, ...] = ("pd-gravity", "pd", "computed-torque")
 """Built-in torque laws (:mod:`biped_pin.control.laws`): the paper's PD + gravity (eq. 27), PD,
 computed torque."""
-FEEDFORWARDS: tuple[str, ...] = ("none", "stance")
-"""Feedforward terms a built-in law adds (:mod:`biped_pin.control.laws`): none, or the stance loads
--J_legs^T F of the measured ground reaction (runs with foot contact)."""
+FEEDFORWARDS: tuple[str, ...] = ("none", "stance", "stance+inertial")
+"""Feedforward terms a built-in law adds (:mod:`biped_pin.control.laws`): none, the stance loads
+-J_legs^T F of the measured ground reaction (runs with foot contact), or those plus the swing
+leg's inertial feedforward M a_ref + C v_ref (:mod:`biped_pin.control.feedforward`)."""
 INTEGRATORS: tuple[str, ...] = ("rk4", "rk45", "dop853")
 """Fixed-step RK4 (the paper's) and scipy's adaptive Dormand-Prince pairs."""
 CONTROL_MODES: tuple[str, ...] = ("continuous", "zoh")

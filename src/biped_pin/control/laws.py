@@ -15,6 +15,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import pinocchio as pin
 
+from biped_pin._checks import non_negative
 from biped_pin.choices import CONTROLLERS, FEEDFORWARDS, check_choice
 from biped_pin.errors import ConfigError
 from biped_pin.model.loader import BipedModel
@@ -32,6 +33,7 @@ __all__ = [
     "builtin_law",
     "make_controller",
     "stance_feedforward",
+    "uses_stance_feedforward",
 ]
 
 TorqueLaw = Callable[
@@ -143,16 +145,26 @@ class GainLaw(BoundController):
     compute one law. ``kind``: ``"pd-gravity"``, ``"pd"`` or ``"computed-torque"``; the gains
     are checked and expanded by :func:`as_gain_matrix` (read-only copies).
 
-    ``feedforward`` (:data:`~biped_pin.choices.FEEDFORWARDS`): ``"none"``, or ``"stance"``: the
+    ``feedforward`` (:data:`~biped_pin.choices.FEEDFORWARDS`): ``"none"``; ``"stance"``: the
     integration adds :func:`stance_feedforward` of the ground reaction to the law's torque (a
-    run with foot contact only; the law itself is unchanged)."""
+    run with foot contact only; the law itself is unchanged); ``"stance+inertial"``: that plus
+    the swing leg's inertial feedforward of the reference. ``stance_lag`` [s]: the stance
+    feedforward builds up as a first-order lag of this time constant from each stance onset
+    (0: at once). Both follow the gait's clock (:mod:`biped_pin.control.feedforward`)."""
 
     law: TorqueLaw = field(init=False, repr=False)
     bm: BipedModel | None = field(default=None, repr=False)
     feedforward: str = "none"
+    stance_lag: float = 0.0
 
     def __post_init__(self) -> None:
         check_choice("feedforward", self.feedforward, FEEDFORWARDS)
+        object.__setattr__(self, "stance_lag", non_negative("stance_lag", self.stance_lag))
+        if self.stance_lag > 0.0 and self.feedforward == "none":
+            raise ConfigError(
+                f"stance_lag = {self.stance_lag:g} s delays the stance feedforward, but "
+                "feedforward='none'; use feedforward='stance' or 'stance+inertial'"
+            )
         make = _LAWS.get(self.kind)
         if make is None or self.bm is None:
             raise ConfigError(
@@ -207,6 +219,12 @@ def stance_feedforward(contact_legs: np.ndarray) -> np.ndarray:
     return -np.asarray(contact_legs, dtype=float)
 
 
+def uses_stance_feedforward(bound: Any) -> bool:
+    """Whether a bound law adds :func:`stance_feedforward` (``feedforward`` ``"stance"`` or
+    ``"stance+inertial"``)."""
+    return getattr(bound, "feedforward", "none") in FEEDFORWARDS[1:]
+
+
 _LAWS: dict[str, Callable[[np.ndarray, np.ndarray, BipedModel], TorqueLaw]] = dict(
     zip(CONTROLLERS, (_pd_gravity, _pd, _computed_torque), strict=True)
 )
@@ -223,12 +241,17 @@ def builtin_law(bound: BoundController, bm: BipedModel) -> GainLaw | None:
 
 @dataclass(frozen=True)
 class _Gains:
-    """Gains Kp [N m/rad], Kv [N m s/rad] (:func:`as_gain_matrix`) and the ``feedforward``
-    of :class:`GainLaw` (``"none"`` or ``"stance"``)."""
+    """Gains Kp [N m/rad], Kv [N m s/rad] (:func:`as_gain_matrix`), the ``feedforward``
+    (:data:`~biped_pin.choices.FEEDFORWARDS`) and ``stance_lag`` [s] of :class:`GainLaw`."""
 
     kp: Any
     kv: Any
     feedforward: str = "none"
+    stance_lag: float = 0.0
+
+    def _bind(self, kind: str, bm: BipedModel) -> GainLaw:
+        return GainLaw(kind, self.kp, self.kv, bm, feedforward=self.feedforward,
+                       stance_lag=self.stance_lag)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -236,7 +259,7 @@ class PDGravity(_Gains):
     """The paper's eq. 27: tau = Kp e + Kv de/dt + g(q), e = q_des - q [N m]."""
 
     def bind(self, bm: BipedModel) -> BoundController:
-        return GainLaw("pd-gravity", self.kp, self.kv, bm, feedforward=self.feedforward)
+        return self._bind("pd-gravity", bm)
 
 
 @dataclass(frozen=True)
@@ -244,7 +267,7 @@ class PD(_Gains):
     """Plain PD: tau = Kp e + Kv de/dt [N m]; leaves a steady-state sag under gravity."""
 
     def bind(self, bm: BipedModel) -> BoundController:
-        return GainLaw("pd", self.kp, self.kv, bm, feedforward=self.feedforward)
+        return self._bind("pd", bm)
 
 
 @dataclass(frozen=True)
@@ -255,7 +278,7 @@ class ComputedTorque(_Gains):
     """
 
     def bind(self, bm: BipedModel) -> BoundController:
-        return GainLaw("computed-torque", self.kp, self.kv, bm, feedforward=self.feedforward)
+        return self._bind("computed-torque", bm)
 
 
 _CONTROLLERS: dict[str, type[_Gains]] = dict(
@@ -264,12 +287,14 @@ _CONTROLLERS: dict[str, type[_Gains]] = dict(
 
 
 def make_controller(
-    name: str, kp: Any, kv: Any, feedforward: str = "none"
+    name: str, kp: Any, kv: Any, feedforward: str = "none", stance_lag: float = 0.0
 ) -> PDGravity | PD | ComputedTorque:
     """Controller by name: ``"pd-gravity"`` (the paper's), ``"pd"``, ``"computed-torque"``;
-    ``feedforward`` ``"none"`` or ``"stance"`` (:class:`GainLaw`)."""
+    ``feedforward`` of :data:`~biped_pin.choices.FEEDFORWARDS`, ``stance_lag`` [s]
+    (:class:`GainLaw`)."""
     cls = _CONTROLLERS[check_choice("controller", name, CONTROLLERS)]
-    return cls(kp, kv, check_choice("feedforward", feedforward, FEEDFORWARDS))  # type: ignore[return-value]
+    ff = check_choice("feedforward", feedforward, FEEDFORWARDS)
+    return cls(kp, kv, ff, non_negative("stance_lag", stance_lag))  # type: ignore[return-value]
 
 
 def bind_controller(controller: Any, bm: BipedModel) -> BoundController:

@@ -6,15 +6,17 @@ roles' signs and offsets) in arrays and numbers, for :mod:`biped_pin.fast._env_l
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from biped_pin.environment import Environment, Scenario
 from biped_pin.fast import kernel as kn
 from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 
-__all__ = ["EnvLaw", "env_law"]
+__all__ = ["EnvLaw", "env_law", "feedforward", "with_schedule"]
 
 
 class EnvLaw(NamedTuple):
@@ -31,7 +33,10 @@ class EnvLaw(NamedTuple):
     ``sidx`` with role signs ``ssign`` (``sgain``, ``sthr``, ``sdir``). ``stance``: add the
     stance feedforward -J_legs^T F (:func:`biped_pin.control.laws.stance_feedforward`);
     ``groot``: the body the legs hang from (-1: the world), whose tilt the controller's
-    legs-only g takes out."""
+    legs-only g takes out. ``fft`` (K, 2, 6), ``ffh`` [s]: the law's feedforward schedule
+    (:class:`biped_pin.control.feedforward.FeedforwardTable`: per leg joint the stance
+    feedforward's weight and the inertial torque [N m], sampled every ``ffh``; K = 0: none,
+    weight 1), read by :func:`feedforward`."""
 
     legs: np.ndarray
     kind: int
@@ -68,6 +73,8 @@ class EnvLaw(NamedTuple):
     stance: float
     gbase: int
     gweight: float
+    fft: np.ndarray
+    ffh: float
 
 
 def _ints(values: Any, shape: tuple[int, ...] = (-1,)) -> np.ndarray:
@@ -129,4 +136,30 @@ def env_law(scn: Scenario, env: Environment, tree: Any, body_of: dict[int, int])
         sthr=0.0 if sp is None else float(sp.threshold),
         sdir=0 if sp is None else int(sp.direction_code), stance=0.0,
         gbase=max(int(groot), 0), gweight=1.0 if groot >= 0 else 0.0,
+        fft=np.zeros((0, 2, nl)), ffh=1.0,
     )  # fmt: skip
+
+
+def with_schedule(law: EnvLaw, table: Any) -> EnvLaw:
+    """``law`` with the feedforward schedule ``table`` (a :class:`~biped_pin.control.
+    feedforward.FeedforwardTable`, None: none)."""
+    if table is None:
+        return law
+    return law._replace(fft=np.ascontiguousarray(table.values, dtype=float).copy(),
+                        ffh=float(table.step))  # fmt: skip
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def feedforward(fft, ffh, t, i):  # pragma: no cover - compiled
+    """(stance weight [-], inertial torque [N m]) of leg joint ``i`` at t [s]: the schedule
+    interpolated linearly, as :meth:`biped_pin.control.feedforward.FeedforwardTable.at`
+    (weight 1 and no torque without one)."""
+    n = fft.shape[0]
+    if n == 0:
+        return 1.0, 0.0
+    u = t / ffh
+    k = min(max(int(math.floor(u)), 0), n - 2)
+    f = min(max(u - k, 0.0), 1.0)
+    w = fft[k, 0, i] + f * (fft[k + 1, 0, i] - fft[k, 0, i])
+    tau = fft[k, 1, i] + f * (fft[k + 1, 1, i] - fft[k, 1, i])
+    return w, tau

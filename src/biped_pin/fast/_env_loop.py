@@ -34,6 +34,7 @@ from numba import njit
 from biped_pin.environment.contact import contact_forces, hertz_energy
 from biped_pin.environment.resistance import joint_friction, riener_edrich, stretch_reflex
 from biped_pin.fast import kernel as kn
+from biped_pin.fast._env_law import feedforward
 from biped_pin.fast._sagittal import aba, energies, forward, gravity, project
 
 __all__ = ["N_GRF", "N_SCAL", "N_WORK", "legs_gravity", "loop_scratch", "run", "workspace"]
@@ -176,6 +177,7 @@ def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pra
     _legs_gravity(tr, en, pose, g, acc)  # acc: scratch here; pd_law drops it for PD
     project(tr, X, fext, W[kn.W_G], pA)  # contact's generalised force (stance feedforward)
     legs, kp, kv, lim, stance, kind = en.legs, en.kp, en.kv, en.lim, en.stance, en.kind
+    fft, ffh = en.fft, en.ffh
     nl = legs.shape[0]
     for i in range(nl):
         W[kn.W_E, i] = W[kn.W_QD, i] - q[legs[i]]
@@ -186,8 +188,10 @@ def _stage(tr, en, re, t, q, v, W, hint, ws, g, tau, tau0, out, grf, pw):  # pra
         for k in range(nl):
             pe += kp[i, k] * W[kn.W_E, k]
             dv += kv[i, k] * W[kn.W_DE, k]
-        # + biped_pin.control.laws.stance_feedforward: -J_legs^T F, when on
-        raw = kn.pd_law(kind, pe, dv, g[legs[i]]) - stance * W[kn.W_G, legs[i]]
+        # + biped_pin.control.laws.stance_feedforward: -J_legs^T F, when on, weighted by
+        # the schedule, + the inertial feedforward (_env_law.feedforward)
+        w, ff = feedforward(fft, ffh, t, i)
+        raw = kn.pd_law(kind, pe, dv, g[legs[i]]) - stance * w * W[kn.W_G, legs[i]] + ff
         W[kn.W_SAT, i] = 1.0 if abs(raw) > lim[i] else 0.0
         tl = kn.clip(raw, lim[i])
         W[kn.W_TAU, i] = tl

@@ -217,7 +217,10 @@ def environment_loop(job: Job, erun: Any) -> tuple[tuple[Any, Any, Any] | None, 
     ker, reason = fenv.try_environment(erun.scenario, erun.environment)
     if ker is None:
         return None, reason
-    return (ker, ker.with_law(code, law.kp, law.kv, lim, stance=erun.stance), pw), ""
+    from biped_pin.fast._env_law import with_schedule
+
+    co = with_schedule(ker.with_law(code, law.kp, law.kv, lim, stance=erun.stance), erun.schedule)
+    return (ker, co, pw), ""
 
 
 def try_environment(job: Job, erun: Any, step_note: str) -> tuple[SimulationResult | None, str]:

@@ -8,7 +8,10 @@ model: for ``treadmill`` it equals the scenario's leg rows exactly, a vertical t
 the pelvis does not change how the legs' potential depends on their angles; for ``planar`` it
 is exact at zero pelvis tilt). The stance loads that the ground puts on the legs are not in
 g_legs: a ``feedforward="stance"`` law adds :func:`biped_pin.control.laws.stance_feedforward` of
-the contact's generalised force on the legs.
+the contact's generalised force on the legs; with a ``stance_lag`` or
+``feedforward="stance+inertial"`` it follows the gait's clock, a
+:class:`biped_pin.control.feedforward.FeedforwardTable` both integration paths read
+(:func:`law_schedule`).
 
 Per RK4 stage: the law's torque (+ the stance feedforward, clipped at the effort limits when
 saturating) on the legs, plus the environment's generalised force
@@ -26,6 +29,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from biped_pin.control.feedforward import FeedforwardTable, feedforward_table
 from biped_pin.control.laws import stance_feedforward
 from biped_pin.environment.contact import hertz_energy
 from biped_pin.environment.forces import Environment, EnvironmentForces, environment_forces
@@ -44,6 +48,7 @@ __all__ = [
     "contact_step",
     "environment_max_step",
     "initial_root",
+    "law_schedule",
     "run",
     "run_setting",
 ]
@@ -65,12 +70,22 @@ LYAPUNOV_NOTE = (
 @dataclass(frozen=True, eq=False)
 class EnvironmentRun:
     """An environment run's checked inputs: the scenario, the environment, the initial root
-    coordinates [m, rad] and whether the law adds the stance feedforward."""
+    coordinates [m, rad], whether the law adds the stance feedforward and its ``schedule``
+    (:func:`law_schedule`; None: the stance feedforward at once, no inertial term)."""
 
     scenario: Scenario
     environment: Environment
     root0: tuple[float, ...]
     stance: bool
+    schedule: FeedforwardTable | None = None
+
+
+def law_schedule(job: Job) -> FeedforwardTable | None:
+    """The feedforward schedule of ``job``'s law (:func:`biped_pin.control.feedforward.
+    feedforward_table` over the run and its reference), None when it schedules nothing."""
+    ff = getattr(job.bound, "feedforward", "none")
+    lag = float(getattr(job.bound, "stance_lag", 0.0))
+    return feedforward_table(job.model, job.ref, ff, lag, job.n_steps * job.dt)
 
 
 def _rates(run: EnvironmentRun, job: Job, t: float, q: np.ndarray, v: np.ndarray,
@@ -85,7 +100,12 @@ def _rates(run: EnvironmentRun, job: Job, t: float, q: np.ndarray, v: np.ndarray
     ql, vl = q[legs], v[legs]
     tau_legs = np.asarray(job.bound(t, ql, vl, qd, vd, ad), dtype=float)
     if run.stance:
-        tau_legs = tau_legs + stance_feedforward(f.contact[legs])
+        ff = stance_feedforward(f.contact[legs])
+        if run.schedule is None:
+            tau_legs = tau_legs + ff
+        else:  # the scheduled stance weight and inertial torque (fast/_env_law.py's order)
+            w, inertial = run.schedule.at(t)
+            tau_legs = tau_legs + (w * ff + inertial)
     raw = tau_legs
     if job.limit is not None:
         tau_legs = np.clip(tau_legs, -job.limit, job.limit)
@@ -235,10 +255,18 @@ def run_setting(erun: EnvironmentRun, step_note: str) -> dict[str, Any]:
         "hat_mass": scn.hat_mass,
         "ground_z": scn.ground_z,
         "root0": list(erun.root0),
-        "feedforward": "stance" if erun.stance else "none",
+        "feedforward": _feedforward_name(erun),
+        "stance_lag": 0.0 if erun.schedule is None else erun.schedule.stance_lag,
+        "feedforward_schedule": "" if erun.schedule is None else erun.schedule.describe(),
         "step": step_note,
     }
     return setting
+
+
+def _feedforward_name(erun: EnvironmentRun) -> str:
+    if erun.schedule is not None:
+        return erun.schedule.feedforward
+    return "stance" if erun.stance else "none"
 
 
 def run(job: Job, erun: EnvironmentRun, step_note: str) -> SimulationResult:

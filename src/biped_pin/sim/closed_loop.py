@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from biped_pin._checks import positive
 from biped_pin.choices import CONTROL_MODES, INTEGRATORS, KERNELS, check_choice
-from biped_pin.control.laws import bind_controller
+from biped_pin.control.laws import bind_controller, uses_stance_feedforward
 from biped_pin.control.stability import check_rk4_step, check_zoh_period
 from biped_pin.environment import Environment, build_scenario, environment_forces
 from biped_pin.errors import ConfigError
@@ -162,7 +162,7 @@ def simulate(
     job = Job(model=model, ref=ref, bound=bound, limit=limit, q0=q, v0=v, dt=dt,
               n_steps=n_steps, hold=hold, record_every=record_every, max_velocity=max_velocity,
               integrator=integrator, control=control, bar=bar)  # fmt: skip
-    stance = getattr(bound, "feedforward", "none") == "stance"
+    stance = uses_stance_feedforward(bound)
     if environment is not None:
         return _simulate_environment(job, environment, kernel, check_step, stance, auto_step)
     if kernel == "compiled-environment":
@@ -172,7 +172,8 @@ def simulate(
         )
     if stance:
         raise ConfigError(
-            "feedforward='stance' adds the ground reaction's loads, but this run has no "
+            f"feedforward={getattr(bound, 'feedforward', None)!r} adds the ground reaction's "
+            "loads, but this run has no "
             "environment with foot contact; pass environment=Environment(pelvis='treadmill') "
             "or use feedforward='none'"
         )
@@ -222,14 +223,16 @@ def _simulate_environment(
         )
     if stance and env.contact is None:
         raise ConfigError(
-            "feedforward='stance' needs foot contact, but the environment has contact=None; "
+            f"feedforward={getattr(job.bound, 'feedforward', None)!r} needs foot contact, but "
+            "the environment has contact=None; "
             "give it a contact law or use feedforward='none'"
         )
     scn = build_scenario(job.model, env.pelvis, points=env.foot_points)  # type: ignore[arg-type]
     environment_forces(scn, env, scn.q_from_legs(job.q0), np.zeros(scn.nv))  # checks env
     erun = _environment_path.EnvironmentRun(
-        scn, env, _environment_path.initial_root(scn, env, job.q0), stance
-    )
+        scn, env, _environment_path.initial_root(scn, env, job.q0), stance,
+        _environment_path.law_schedule(job),
+    )  # fmt: skip
     note = f"dt = {job.dt:g} s, not checked"
     loop = None  # the compiled closed loop evaluates the step check when it applies
     if kernel != "pinocchio" and (auto_step or check_step):
