@@ -40,6 +40,9 @@ Every table and key is optional; unknown keys and bad values are errors naming t
     bandwidth = 50.0        # [rad/s] the closed-loop natural frequency and
     damping = 1.0           # [-] damping ratio: Kp = I w^2, Kv = 2 zeta w I (I: M_ii at rest)
     feedforward = "none"    # none | stance (adds -J^T F of the ground reaction; contact runs)
+                            # | stance+inertial (+ the swing leg's M a_ref + C v_ref)
+    stance_lag = 0.0        # [s] the stance feedforward builds up as a first-order lag from
+                            # each stance onset (0: at once; walking: 0.05, electromech. delay)
 
     [simulation]
     dt = 0.001              # [s]; default 1 ms, 0.5 ms with foot contact
@@ -67,7 +70,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from biped_pin._checks import finite, is_finite, positive
+from biped_pin._checks import finite, is_finite, non_negative, positive
 from biped_pin._toml import read_toml
 from biped_pin.choices import (
     CONTROL_MODES,
@@ -187,6 +190,7 @@ class RunConfig:
             positive("[simulation] dt", sim.dt)
         if ctl.feedforward is not None:
             check_choice("[controller] feedforward", ctl.feedforward, FEEDFORWARDS)
+        non_negative("[controller] stance_lag", ctl.stance_lag)
         if sim.control_period is not None:
             positive("[simulation] control_period", sim.control_period)
         if sim.record_every < 1:
@@ -263,6 +267,7 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "bandwidth": (float, int),
     "damping": (float, int),
     "feedforward": (str,),
+    "stance_lag": (float, int),
     "source": (str,),
     "period": (float, int, str),
     "cycles": (int,),

@@ -118,8 +118,13 @@ class ControllerConfig:
     bandwidth: float = DEFAULT_BANDWIDTH
     damping: float = DEFAULT_DAMPING
     feedforward: str | None = None
-    """``"none"`` (None: the default) or ``"stance"``: the law adds the stance loads -J^T F of
-    the measured ground reaction (:func:`biped_pin.control.laws.stance_feedforward`)."""
+    """``"none"`` (None: the default), ``"stance"``: the law adds the stance loads -J^T F of
+    the measured ground reaction (:func:`biped_pin.control.laws.stance_feedforward`), or
+    ``"stance+inertial"``: also the swing leg's inertial feedforward
+    (:mod:`biped_pin.control.feedforward`)."""
+    stance_lag: float = 0.0
+    """[s] time constant of the first-order lag by which the stance feedforward builds up from
+    each stance onset (0: at once; :class:`biped_pin.control.laws.GainLaw`)."""
 
     def gains(self, bm: Any) -> tuple[Any, Any]:
         """(Kp, Kv) for model ``bm``: the given values, the unset ones by bandwidth."""

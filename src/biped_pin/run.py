@@ -107,7 +107,7 @@ def prepare(
         dt = s.dt if s.dt is not None else CONTACT_DT if e.has_contact else 1e-3
         check_run_size(ref.duration, dt, config.simulation.record_every)
     c = config.controller
-    controller = make_controller(c.kind, *c.gains(bm), c.feedforward or "none")
+    controller = make_controller(c.kind, *c.gains(bm), c.feedforward or "none", c.stance_lag)
     # the belt's default speed: stride / period of the gait run (a file's own period)
     env = e.build(bm, period=float(getattr(ref, "period", g.period)), source=g.source)
     if e.reference == "belt" and env is not None:  # the stance foot rides the belt

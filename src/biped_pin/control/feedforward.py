@@ -9,16 +9,20 @@ later), per leg:
 - **stance lag** ``stance_lag`` = T [s]: the stance feedforward -J^T F of the leg
   (:func:`biped_pin.control.laws.stance_feedforward`) is multiplied by the step response of a
   first-order lag, w(tau) = 1 - exp(-tau / T), tau the time since the leg's last *stance
-  onset*, :data:`STANCE_ONSET` of a cycle before its heel strike. T = 0: w = 1 (the
-  feedforward at once, as before). Before a leg's first onset (the standing start) and after
-  the reference's end (standing again) w stays at its built-up value.
+  onset*, :data:`STANCE_ONSET` of a cycle before its heel strike, for the onsets of the gait's
+  cycles (from the first right one, ``cycle_start - STANCE_ONSET period``, to
+  ``cycle_end - STANCE_ONSET period``). T = 0: w = 1 (the feedforward at once, as before).
+  Before a leg's first onset (the standing start and the start transition, where the feet
+  stay loaded) w = 1, after its last one w builds up to 1 and stays. At an onset w drops from
+  about 1 to 0 while the foot is in the air (no force to scale).
 - **inertial feedforward** (``feedforward = "stance+inertial"``): in swing the law adds the
   reference's inverse dynamics without gravity, M(q_ref) a_ref + C(q_ref, v_ref) v_ref =
   rnea(q_ref, v_ref, a_ref) - g(q_ref) of the legs' model (:func:`inertial_torque`; PD +
   gravity already adds g(q)), on the swing leg's joints, weighted by :func:`swing_weight`:
   faded in by a quintic smoothstep over :data:`INERTIAL_RISE` of a cycle after toe-off
   (:data:`biped_pin.gait.treadmill.BELT_STANCE_END`) and out over the terminal swing, from the
-  stance onset to heel strike, while the stance feedforward builds up.
+  stance onset to heel strike, while the stance feedforward builds up; over the rest
+  transitions the weight is scaled down to 0 at rest by a quintic smoothstep.
 
 Both paths of :func:`biped_pin.simulate` evaluate one :class:`FeedforwardTable`: the weights
 and the weighted inertial torques sampled every :data:`TABLE_STEP` and interpolated linearly
@@ -133,6 +137,17 @@ class FeedforwardTable:
         return "; ".join(parts)
 
 
+def _envelope(t: np.ndarray, t0: float, start: float, stop: float, end: float) -> np.ndarray:
+    """1 over the cycles, a quintic smoothstep over each rest transition (0 at rest)."""
+    out = np.ones_like(t)
+    for i, x in enumerate(t):
+        if x < start:
+            out[i] = _smoothstep((x - t0) / (start - t0)) if start > t0 else 1.0
+        elif x > stop:
+            out[i] = _smoothstep((end - x) / (end - stop)) if end > stop else 1.0
+    return out
+
+
 def _segment(t: float, step: float, n: int) -> tuple[int, float]:
     u = t / step
     k = min(max(int(math.floor(u)), 0), n - 2)
@@ -169,24 +184,31 @@ def feedforward_table(
     n = math.ceil(max(t_end, float(ref.t_end)) / TABLE_STEP) + 2
     times = np.arange(n) * TABLE_STEP
     values = np.zeros((n, 2, bm.nq))
-    period, start = float(ref.period), float(ref.cycle_start)
-    q_ref, v_ref, a_ref = (np.asarray(x, dtype=float) for x in ref(times))
-    t0, stop = float(ref.t0), float(ref.t_end)
+    period, start, stop = float(ref.period), float(ref.cycle_start), float(ref.cycle_end)
+    lead = STANCE_ONSET * period
     inertial = feedforward == "stance+inertial"
-    data = bm.model.createData()
+    if inertial:
+        q_ref, v_ref, a_ref = (np.asarray(x, dtype=float) for x in ref(times))
+        data = bm.model.createData()
+        envelope = _envelope(times, float(ref.t0), start, stop, float(ref.t_end))
+    swing = {}
     for side, idx in legs.items():
         shift = 0.0 if side == "right" else float(ref.phase_shift)
-        first = start + (shift - STANCE_ONSET) * period  # an onset; shift to the first >= t0
-        first -= math.floor((first - t0) / period) * period
-        for k, t in enumerate(times):
-            last = first + math.floor((min(t, stop) - first) / period) * period
-            w = 1.0 if t < first else stance_gain(t - last, lag)
-            values[k, 0, idx] = w
-            if inertial:
-                phase = ((t - start) / period - shift) % 1.0
-                s = swing_weight(phase, BELT_STANCE_END)
-                if s > 0.0:
-                    tau = inertial_torque(bm, q_ref[k], v_ref[k], a_ref[k], data)
-                    values[k, 1, idx] = s * tau[idx]
+        # the leg's stance onsets within the cycles (the transitions keep w = 1)
+        onsets = start + (shift + np.arange(ref.cycles + 1)) * period - lead
+        onsets = onsets[(onsets >= start - lead - 1e-12) & (onsets <= stop - lead + 1e-12)]
+        last = np.searchsorted(onsets - 1e-9, times, side="right") - 1  # a sample at an onset
+        tau = np.maximum(times - onsets[np.maximum(last, 0)], 0.0)  # (to rounding) starts it
+        w = np.where(last < 0, 1.0, 1.0 - np.exp(-tau / lag) if lag > 0.0 else 1.0)
+        values[:, 0, idx] = w[:, None]
+        if inertial:
+            phase = ((times - start) / period - shift) % 1.0
+            swing[side] = envelope * np.array([swing_weight(p, BELT_STANCE_END) for p in phase])
+    if inertial:
+        busy = np.flatnonzero(np.any([s > 0.0 for s in swing.values()], axis=0))
+        for k in busy:
+            torque = inertial_torque(bm, q_ref[k], v_ref[k], a_ref[k], data)
+            for side, idx in legs.items():
+                values[k, 1, idx] = swing[side][k] * torque[idx]
     values.setflags(write=False)
     return FeedforwardTable(TABLE_STEP, values, feedforward, lag)

@@ -71,7 +71,13 @@ def register(subparsers: Any) -> None:
     sim.add_argument(
         "--feedforward",
         choices=choices.FEEDFORWARDS,
-        help="none, or stance: add -J^T F of the ground reaction (contact runs)",
+        help="none; stance: add -J^T F of the ground reaction (contact runs); stance+inertial: "
+        "also the swing leg's inertial feedforward",
+    )
+    sim.add_argument(
+        "--stance-lag",
+        type=float,
+        help="[s] the stance feedforward builds up as a first-order lag (0: at once)",
     )
     sim.add_argument("--mass", type=float, help="subject body mass [kg] (shipped biped: 75)")
     sim.add_argument("--height", type=float, help="subject height [m] (shipped biped: 1.75)")
@@ -166,6 +172,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             "bandwidth": args.bandwidth,
             "damping": args.damping,
             "feedforward": args.feedforward,
+            "stance_lag": args.stance_lag,
         },
         simulation={"dt": args.dt, "integrator": args.integrator, "kernel": args.kernel},
         environment=_environment_overrides(args),

@@ -202,6 +202,8 @@ def describe_environment(setting: dict[str, Any] | None) -> tuple[str, ...]:
         f"the pelvis), belt {setting.get('belt_speed', 0.0):.3g} m/s, feedforward "
         f"{scn.get('feedforward', 'none')}"
     ]
+    if scn.get("feedforward_schedule"):
+        lines.append(f"feedforward schedule: {scn['feedforward_schedule']}")
     contact = setting.get("contact")
     if contact:
         points = "+".join(setting.get("foot_points", ()))
