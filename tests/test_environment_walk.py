@@ -17,8 +17,14 @@ ground force of mid and late stance within the +-0.2-0.25 body weights of walkin
 Table A.5's force-plate data: anterior-posterior peaks about 0.2 W); the per-kg stance moments
 against the Schwartz 2008 band (mean +- 2 SD) - the fraction of 0-60 % of the cycle inside.
 
+A third run ("soft") takes the belt reference with the softer heel strike
+(``feedforward="stance+inertial"``, ``stance_lag`` 50 ms: :mod:`biped_pin.control.feedforward`):
+the swing leg's inertial feedforward removes its lag in terminal swing, and the stance
+feedforward builds up over the first tens of ms of contact, so the loaded knee yields.
+
 Measured (3 cycles, dt 0.5 ms, both legs, every cycle): fractions inside the band, normative
-hip 0.13, knee 0.16, ankle 0.26; belt hip 0.46, knee 0.48, ankle 0.61. The normative
+hip 0.13, knee 0.16, ankle 0.26; belt hip 0.46, knee 0.48, ankle 0.61; soft hip 0.55,
+knee 0.68, ankle 0.68. The normative
 reference slips (the stance foot moves back at 1.5 / 1.1 / 1.5 m/s relative to the hip
 against the belt's 1.15): horizontal forces up to 1.6 W. The belt reference removes the slip
 of mid and late stance (|F_y| <= 0.24 W from 15 % on, normative 1.0 W); what remains is the
@@ -43,7 +49,12 @@ PERIOD = 1.1
 CYCLES = 3
 
 
-@pytest.fixture(scope="module", params=["normative", "belt"])
+STANCE_LAG = 0.05
+"""[s] the stance feedforward's lag of the "soft" run (a muscle's electromechanical delay,
+about 50 ms: Cavanagh & Komi 1979)."""
+
+
+@pytest.fixture(scope="module", params=["normative", "belt", "soft"])
 def walk(request):
     return _walk(request.param)
 
@@ -56,11 +67,13 @@ def _walk(reference: str):
         bm = biped_pin.load_model()
         ref = gait_reference(bm, period=PERIOD, cycles=CYCLES)
         belt = gait_belt_speed(bm, PERIOD)
-        if reference == "belt":
+        if reference != "normative":
             ref = adapt_to_belt(bm, ref, belt).reference
         kp, kv = bandwidth_gains(bm)
         env = Environment(pelvis="treadmill", belt_speed=belt, foot_points=("heel", "mtp"))
         law = PDGravity(kp, kv, feedforward="stance")
+        if reference == "soft":  # the belt reference with the softer heel strike
+            law = PDGravity(kp, kv, feedforward="stance+inertial", stance_lag=STANCE_LAG)
         _RUNS[reference] = biped_pin.simulate(bm, ref, law, environment=env)
     return _RUNS[reference]
 
@@ -95,15 +108,19 @@ def test_gait_events_from_the_ground_force_match_the_gait_table(walk):
     nearest = np.array([strikes[np.argmin(np.abs(strikes - s))] for s in starts])
     print("right heel strike - cycle start [% of the cycle]:", 100 * (nearest - starts) / PERIOD)
     # the belt reference turns the leg back by 2.3 deg at heel strike (its mean over stance is
-    # zero): the heel is 1.3 cm lower and meets the belt about 2 % of the cycle earlier
-    assert np.abs(nearest - starts).max() < 0.03 * PERIOD
-    stance = [s for s in right.stance_percent if s > 0]
+    # zero): the heel is 1.3 cm lower and meets the belt about 2 % of the cycle earlier; with
+    # the inertial feedforward the swing leg no longer lags that reference: 3.6 % earlier
+    early = 0.04 if walk.info.environment["scenario"]["feedforward"] != "stance" else 0.03
+    assert np.abs(nearest - starts).max() < early * PERIOD
+    # the cycles' stances (a heel strike of the start transition may be a brief touch)
+    stance = [s for h, s in zip(right.heel_strikes, right.stance_percent, strict=False)
+              if s > 0 and h > starts[0] - 0.05 * PERIOD]  # fmt: skip
     print("right stance % per cycle:", np.round(stance, 1))
-    assert all(50.0 < s < 66.0 for s in stance)  # normative 55.9, belt 60.5
+    assert all(50.0 < s < 66.0 for s in stance)  # normative 55.9, belt 60.5, soft 61.8
     # the left foot strikes half a cycle later
     left = np.array(events["left"].heel_strikes)
     half = starts + 0.5 * PERIOD
-    assert np.abs([left[np.argmin(np.abs(left - h))] - h for h in half]).max() < 0.03 * PERIOD
+    assert np.abs([left[np.argmin(np.abs(left - h))] - h for h in half]).max() < early * PERIOD
 
 
 def test_vertical_force_has_two_humps_and_ankle_peaks_in_late_stance(walk):
@@ -146,12 +163,16 @@ def _band_fractions(walk) -> dict[str, float]:
 
 
 def test_stance_moments_against_schwartz_2008_band():
-    normative, belt = (_band_fractions(_walk(k)) for k in ("normative", "belt"))
+    normative, belt, soft = (_band_fractions(_walk(k)) for k in ("normative", "belt", "soft"))
     print("fraction of stance inside Schwartz 2008 +- 2 SD, normative:", normative)
     print("                                                  belt:", belt)
+    print("                                                  soft:", soft)
     assert normative["ankle"] > 0.2 and normative["knee"] > 0.1 and normative["hip"] > 0.08
     assert belt["ankle"] > 0.55 and belt["knee"] > 0.42 and belt["hip"] > 0.4
     assert all(belt[j] > normative[j] + 0.2 for j in belt)
+    # the softer heel strike: hip and knee inside over more than half of stance
+    assert soft["hip"] > 0.5 and soft["knee"] > 0.6 and soft["ankle"] > 0.6
+    assert soft["knee"] > belt["knee"] + 0.1
 
 
 def _trial_horizontal_peak() -> float:
@@ -172,7 +193,7 @@ def test_belt_reference_removes_the_slip_of_mid_and_late_stance():
     w = _walk("belt").environment.body_weight
     walking = _trial_horizontal_peak()  # 0.195
     peaks = {}
-    for kind in ("normative", "belt"):
+    for kind in ("normative", "belt", "soft"):
         r = _walk(kind)
         fy, _, _ = r.environment.foot("right")
         a, b = _cycles(r)[1]
@@ -185,3 +206,22 @@ def test_belt_reference_removes_the_slip_of_mid_and_late_stance():
     assert peaks["belt"][1] < 1.5 * walking  # 0.24 W
     assert peaks["normative"][1] > 4.0 * walking  # the slip against the belt
     assert peaks["belt"][0] < 0.6 * peaks["normative"][0]
+    # the softer heel strike: the loading slip halves, mid and late stance stay near walking's
+    assert peaks["soft"][0] < 0.5 * peaks["belt"][0]
+    assert peaks["soft"][1] < 2.0 * walking
+
+
+def test_softer_heel_strike_lowers_the_loading_peak():
+    """The loading hump of F_z: the belt reference's impact (1.74 W) against the soft run's,
+    towards walking's 1.1-1.3 W (subject01_walk1's plates: 1.13 W)."""
+    peaks = {}
+    for kind in ("belt", "soft"):
+        r = _walk(kind)
+        _, fz, _ = r.environment.foot("right")
+        loading = []
+        for a, b in _cycles(r):
+            pct = 100.0 * (r.t - a) / (b - a)
+            loading.append(fz[(pct >= 0) & (pct < 25)].max() / r.environment.body_weight)
+        peaks[kind] = max(loading)
+    print("loading peak of F_z / W:", peaks)
+    assert peaks["soft"] < 1.6 < peaks["belt"]
