@@ -11,6 +11,9 @@ from typing import TYPE_CHECKING
 from biped_pin._lazy import lazy_exports
 
 if TYPE_CHECKING:
+    from biped_pin.control.feedforward import FeedforwardTable as FeedforwardTable
+    from biped_pin.control.feedforward import feedforward_table as feedforward_table
+    from biped_pin.control.feedforward import inertial_torque as inertial_torque
     from biped_pin.control.gains import bandwidth_gains as bandwidth_gains
     from biped_pin.control.laws import PD as PD
     from biped_pin.control.laws import BoundController as BoundController
@@ -23,6 +26,7 @@ if TYPE_CHECKING:
     from biped_pin.control.laws import bind_controller as bind_controller
     from biped_pin.control.laws import builtin_law as builtin_law
     from biped_pin.control.laws import make_controller as make_controller
+    from biped_pin.control.laws import uses_stance_feedforward as uses_stance_feedforward
     from biped_pin.control.lyapunov import lyapunov_certificate as lyapunov_certificate
     from biped_pin.control.stability import check_rk4_step as check_rk4_step
 
