@@ -156,8 +156,9 @@ def test_compiled_and_pinocchio_paths_run_the_same_law(setting, feedforward, lag
     # 1.3 s: the start transition, the right leg's first stance onset (1.045 s), its lag
     # and its heel strike
     runs = {
-        k: biped_pin.simulate(bm, ref, law, environment=env, duration=1.3, dt=5e-4,
-                              kernel=k, check_step=False)  # fmt: skip
+        k: biped_pin.simulate(
+            bm, ref, law, environment=env, duration=1.3, dt=5e-4, kernel=k, check_step=False
+        )
         for k in ("pinocchio", "compiled-environment")
     }
     a, b = runs["pinocchio"], runs["compiled-environment"]
@@ -169,6 +170,6 @@ def test_compiled_and_pinocchio_paths_run_the_same_law(setting, feedforward, lag
     setting_a = a.info.environment["scenario"]
     assert setting_a["feedforward"] == feedforward
     assert setting_a["stance_lag"] == lag
-    assert b.info.environment["scenario"]["feedforward_schedule"] == setting_a[
-        "feedforward_schedule"
-    ]
+    assert (
+        b.info.environment["scenario"]["feedforward_schedule"] == setting_a["feedforward_schedule"]
+    )

@@ -150,7 +150,7 @@ def _envelope(t: np.ndarray, t0: float, start: float, stop: float, end: float) -
 
 def _segment(t: float, step: float, n: int) -> tuple[int, float]:
     u = t / step
-    k = min(max(int(math.floor(u)), 0), n - 2)
+    k = min(max(math.floor(u), 0), n - 2)
     return k, min(max(u - k, 0.0), 1.0)
 
 

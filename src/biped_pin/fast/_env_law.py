@@ -158,7 +158,7 @@ def feedforward(fft, ffh, t, i):  # pragma: no cover - compiled
     if n == 0:
         return 1.0, 0.0
     u = t / ffh
-    k = min(max(int(math.floor(u)), 0), n - 2)
+    k = min(max(math.floor(u), 0), n - 2)
     f = min(max(u - k, 0.0), 1.0)
     w = fft[k, 0, i] + f * (fft[k + 1, 0, i] - fft[k, 0, i])
     tau = fft[k, 1, i] + f * (fft[k + 1, 1, i] - fft[k, 1, i])
