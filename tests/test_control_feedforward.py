@@ -173,3 +173,42 @@ def test_compiled_and_pinocchio_paths_run_the_same_law(setting, feedforward, lag
     assert (
         b.info.environment["scenario"]["feedforward_schedule"] == setting_a["feedforward_schedule"]
     )
+
+
+def test_energy_balances_with_the_scheduled_feedforward(setting):
+    """Work of actuators (law + scheduled feedforward) + support + resistance + contact =
+    change of kinetic + potential energy over 1.3 s of walking on the moving belt (through the
+    right leg's first stance onset), the residual of order 4 in dt."""
+    from biped_pin.environment import BodyWeightSupport, PassiveMoments
+
+    bm, ref = setting
+    kp, kv = bandwidth_gains(bm)
+    env = Environment(pelvis="treadmill", belt_speed=gait_belt_speed(bm, PERIOD),
+                      foot_points=("heel", "mtp"), support=BodyWeightSupport(0.3),
+                      passive=PassiveMoments())  # fmt: skip
+    law = PDGravity(kp, kv, feedforward="stance+inertial", stance_lag=0.05)
+    residual = {}
+    for dt in (5e-4, 2.5e-4, 1.25e-4):
+        r = biped_pin.simulate(bm, ref, law, environment=env, duration=1.3, dt=dt,
+                               check_step=False)  # fmt: skip
+        w = r.environment.work[-1]
+        de = (r.kinetic[-1] + r.potential[-1]) - (r.kinetic[0] + r.potential[0])
+        residual[dt] = abs(w.sum() - de)
+        scale = np.abs(r.environment.work).max()
+    print("energy residual [J] by dt:", residual)  # 2.4e-6, 1.4e-7, 8.7e-9 of 81 J
+    assert residual[1.25e-4] < 1e-8 * scale
+    assert residual[2.5e-4] < residual[5e-4] / 10
+    assert residual[1.25e-4] < residual[2.5e-4] / 10
+
+
+def test_run_toml_sets_the_feedforward_and_its_lag():
+    from biped_pin.config import RunConfig
+
+    cfg = RunConfig.from_dict(
+        {"controller": {"feedforward": "stance+inertial", "stance_lag": 0.05}}
+    )
+    cfg.validate()
+    assert cfg.controller.stance_lag == 0.05
+    assert RunConfig.from_dict(cfg.to_dict()) == cfg
+    with pytest.raises(ConfigError, match=r"\[controller\] stance_lag = -1.0"):
+        RunConfig.from_dict({"controller": {"feedforward": "stance", "stance_lag": -1.0}})
