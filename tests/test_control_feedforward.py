@@ -133,6 +133,8 @@ def test_bad_settings_are_refused(setting):
         PDGravity(kp, kv, stance_lag=0.05).bind(bm)
     with pytest.raises(ConfigError, match="stance_lag"):
         make_controller("pd-gravity", kp, kv, "stance", float("nan"))
+    with pytest.raises(ConfigError, match="computed torque already"):
+        make_controller("computed-torque", kp, kv, "stance+inertial").bind(bm)
     with pytest.raises(ConfigError, match="gait's clock"):
         feedforward_table(bm, SetPoint(bm.q_rest), "stance+inertial", 0.0, 1.0)
     env = Environment(pelvis="treadmill", foot_points=("heel", "mtp"))

@@ -165,6 +165,11 @@ class GainLaw(BoundController):
                 f"stance_lag = {self.stance_lag:g} s delays the stance feedforward, but "
                 "feedforward='none'; use feedforward='stance' or 'stance+inertial'"
             )
+        if self.kind == "computed-torque" and self.feedforward == "stance+inertial":
+            raise ConfigError(
+                "feedforward='stance+inertial' adds M a_ref + C v_ref, which computed torque "
+                "already applies; use feedforward='stance' with computed-torque"
+            )
         make = _LAWS.get(self.kind)
         if make is None or self.bm is None:
             raise ConfigError(
