@@ -57,8 +57,10 @@ STANCE_ONSET = 0.05
 """Stance onset [fraction of the cycle] before heel strike: the vasti, which control the knee's
 yield in loading, start at 95 % of the cycle, in terminal swing (Perry 1992, *Gait Analysis:
 Normal and Pathological Function*, ch. 9 "Knee", the vasti's EMG onset); the quadriceps' force
-then builds up with the muscle's electromechanical delay (about 50 ms: Cavanagh & Komi 1979,
-*Eur J Appl Physiol* 42:159)."""
+then builds up with the muscle's electromechanical delay (Cavanagh & Komi 1979, *Eur J Appl
+Physiol* 42:159: 49.5 ms in eccentric, 53.9 isometric, 55.5 concentric contractions of the
+elbow flexors; the loading knee works eccentrically), the walking setting's ``stance_lag`` of
+0.05 s."""
 INERTIAL_RISE = 0.05
 """Fade-in of the inertial feedforward after toe-off [fraction of the cycle] (quintic
 smoothstep); its fade-out spans :data:`STANCE_ONSET` before heel strike."""
