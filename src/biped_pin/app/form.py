@@ -82,7 +82,17 @@ FIELDS: tuple[Field, ...] = (
     Field("gait", "heel_strikes", "gait file: right heel strikes [s], comma list", "numbers"),
     Field("controller", "kind", "controller", "choice"),
     Field(
-        "controller", "feedforward", "feedforward: none, or stance (the ground's loads)", "choice"
+        "controller",
+        "feedforward",
+        "feedforward: none, stance (ground loads) or stance+inertial (+ swing M a + C v)",
+        "choice",
+    ),
+    Field(
+        "controller",
+        "stance_lag",
+        "stance feedforward build-up time constant [s] (0: at once)",
+        "float",
+        0.01,
     ),
     Field("controller", "kp", "Kp [N m/rad] (empty: from the bandwidth)", "float", 50.0),
     Field("controller", "kv", "Kv [N m s/rad] (empty: from the bandwidth)", "float", 5.0),
