@@ -52,7 +52,15 @@ from biped_pin.gait.spline import QuinticSpline
 from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 from biped_pin.model.loader import BipedModel
 
-__all__ = ["BELT_STANCE_END", "REFERENCES", "BeltAdaptation", "adapt_to_belt"]
+__all__ = [
+    "BELT_DOUBLE_SUPPORT",
+    "BELT_LEAD_IN",
+    "BELT_PRE_STRIKE",
+    "BELT_STANCE_END",
+    "REFERENCES",
+    "BeltAdaptation",
+    "adapt_to_belt",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -63,15 +71,36 @@ Analysis*: 60-62 % of the cycle at normal speed)."""
 REFERENCES = ENVIRONMENT_REFERENCES
 """Gait references of an environment run (:data:`biped_pin.choices.ENVIRONMENT_REFERENCES`)."""
 
+BELT_PRE_STRIKE = 0.03
+"""Default start of the stance law before heel strike [fraction of the cycle]: the heel
+meets the belt up to 3.6 % of the cycle before the table's heel strike in the walking runs
+(docs/environment.md), so the foot moves with the belt from 3 % before it."""
+
+BELT_DOUBLE_SUPPORT = 0.5
+"""Default share of the double-support gap (leading heel above the trailing metatarsal
+head, 14 mm at heel strike for the shipped gait) closed by lifting the trailing foot: the
+measured best of 0 / 0.5 / 0.7 / 1 (docs/environment.md, "The feet in double support")."""
+
+BELT_LEAD_IN = 0.2
+"""Default fade-in of the double-support lift before the other leg's heel strike [fraction
+of the cycle]: over terminal stance (30-50 %), so the body is lowered slowly (measured:
+0.05 raises the push-off hump to 1.7 W)."""
+
 _KNOTS_PER_CYCLE = 400
+_FD = 1e-4
+"""Central-difference step [s] of the lifted angles' velocity and acceleration."""
+_CROSS_BAND = 0.01
+"""Half-width [fraction of the cycle] of the double-support lift's fade about the crossing."""
 
 
 @dataclass(frozen=True)
 class BeltAdaptation:
     """What :func:`adapt_to_belt` built: the adapted ``reference``, the ``belt_speed`` [m/s],
-    ``stance_end`` and ``blend`` [fraction of the cycle], ``pivot_band`` [rad], and the size of
+    ``stance_end`` and ``blend`` [fraction of the cycle], ``pivot_band`` [rad], the size of
     the adaptation: ``max_change_deg`` per role (largest |adapted - normative| angle [deg];
-    the knee's is 0)."""
+    the knee's is 0 without the double-support lift), ``pre_strike`` [fraction],
+    ``double_support`` [share of the gap], ``lead_in`` [fraction] and ``max_lift_mm``, the
+    largest lift of a trailing metatarsal head [mm]."""
 
     reference: GaitReference
     belt_speed: float
@@ -79,6 +108,10 @@ class BeltAdaptation:
     blend: float
     pivot_band: float
     max_change_deg: MappingProxyType[str, float]
+    pre_strike: float = 0.0
+    double_support: float = 0.0
+    lead_in: float = 0.0
+    max_lift_mm: float = 0.0
 
 
 def _smooth(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -174,13 +207,14 @@ def _rhs(leg: _Leg, belt: float, band: float, q: FloatArray, v: FloatArray, a: F
 
 
 def _stance_shift(ref: GaitReference, leg: _Leg, side: str, belt: float, end: float,
-                  band: float) -> tuple[FloatArray, FloatArray]:  # fmt: skip
-    """Leg phases u_k of stance, k / 400 of a cycle, and (3, K) delta [rad], delta',
-    delta'' there: RK4 on the grid, the start chosen so that delta's mean over stance is 0."""
+                  band: float, pre: float) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """Leg phases u_k of the stance law (-``pre`` to ``end``), k / 400 of a cycle, and (3, K)
+    delta [rad], delta', delta'' there: RK4 on the grid, the start chosen so that delta's
+    mean over it is 0."""
     period = ref.period
     shift = 0.0 if side == "right" else ref.phase_shift
-    n = math.ceil(end * _KNOTS_PER_CYCLE)
-    u = np.linspace(0.0, end, 2 * n + 1)  # grid and midpoints
+    n = math.ceil((end + pre) * _KNOTS_PER_CYCLE)
+    u = np.linspace(-pre, end, 2 * n + 1)  # grid and midpoints
     t = ref.cycle_start + np.mod(u + shift, 1.0) * period
     q, v, a = (x[:, list(leg.idx)] for x in ref(t))
     h = (u[2] - u[0]) * period
@@ -222,16 +256,18 @@ def _leg_shift(u: FloatArray, stance: tuple[FloatArray, FloatArray], end: float,
     """Delta, Delta', Delta'' (3, N) at leg phases u (N,) in [0, 1)."""
     grid, d = stance
     out = np.zeros((3, u.size))
-    ins = u <= end
+    pre = -float(grid[0])
+    us = np.where(u >= 1.0 - pre, u - 1.0, u)
+    ins = (u <= end) | (u >= 1.0 - pre)
     # stance: the knot values are exact at the grid's phases; elsewhere quintic Hermite
     if np.any(ins):
         sp = QuinticSpline(grid * period, d[0], d[1], d[2], mode="matlab")
-        out[:, ins] = np.stack(sp(u[ins] * period, 2))[:, :, 0]
-    for lo, anchor, rising in ((end, d[:, -1], False), (1.0 - blend, d[:, 0], True)):
-        sel = (u > lo) & (u < lo + blend) if not rising else (u >= lo)
+        out[:, ins] = np.stack(sp(us[ins] * period, 2))[:, :, 0]
+    for lo, anchor, rising in ((end, d[:, -1], False), (1.0 - pre - blend, d[:, 0], True)):
+        sel = (u > lo) & (u < lo + blend) if not rising else (u >= lo) & (u < 1.0 - pre)
         if not np.any(sel):
             continue
-        tau = (u[sel] - (lo if not rising else 1.0)) * period
+        tau = (u[sel] - (lo if not rising else 1.0 - pre)) * period
         # Taylor terms of order 1 and 2, fading over half the blend: g = 1 - S(|tau| / tg)
         tg = 0.5 * blend * period
         g0, g1, g2 = _smooth(np.abs(tau) / tg)
@@ -249,6 +285,145 @@ def _leg_shift(u: FloatArray, stance: tuple[FloatArray, FloatArray], end: float,
         out[1, sel] = w[1] * taylor[0] + w[0] * taylor[1]
         out[2, sel] = w[2] * taylor[0] + 2 * w[1] * taylor[1] + w[0] * taylor[2]
     return out
+
+
+def _point(leg: _Leg, q: FloatArray, v: FloatArray, a: FloatArray, c: FloatArray
+           ) -> tuple[FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """Foot point ``c`` (ankle to the point at q = 0 [m]) from the hip (N, 2) [m] and its two
+    time derivatives; q, v, a (N, 3) of hip, knee, ankle."""
+    p, dp, ddp = _ankle(leg, q[:, :2], v[:, :2], a[:, :2])
+    w, e = v.sum(1)[:, None], a.sum(1)[:, None]
+    r = _rot(q.sum(1), c)
+    return p + r, dp + _perp(r) * w, ddp + _perp(r) * e - r * w**2
+
+
+def _window(u: FloatArray, rise: tuple[float, float], fall: tuple[float, float]) -> FloatArray:
+    """C2 window (3, N) of leg phase u [fraction]: 0 before ``rise[0]``, a quintic smoothstep
+    to 1 at ``rise[1]``, 1 up to ``fall[0]``, down to 0 at ``fall[1]``; derivatives per
+    phase."""
+    up = _smooth((u - rise[0]) / (rise[1] - rise[0]))
+    dn = _smooth((fall[1] - u) / (fall[1] - fall[0]))
+    ku, kd = 1.0 / (rise[1] - rise[0]), 1.0 / (fall[1] - fall[0])
+    return np.stack([
+        up[0] * dn[0],
+        ku * up[1] * dn[0] - kd * up[0] * dn[1],
+        ku * ku * up[2] * dn[0] - 2 * ku * kd * up[1] * dn[1] + kd * kd * up[0] * dn[2],
+    ])  # fmt: skip
+
+
+def _gaps(ref: GaitReference, legs: dict[str, _Leg], t: FloatArray, q: FloatArray,
+          v: FloatArray, a: FloatArray) -> dict[str, FloatArray]:  # fmt: skip
+    """Per side, the other leg's heel height minus this leg's metatarsal head height and
+    their two time derivatives (3, N) [m, m/s, m/s^2] at the states q, v, a (N, nq)."""
+    out = {}
+    for side, leg in legs.items():
+        other = legs[SIDES[1 - SIDES.index(side)]]
+        mine, heel = (_point(g, q[:, list(g.idx)], v[:, list(g.idx)], a[:, list(g.idx)], c)
+                      for g, c in ((leg, leg.mtp), (other, other.heel)))  # fmt: skip
+        out[side] = np.stack([heel[k][:, 1] - mine[k][:, 1] for k in range(3)])
+    return out
+
+
+def _double_support(ref: GaitReference, legs: dict[str, _Leg], t: FloatArray, q: FloatArray,
+                    v: FloatArray, a: FloatArray, fade: FloatArray, share: float,
+                    lead_in: float) -> dict[str, FloatArray]:  # fmt: skip
+    """The trailing leg's lift h, h', h'' (3, N) [m, m/s, m/s^2] per side (module
+    docstring): ``share`` of the gap between the leading heel and its metatarsal head, from
+    the leading heel strike to where the two cross, faded in over ``lead_in`` [fraction]
+    before the strike and out over +-``_CROSS_BAND`` about the crossing; q, v, a the
+    belt-adapted states at t."""
+    T = ref.period
+    gaps = _gaps(ref, legs, t, q, v, a)
+    phase = {"right": np.mod((t - ref.cycle_start) / T, 1.0)}
+    phase["left"] = np.mod(phase["right"] - ref.phase_shift, 1.0)
+    strike = {"right": ref.phase_shift, "left": 1.0 - ref.phase_shift}
+    # the steady right cycles (the gait is symmetric): the gap at the strike and the crossing
+    u, gap = phase["right"], gaps["right"]
+    steady = np.flatnonzero((fade[0] == 1.0) & (u >= strike["right"]) & (u < 0.95))
+    steady = steady[np.argsort(u[steady], kind="stable")]
+    anchor = gap[:, steady[0]]
+    neg = np.flatnonzero(gap[0, steady] <= 0.0)
+    if anchor[0] <= 0.0 or neg.size == 0:  # the feet already agree: nothing to lift
+        return {side: np.zeros((3, t.size)) for side in SIDES}
+    k0, k1 = steady[neg[0] - 1], steady[neg[0]]
+    cross = u[k0] - gap[0, k0] * (u[k1] - u[k0]) / (gap[0, k1] - gap[0, k0])
+    out = {}
+    for side in SIDES:
+        u, gap = phase[side], gaps[side].copy()
+        # before the strike the other foot swings: the gap there is its Taylor extension at
+        # the strike (orders 1 and 2 fading over _CROSS_BAND), so the lift is C2 at the strike
+        before = u < strike[side]
+        tau = (u[before] - strike[side]) * T
+        tg = _CROSS_BAND * T
+        g0, g1, g2 = _smooth(np.abs(tau) / tg)
+        g = (1.0 - g0, g1 / tg, -g2 / tg**2)  # tau < 0: d|tau|/dtau = -1
+        poly = (anchor[1] * tau + 0.5 * anchor[2] * tau**2, anchor[1] + anchor[2] * tau,
+                anchor[2])  # fmt: skip
+        gap[:, before] = np.stack([
+            anchor[0] + g[0] * poly[0],
+            g[1] * poly[0] + g[0] * poly[1],
+            g[2] * poly[0] + 2 * g[1] * poly[1] + g[0] * poly[2],
+        ])  # fmt: skip
+        rise = (strike[side] - lead_in, strike[side])
+        w = _window(u, rise, (cross - _CROSS_BAND, cross + _CROSS_BAND))
+        w[1:] /= T
+        f = share * np.stack([  # the rest transitions' fade times the window
+            fade[0] * w[0], fade[1] * w[0] + fade[0] * w[1],
+            fade[2] * w[0] + 2 * fade[1] * w[1] + fade[0] * w[2],
+        ])  # fmt: skip
+        out[side] = np.stack([
+            f[0] * gap[0], f[1] * gap[0] + f[0] * gap[1],
+            f[2] * gap[0] + 2 * f[1] * gap[1] + f[0] * gap[2],
+        ])  # fmt: skip
+    return out
+
+
+def _mtp_chain(leg: _Leg, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Metatarsal head from the hip (N, 2) [m] and its Jacobian (N, 2, 3) in hip, knee,
+    ankle at leg angles x (N, 3) [rad]."""
+    r1, r2 = _rot(x[:, 0], leg.d1), _rot(x[:, 0] + x[:, 1], leg.d2)
+    r3 = _rot(x.sum(1), leg.mtp)
+    return r1 + r2 + r3, np.stack([_perp(r1 + r2 + r3), _perp(r2 + r3), _perp(r3)], -1)
+
+
+def _lifted(leg: _Leg, x0: FloatArray, h: FloatArray) -> FloatArray:
+    """Leg angles (N, 3) [rad] with the metatarsal head raised by h (N,) [m] from its place at
+    x0 (N, 3): the change J0^T lam along the rows of the Jacobian J0 at x0 (the smallest
+    change to first order), lam by Newton."""
+    p0, jac0 = _mtp_chain(leg, x0)
+    target = p0.copy()
+    target[:, 1] += h
+    rows = np.swapaxes(jac0, 1, 2)  # (N, 3, 2)
+    lam = np.zeros((x0.shape[0], 2))
+    for _ in range(40):
+        x = x0 + (rows @ lam[..., None])[..., 0]
+        p, jac = _mtp_chain(leg, x)
+        res = target - p
+        if np.abs(res).max() < 1e-14:
+            break
+        lam += np.linalg.solve(jac @ rows, res[..., None])[..., 0]
+    return x0 + (rows @ lam[..., None])[..., 0]
+
+
+def _lift(leg: _Leg, t: FloatArray, q: FloatArray, v: FloatArray, a: FloatArray,
+          h: FloatArray, belt_spline: object) -> None:  # fmt: skip
+    """Raise the metatarsal head of ``leg`` by h (3, N) [m] (h, h', h'') in place, its
+    horizontal position kept (so its velocity along the belt too): :func:`_lifted`; velocity
+    and acceleration by central differences (step ``_FD``) of the lifted angles of the
+    belt-adapted curve ``belt_spline``."""
+    on = np.flatnonzero(h[0] != 0.0)
+    if on.size == 0:
+        return
+    i = list(leg.idx)
+    e = _FD
+    x = []
+    for s in (-1.0, 0.0, 1.0):
+        q0 = np.asarray(belt_spline(t[on] + s * e)[0])[:, i]  # type: ignore[operator]
+        hs = h[0, on] + s * e * h[1, on] + 0.5 * e * e * h[2, on]
+        x.append(_lifted(leg, q0, hs))
+    q[np.ix_(on, i)] = x[1]
+    v[np.ix_(on, i)] = (x[2] - x[0]) / (2 * e)
+    a[np.ix_(on, i)] = (x[2] - 2 * x[1] + x[0]) / (e * e)
 
 
 def _fade(ref: GaitReference, t: FloatArray) -> FloatArray:
@@ -273,27 +448,42 @@ def adapt_to_belt(
     stance_end: float = BELT_STANCE_END,
     blend: float = 0.1,
     pivot_band: float = math.radians(3.0),
+    pre_strike: float = BELT_PRE_STRIKE,
+    double_support: float = BELT_DOUBLE_SUPPORT,
+    lead_in: float = BELT_LEAD_IN,
 ) -> BeltAdaptation:
     """The gait reference ``ref`` of model ``bm`` adapted to a belt at ``belt_speed`` [m/s]
     (module docstring). ``stance_end``: toe-off [fraction of the cycle]; ``blend``: the
-    swing fade after toe-off and before heel strike [fraction]; ``pivot_band`` [rad]: the
-    foot tilt over which the pivot rolls from heel to metatarsal head."""
+    swing fade after toe-off and before the stance law [fraction]; ``pivot_band`` [rad]: the
+    foot tilt over which the pivot rolls from heel to metatarsal head; ``pre_strike``: the
+    stance law's start before heel strike [fraction]; ``double_support``: the share of the
+    double-support gap the trailing leg's lift closes (0: none, 1: both feet at one
+    height); ``lead_in``: the lift's fade-in before the other leg's heel strike
+    [fraction]."""
     if type(ref) is not GaitReference or ref.left_cycle is not None:
         raise ConfigError(
             "the belt reference adapts a symmetric gait reference (gait_reference of a "
             "table, the left leg the right one delayed); give one, or reference = 'normative'"
         )
     belt = non_negative("belt speed [m/s]", belt_speed)
-    if not (0.3 <= stance_end <= 0.8 and 0.0 < blend <= 0.5 * (1.0 - stance_end)):
+    if not (0.3 <= stance_end <= 0.8 and 0.0 <= pre_strike <= 0.1
+            and 0.0 < blend <= 0.5 * (1.0 - stance_end - pre_strike)):  # fmt: skip
         raise ConfigError(
-            f"stance_end = {stance_end!r}, blend = {blend!r}: need 0.3 <= stance_end <= 0.8 and "
-            "0 < blend <= (1 - stance_end) / 2 (fractions of the cycle)"
+            f"stance_end = {stance_end!r}, pre_strike = {pre_strike!r}, blend = {blend!r}: need "
+            "0.3 <= stance_end <= 0.8, 0 <= pre_strike <= 0.1 and 0 < blend <= (1 - "
+            "stance_end - pre_strike) / 2 (fractions of the cycle)"
+        )
+    if not (0.0 <= double_support <= 1.0 and 0.0 < lead_in <= 0.4):
+        raise ConfigError(
+            f"double_support = {double_support!r}, lead_in = {lead_in!r}: give a share in "
+            "[0, 1] and a lead-in in (0, 0.4] (fraction of the cycle)"
         )
     if not 0.0 < pivot_band < 0.5:
         raise ConfigError(f"pivot_band = {pivot_band!r} rad: give a tilt in (0, 0.5)")
     T = ref.period
     legs = {side: _leg(bm, side) for side in SIDES}
-    stance = {s: _stance_shift(ref, legs[s], s, belt, stance_end, pivot_band) for s in SIDES}
+    stance = {s: _stance_shift(ref, legs[s], s, belt, stance_end, pivot_band, pre_strike)
+              for s in SIDES}  # fmt: skip
     dense = ref.t0 + np.arange(0, round(ref.duration / T * _KNOTS_PER_CYCLE) + 1) * (
         T / _KNOTS_PER_CYCLE
     )
@@ -314,6 +504,13 @@ def adapt_to_belt(
         for k, x in enumerate((q, v, a)):
             x[:, hip] += d[k]
             x[:, ankle] -= d[k]
+    lift_mm = 0.0
+    if double_support > 0.0:
+        lifts = _double_support(ref, legs, t, q, v, a, fade, double_support, lead_in)
+        belt_spline = QuinticSpline(t, q, v, a, mode="matlab").to_piecewise()
+        for side, leg in legs.items():
+            _lift(leg, t, q, v, a, lifts[side], belt_spline)
+        lift_mm = 1e3 * max(float(np.abs(h[0]).max()) for h in lifts.values())
     spline = QuinticSpline(t, q, v, a, mode="matlab").to_piecewise()
     normative = ref(t)[0]
     change = {
@@ -329,11 +526,17 @@ def adapt_to_belt(
     cq[-1] = cq[0]
     cycle = QuinticSpline(c - ref.cycle_start, cq, cv, ca, periodic=True, mode="matlab")
     largest = ", ".join(f"{r} {c:.2f}" for r, c in change.items() if c > 0.0) or "none"
+    lifted = (
+        f"; in double support the trailing metatarsal head raised by {double_support:.2g} of "
+        f"its gap to the leading heel (up to {lift_mm:.1f} mm)"
+        if lift_mm > 0.0 else ""
+    )  # fmt: skip
     note = (
         f"gait reference adapted to the belt ({belt:.3g} m/s): in stance each leg turned about "
-        f"the hip so the foot moves with the belt (knee and foot angle kept); largest change "
-        f"[deg]: {largest}"
+        f"the hip so the foot moves with the belt (knee and foot angle kept){lifted}; largest "
+        f"change [deg]: {largest}"
     )
     adapted = dataclasses.replace(ref, trajectory=spline, cycle=cycle, adaptation=note)
     return BeltAdaptation(adapted, belt, float(stance_end), float(blend), float(pivot_band),
-                          MappingProxyType(change))  # fmt: skip
+                          MappingProxyType(change), float(pre_strike), float(double_support),
+                          float(lead_in), lift_mm)  # fmt: skip
