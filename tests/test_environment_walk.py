@@ -22,20 +22,14 @@ A third run ("soft") takes the belt reference with the softer heel strike
 the swing leg's inertial feedforward removes its lag in terminal swing, and the stance
 feedforward builds up over the first tens of ms of contact, so the loaded knee yields.
 
-The belt reference includes its double-support parts (the stance law from 3 % before heel
-strike, the trailing foot lifted by half its gap to the leading heel: docs/environment.md,
-"The feet in double support"); a fourth run ("soft0") is the soft run without them.
-
 Measured (3 cycles, dt 0.5 ms, both legs, every cycle): fractions inside the band, normative
-hip 0.13, knee 0.16, ankle 0.26; belt hip 0.48, knee 0.45, ankle 0.42; soft hip 0.58,
-knee 0.68, ankle 0.61 (soft0 0.55, 0.68, 0.68); loading F_z peak belt 1.49, soft 1.26,
-soft0 1.53 W. The normative
+hip 0.13, knee 0.16, ankle 0.26; belt hip 0.46, knee 0.48, ankle 0.61; soft hip 0.55,
+knee 0.68, ankle 0.68. The normative
 reference slips (the stance foot moves back at 1.5 / 1.1 / 1.5 m/s relative to the hip
 against the belt's 1.15): horizontal forces up to 1.6 W. The belt reference removes the slip
-of mid and late stance (|F_y| <= 0.24 W from 15 % on, normative 1.0 W); with the stance
-feedforward at once a rigid, lagging swing leg still strikes and slips at loading (1.8 W);
-the soft run's loading slip is 0.22 W (docs/environment.md). The floors asserted below are
-measured lower bounds, not a claim of normal kinetics.
+of mid and late stance (|F_y| <= 0.24 W from 15 % on, normative 1.0 W); what remains is the
+heel-strike impact of a rigid, lagging swing leg (docs/environment.md). The floors asserted
+below are measured lower bounds, not a claim of normal kinetics.
 """
 
 from __future__ import annotations
@@ -73,14 +67,12 @@ def _walk(reference: str):
         bm = biped_pin.load_model()
         ref = gait_reference(bm, period=PERIOD, cycles=CYCLES)
         belt = gait_belt_speed(bm, PERIOD)
-        if reference == "soft0":  # the belt reference without its double-support parts
-            ref = adapt_to_belt(bm, ref, belt, pre_strike=0.0, double_support=0.0).reference
-        elif reference != "normative":
+        if reference != "normative":
             ref = adapt_to_belt(bm, ref, belt).reference
         kp, kv = bandwidth_gains(bm)
         env = Environment(pelvis="treadmill", belt_speed=belt, foot_points=("heel", "mtp"))
         law = PDGravity(kp, kv, feedforward="stance")
-        if reference in ("soft", "soft0"):  # the belt reference, the softer heel strike
+        if reference == "soft":  # the belt reference with the softer heel strike
             law = PDGravity(kp, kv, feedforward="stance+inertial", stance_lag=STANCE_LAG)
         _RUNS[reference] = biped_pin.simulate(bm, ref, law, environment=env)
     return _RUNS[reference]
@@ -117,14 +109,14 @@ def test_gait_events_from_the_ground_force_match_the_gait_table(walk):
     print("right heel strike - cycle start [% of the cycle]:", 100 * (nearest - starts) / PERIOD)
     # the belt reference turns the leg back by 2.3 deg at heel strike (its mean over stance is
     # zero): the heel is 1.3 cm lower and meets the belt about 2 % of the cycle earlier; with
-    # the inertial feedforward the swing leg no longer lags that reference: 3.3 % earlier
+    # the inertial feedforward the swing leg no longer lags that reference: 3.6 % earlier
     early = 0.04 if walk.info.environment["scenario"]["feedforward"] != "stance" else 0.03
     assert np.abs(nearest - starts).max() < early * PERIOD
     # the cycles' stances (a heel strike of the start transition may be a brief touch)
     stance = [s for h, s in zip(right.heel_strikes, right.stance_percent, strict=False)
               if s > 0 and h > starts[0] - 0.05 * PERIOD]  # fmt: skip
     print("right stance % per cycle:", np.round(stance, 1))
-    assert all(50.0 < s < 66.0 for s in stance)  # normative 55.9, belt 61.5, soft 62.6
+    assert all(50.0 < s < 66.0 for s in stance)  # normative 55.9, belt 60.5, soft 61.8
     # the left foot strikes half a cycle later
     left = np.array(events["left"].heel_strikes)
     half = starts + 0.5 * PERIOD
@@ -171,18 +163,15 @@ def _band_fractions(walk) -> dict[str, float]:
 
 
 def test_stance_moments_against_schwartz_2008_band():
-    kinds = ("normative", "belt", "soft", "soft0")
-    normative, belt, soft, soft0 = (_band_fractions(_walk(k)) for k in kinds)
+    normative, belt, soft = (_band_fractions(_walk(k)) for k in ("normative", "belt", "soft"))
     print("fraction of stance inside Schwartz 2008 +- 2 SD, normative:", normative)
     print("                                                  belt:", belt)
     print("                                                  soft:", soft)
-    print("            soft, without the double-support lift (soft0):", soft0)
     assert normative["ankle"] > 0.2 and normative["knee"] > 0.1 and normative["hip"] > 0.08
-    assert belt["ankle"] > 0.38 and belt["knee"] > 0.42 and belt["hip"] > 0.4
-    assert all(belt[j] > normative[j] + 0.1 for j in belt)
+    assert belt["ankle"] > 0.55 and belt["knee"] > 0.42 and belt["hip"] > 0.4
+    assert all(belt[j] > normative[j] + 0.2 for j in belt)
     # the softer heel strike: hip and knee inside over more than half of stance
     assert soft["hip"] > 0.5 and soft["knee"] > 0.6 and soft["ankle"] > 0.6
-    assert soft0["hip"] > 0.5 and soft0["knee"] > 0.6 and soft0["ankle"] > 0.6
     assert soft["knee"] > belt["knee"] + 0.1
 
 
@@ -214,20 +203,19 @@ def test_belt_reference_removes_the_slip_of_mid_and_late_stance():
     print("max |F_y| / W at loading (0-15 %), mid and late stance (15-62 %):", peaks)
     print(f"walking (subject01_walk1 force plates): {walking:.3f}")
     assert 0.15 < walking < 0.25
-    assert peaks["belt"][1] < 1.5 * walking  # 0.23 W
+    assert peaks["belt"][1] < 1.5 * walking  # 0.24 W
     assert peaks["normative"][1] > 4.0 * walking  # the slip against the belt
-    # the softer heel strike with the belt reference's pre-strike stance law: the loading
-    # slip near walking's (the stiff stance feedforward at once slips at loading: 1.8 W)
-    assert peaks["soft"][0] < 1.5 * walking and peaks["soft"][0] < 0.5 * peaks["belt"][0]
-    assert peaks["soft"][1] < 1.5 * walking
+    assert peaks["belt"][0] < 0.6 * peaks["normative"][0]
+    # the softer heel strike: the loading slip halves, mid and late stance stay near walking's
+    assert peaks["soft"][0] < 0.5 * peaks["belt"][0]
+    assert peaks["soft"][1] < 2.0 * walking
 
 
-def test_softer_heel_strike_and_double_support_lift_lower_the_loading_peak():
-    """The loading hump of F_z: the belt reference with the stance feedforward at once
-    (1.49 W), the softer heel strike without the double-support lift (1.53 W), with it
-    (1.26 W): inside walking's 1.1-1.3 W (subject01_walk1's plates: 1.13 W)."""
+def test_softer_heel_strike_lowers_the_loading_peak():
+    """The loading hump of F_z: the belt reference's impact (1.74 W) against the soft run's,
+    towards walking's 1.1-1.3 W (subject01_walk1's plates: 1.13 W)."""
     peaks = {}
-    for kind in ("belt", "soft", "soft0"):
+    for kind in ("belt", "soft"):
         r = _walk(kind)
         _, fz, _ = r.environment.foot("right")
         loading = []
@@ -236,5 +224,4 @@ def test_softer_heel_strike_and_double_support_lift_lower_the_loading_peak():
             loading.append(fz[(pct >= 0) & (pct < 25)].max() / r.environment.body_weight)
         peaks[kind] = max(loading)
     print("loading peak of F_z / W:", peaks)
-    assert 1.1 < peaks["soft"] < 1.3 < peaks["belt"]
-    assert peaks["soft0"] > 1.45  # the feet's gap in double support: the load jumps
+    assert peaks["soft"] < 1.6 < peaks["belt"]

@@ -39,9 +39,7 @@ def setting():
     bm = biped_pin.load_model()
     ref = gait_reference(bm, period=PERIOD, cycles=2)
     belt = gait_belt_speed(bm, PERIOD)
-    # the adaptation alone (the pre-strike stance law and the double-support lift: their own
-    # tests in tests/test_treadmill_double_support.py)
-    return bm, ref, belt, adapt_to_belt(bm, ref, belt, pre_strike=0.0, double_support=0.0)
+    return bm, ref, belt, adapt_to_belt(bm, ref, belt)
 
 
 def _points(bm, q):
@@ -178,7 +176,7 @@ def test_the_adaptation_is_stated_in_the_run_and_its_summary(setting):
     from biped_pin.sim.closed_loop import simulate
 
     bm, ref, belt, _ = setting
-    adapted = adapt_to_belt(bm, ref, belt, double_support=0.0)
+    adapted = adapt_to_belt(bm, ref, belt)
     assert ref.adaptation == ""
     note = adapted.reference.adaptation
     assert f"{belt:.3g} m/s" in note

@@ -1,4 +1,6 @@
-"""The belt reference in double support: the trailing foot's lift and the pre-strike stance law.
+"""The belt reference's double-support options: the trailing foot's lift, the pre-strike law.
+
+Options of :func:`adapt_to_belt` (off by default), at :data:`DOUBLE_SUPPORT_WALK`.
 
 Truths, from Pinocchio's forward kinematics of the shipped biped (level pelvis, both hips at
 one point), independent of the closed-form chain :func:`adapt_to_belt` uses:
@@ -9,9 +11,10 @@ one point), independent of the closed-form chain :func:`adapt_to_belt` uses:
   feet at one height, on the belt), to 1e-6 m;
 - the lift keeps the trailing metatarsal head's horizontal position, so the stance pivot
   still moves back at the belt speed there (central differences of its world position), and
-  the pre-strike stance law moves the heel at the belt speed from 3 % before heel strike;
+  the pre-strike stance law moves the heel at the belt speed from 2 % before heel strike;
 - outside the lift's window the lifted reference equals the unlifted one, and in mid-swing
-  (71-86 % of each leg's cycle) the angles equal the normative ones (to rounding);
+  (76-82 % of each leg's cycle with the 15 % swing fades) the angles equal the normative
+  ones (to rounding);
 - the curve is C2 at every break.
 """
 
@@ -25,7 +28,7 @@ import biped_pin
 from biped_pin.environment import gait_belt_speed
 from biped_pin.errors import ConfigError
 from biped_pin.gait.normative import gait_reference
-from biped_pin.gait.treadmill import BELT_DOUBLE_SUPPORT, adapt_to_belt
+from biped_pin.gait.treadmill import DOUBLE_SUPPORT_WALK, adapt_to_belt
 
 PERIOD = 1.1
 
@@ -35,7 +38,9 @@ def setting():
     bm = biped_pin.load_model()
     ref = gait_reference(bm, period=PERIOD, cycles=2)
     belt = gait_belt_speed(bm, PERIOD)
-    runs = {s: adapt_to_belt(bm, ref, belt, double_support=s) for s in (0.0, 0.5, 1.0)}
+    walk = dict(DOUBLE_SUPPORT_WALK)  # pre_strike 0.02, blend 0.15, double_support 0.5
+    runs = {s: adapt_to_belt(bm, ref, belt, **{**walk, "double_support": s})
+            for s in (0.0, 0.5, 1.0)}  # fmt: skip
     return bm, ref, belt, runs
 
 
@@ -79,12 +84,12 @@ def test_the_lift_closes_its_share_of_the_gap(setting):
     assert np.abs(gaps[0.5][after] - free[after]).max() < 1e-9
     assert runs[0.5].max_lift_mm == pytest.approx(0.5 * runs[1.0].max_lift_mm, rel=1e-9)
     assert runs[1.0].max_lift_mm >= 1e3 * free[inside].max() - 1e-6
-    assert runs[0.0].max_lift_mm == 0.0 and runs[0.5].double_support == BELT_DOUBLE_SUPPORT
+    assert runs[0.0].max_lift_mm == 0.0 and runs[0.5].pre_strike == 0.02
 
 
 def test_lifted_pivot_still_moves_with_the_belt(setting):
     """The left (trailing) metatarsal head over 30-60 % of its cycle and the right heel over
-    the pre-strike stance law (-3 to 0 % of its cycle): material velocity = -belt speed."""
+    the pre-strike stance law (-2 to 0 % of its cycle): material velocity = -belt speed."""
     bm, ref, belt, runs = setting
     h = 1e-5
     new, free = runs[0.5].reference, runs[0.0].reference
@@ -101,7 +106,7 @@ def test_lifted_pivot_still_moves_with_the_belt(setting):
             continue  # the heel is not up beyond the pivot band: the pivot is not the mtp
         slips.append(vel(new, t, ("left", "mtp")) + belt)
         moved.append(abs(p["left", "mtp"][1] - _feet(bm, free(t)[0])["left", "mtp"][1]))
-    for pct in np.arange(-3.0, 0.01, 0.25):
+    for pct in np.arange(-2.0, 0.01, 0.25):
         slips.append(vel(new, _pct_times(ref, pct), ("right", "heel")) + belt)
     print(
         f"{len(slips)} samples: slip max {np.abs(slips).max():.1e} m/s; "
@@ -118,7 +123,9 @@ def test_angles_unchanged_outside_the_windows(setting):
     for side, shift in (("right", 0.0), ("left", ref.phase_shift)):
         idx = [bm.index(f"{side}_{j}") for j in ("hip", "knee", "ankle")]
         for k in range(-1, ref.cycles):
-            for lo, hi, other in ((0.02, 0.28, free), (0.63, 0.86, free), (0.71, 0.86, ref)):
+            # the lift acts over 30-61 %; with the 15 % swing fades the angles are the
+            # normative ones over 75-83 % of the cycle
+            for lo, hi, other in ((0.02, 0.28, free), (0.63, 0.95, free), (0.76, 0.82, ref)):
                 u = np.linspace(lo, hi, 27) + shift + k
                 t = ref.cycle_start + u * PERIOD
                 t = t[(t > ref.cycle_start) & (t < ref.cycle_end)]

@@ -26,7 +26,16 @@ recorded on a treadmill; Colombo et al. 2000, J Rehabil Res Dev 37:693).
   strike (its second-order Taylor extension times a quintic smoothstep: C2 joins), so the
   angles equal the normative ones in the rest of swing, and the foot nears the belt already
   moving at its speed. delta fades in and out with the reference's rest transitions the same
-  way.
+  way;
+- options for double support (off by default; :data:`DOUBLE_SUPPORT_WALK`): the stance law
+  from ``pre_strike`` of the cycle before heel strike (the heel lands moving with the belt
+  when it lands early), and the trailing leg's lift: its metatarsal head raised by
+  ``double_support`` times its gap to the leading heel (the reference's two feet disagree by
+  about 14 mm at heel strike, so the load jumps between the legs when they cross), from the
+  leading heel strike to where they cross, faded in over ``lead_in`` before the strike; its
+  horizontal position kept (so its velocity along the belt), the joint change J0^T lambda
+  (J0 its Jacobian at the adapted angles: the smallest to first order), v and a by central
+  differences.
 
 The result is a :class:`~biped_pin.gait.normative.GaitReference` whose trajectory is a C2
 quintic Hermite curve through the exact adapted (q, v, a) at the normative curve's breaks and
@@ -53,10 +62,9 @@ from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 from biped_pin.model.loader import BipedModel
 
 __all__ = [
-    "BELT_DOUBLE_SUPPORT",
     "BELT_LEAD_IN",
-    "BELT_PRE_STRIKE",
     "BELT_STANCE_END",
+    "DOUBLE_SUPPORT_WALK",
     "REFERENCES",
     "BeltAdaptation",
     "adapt_to_belt",
@@ -71,15 +79,12 @@ Analysis*: 60-62 % of the cycle at normal speed)."""
 REFERENCES = ENVIRONMENT_REFERENCES
 """Gait references of an environment run (:data:`biped_pin.choices.ENVIRONMENT_REFERENCES`)."""
 
-BELT_PRE_STRIKE = 0.03
-"""Default start of the stance law before heel strike [fraction of the cycle]: the heel
-meets the belt up to 3.6 % of the cycle before the table's heel strike in the walking runs
-(docs/environment.md), so the foot moves with the belt from 3 % before it."""
-
-BELT_DOUBLE_SUPPORT = 0.5
-"""Default share of the double-support gap (leading heel above the trailing metatarsal
-head, 14 mm at heel strike for the shipped gait) closed by lifting the trailing foot: the
-measured best of 0 / 0.5 / 0.7 / 1 (docs/environment.md, "The feet in double support")."""
+DOUBLE_SUPPORT_WALK = MappingProxyType({"pre_strike": 0.02, "blend": 0.15, "double_support": 0.5})
+"""The measured choice of the double-support options for walking with the softer heel strike
+(docs/environment.md, "The feet in double support"; not the default): the stance law from 2 %
+of the cycle before heel strike (the heel meets the belt up to 3.3 % early), the swing fade
+over 15 %, the trailing foot lifted by half of its gap to the leading heel. Loading F_z
+1.53 -> 1.26 W, band fractions kept, the hip's terminal-swing peak 145 -> 281 N m."""
 
 BELT_LEAD_IN = 0.2
 """Default fade-in of the double-support lift before the other leg's heel strike [fraction
@@ -257,7 +262,8 @@ def _leg_shift(u: FloatArray, stance: tuple[FloatArray, FloatArray], end: float,
     grid, d = stance
     out = np.zeros((3, u.size))
     pre = -float(grid[0])
-    us = np.where(u >= 1.0 - pre, u - 1.0, u)
+    # phases of the stance law on its grid (clipped: u - 1 may round below -pre)
+    us = np.clip(np.where(u >= 1.0 - pre, u - 1.0, u), grid[0], grid[-1])
     ins = (u <= end) | (u >= 1.0 - pre)
     # stance: the knot values are exact at the grid's phases; elsewhere quintic Hermite
     if np.any(ins):
@@ -448,8 +454,8 @@ def adapt_to_belt(
     stance_end: float = BELT_STANCE_END,
     blend: float = 0.1,
     pivot_band: float = math.radians(3.0),
-    pre_strike: float = BELT_PRE_STRIKE,
-    double_support: float = BELT_DOUBLE_SUPPORT,
+    pre_strike: float = 0.0,
+    double_support: float = 0.0,
     lead_in: float = BELT_LEAD_IN,
 ) -> BeltAdaptation:
     """The gait reference ``ref`` of model ``bm`` adapted to a belt at ``belt_speed`` [m/s]
@@ -459,7 +465,8 @@ def adapt_to_belt(
     stance law's start before heel strike [fraction]; ``double_support``: the share of the
     double-support gap the trailing leg's lift closes (0: none, 1: both feet at one
     height); ``lead_in``: the lift's fade-in before the other leg's heel strike
-    [fraction]."""
+    [fraction]. ``pre_strike`` and ``double_support`` are 0 by default (the adaptation
+    alone); :data:`DOUBLE_SUPPORT_WALK` holds the measured walking choice."""
     if type(ref) is not GaitReference or ref.left_cycle is not None:
         raise ConfigError(
             "the belt reference adapts a symmetric gait reference (gait_reference of a "
