@@ -21,6 +21,11 @@ A third run ("soft") takes the belt reference with the softer heel strike
 (``feedforward="stance+inertial"``, ``stance_lag`` 50 ms: :mod:`biped_pin.control.feedforward`):
 the swing leg's inertial feedforward removes its lag in terminal swing, and the stance
 feedforward builds up over the first tens of ms of contact, so the loaded knee yields.
+A fourth run ("lift") adds the belt reference's double-support options
+(:data:`~biped_pin.gait.treadmill.DOUBLE_SUPPORT_WALK`: the stance law from 2 % before heel
+strike, the trailing foot lifted by half of its gap to the leading heel): loading F_z 1.53 ->
+1.26 W, fractions hip 0.58, knee 0.68, ankle 0.61, the hip's largest torque 145 -> 281 N m
+(in terminal swing).
 
 Measured (3 cycles, dt 0.5 ms, both legs, every cycle): fractions inside the band, normative
 hip 0.13, knee 0.16, ankle 0.26; belt hip 0.46, knee 0.48, ankle 0.61; soft hip 0.55,
@@ -42,7 +47,7 @@ from biped_pin.config import bandwidth_gains
 from biped_pin.control.laws import PDGravity
 from biped_pin.environment import Environment, gait_belt_speed
 from biped_pin.gait.normative import gait_reference
-from biped_pin.gait.treadmill import adapt_to_belt
+from biped_pin.gait.treadmill import DOUBLE_SUPPORT_WALK, adapt_to_belt
 from biped_pin.inverse.normative import load_moment_power_band
 
 PERIOD = 1.1
@@ -54,7 +59,7 @@ STANCE_LAG = 0.05
 about 50 ms: Cavanagh & Komi 1979)."""
 
 
-@pytest.fixture(scope="module", params=["normative", "belt", "soft"])
+@pytest.fixture(scope="module", params=["normative", "belt", "soft", "lift"])
 def walk(request):
     return _walk(request.param)
 
@@ -67,12 +72,14 @@ def _walk(reference: str):
         bm = biped_pin.load_model()
         ref = gait_reference(bm, period=PERIOD, cycles=CYCLES)
         belt = gait_belt_speed(bm, PERIOD)
-        if reference != "normative":
+        if reference == "lift":  # the belt reference with its double-support options
+            ref = adapt_to_belt(bm, ref, belt, **DOUBLE_SUPPORT_WALK).reference
+        elif reference != "normative":
             ref = adapt_to_belt(bm, ref, belt).reference
         kp, kv = bandwidth_gains(bm)
         env = Environment(pelvis="treadmill", belt_speed=belt, foot_points=("heel", "mtp"))
         law = PDGravity(kp, kv, feedforward="stance")
-        if reference == "soft":  # the belt reference with the softer heel strike
+        if reference in ("soft", "lift"):  # the belt reference, the softer heel strike
             law = PDGravity(kp, kv, feedforward="stance+inertial", stance_lag=STANCE_LAG)
         _RUNS[reference] = biped_pin.simulate(bm, ref, law, environment=env)
     return _RUNS[reference]
@@ -110,13 +117,14 @@ def test_gait_events_from_the_ground_force_match_the_gait_table(walk):
     # the belt reference turns the leg back by 2.3 deg at heel strike (its mean over stance is
     # zero): the heel is 1.3 cm lower and meets the belt about 2 % of the cycle earlier; with
     # the inertial feedforward the swing leg no longer lags that reference: 3.6 % earlier
+    # (with the double-support options 3.3 %)
     early = 0.04 if walk.info.environment["scenario"]["feedforward"] != "stance" else 0.03
     assert np.abs(nearest - starts).max() < early * PERIOD
     # the cycles' stances (a heel strike of the start transition may be a brief touch)
     stance = [s for h, s in zip(right.heel_strikes, right.stance_percent, strict=False)
               if s > 0 and h > starts[0] - 0.05 * PERIOD]  # fmt: skip
     print("right stance % per cycle:", np.round(stance, 1))
-    assert all(50.0 < s < 66.0 for s in stance)  # normative 55.9, belt 60.5, soft 61.8
+    assert all(50.0 < s < 66.0 for s in stance)  # normative 55.9, belt 60.5, soft 61.8, lift 62.7
     # the left foot strikes half a cycle later
     left = np.array(events["left"].heel_strikes)
     half = starts + 0.5 * PERIOD
@@ -163,16 +171,20 @@ def _band_fractions(walk) -> dict[str, float]:
 
 
 def test_stance_moments_against_schwartz_2008_band():
-    normative, belt, soft = (_band_fractions(_walk(k)) for k in ("normative", "belt", "soft"))
+    kinds = ("normative", "belt", "soft", "lift")
+    normative, belt, soft, lift = (_band_fractions(_walk(k)) for k in kinds)
     print("fraction of stance inside Schwartz 2008 +- 2 SD, normative:", normative)
     print("                                                  belt:", belt)
     print("                                                  soft:", soft)
+    print("                                                  lift:", lift)
     assert normative["ankle"] > 0.2 and normative["knee"] > 0.1 and normative["hip"] > 0.08
     assert belt["ankle"] > 0.55 and belt["knee"] > 0.42 and belt["hip"] > 0.4
     assert all(belt[j] > normative[j] + 0.2 for j in belt)
     # the softer heel strike: hip and knee inside over more than half of stance
     assert soft["hip"] > 0.5 and soft["knee"] > 0.6 and soft["ankle"] > 0.6
     assert soft["knee"] > belt["knee"] + 0.1
+    # the double-support options keep them (hip 0.58, knee 0.68, ankle 0.61)
+    assert lift["hip"] > 0.5 and lift["knee"] > 0.6 and lift["ankle"] > 0.6
 
 
 def _trial_horizontal_peak() -> float:
@@ -193,7 +205,7 @@ def test_belt_reference_removes_the_slip_of_mid_and_late_stance():
     w = _walk("belt").environment.body_weight
     walking = _trial_horizontal_peak()  # 0.195
     peaks = {}
-    for kind in ("normative", "belt", "soft"):
+    for kind in ("normative", "belt", "soft", "lift"):
         r = _walk(kind)
         fy, _, _ = r.environment.foot("right")
         a, b = _cycles(r)[1]
@@ -209,13 +221,15 @@ def test_belt_reference_removes_the_slip_of_mid_and_late_stance():
     # the softer heel strike: the loading slip halves, mid and late stance stay near walking's
     assert peaks["soft"][0] < 0.5 * peaks["belt"][0]
     assert peaks["soft"][1] < 2.0 * walking
+    # the double-support options: the heel lands moving with the belt (0.23 W at loading)
+    assert peaks["lift"][0] < 1.5 * walking and peaks["lift"][1] < 1.5 * walking
 
 
 def test_softer_heel_strike_lowers_the_loading_peak():
     """The loading hump of F_z: the belt reference's impact (1.74 W) against the soft run's,
     towards walking's 1.1-1.3 W (subject01_walk1's plates: 1.13 W)."""
     peaks = {}
-    for kind in ("belt", "soft"):
+    for kind in ("belt", "soft", "lift"):
         r = _walk(kind)
         _, fz, _ = r.environment.foot("right")
         loading = []
@@ -225,3 +239,22 @@ def test_softer_heel_strike_lowers_the_loading_peak():
         peaks[kind] = max(loading)
     print("loading peak of F_z / W:", peaks)
     assert peaks["soft"] < 1.6 < peaks["belt"]
+    # the feet's gap in double support closed by half (DOUBLE_SUPPORT_WALK): walking's hump
+    assert 1.1 < peaks["lift"] < 1.3 < peaks["soft"]
+
+
+def test_double_support_options_cost_a_terminal_swing_hip_peak():
+    """What the double-support options cost: the hip's largest limb-side torque of the steady
+    cycles moves from loading or toe-off (soft, 145 N m) to terminal swing (the stance law
+    from 2 % before heel strike turns the swing leg back fast: 281 N m)."""
+    peaks = {}
+    for kind in ("soft", "lift"):
+        r = _walk(kind)
+        j = r.index("right_hip")
+        a, b = _cycles(r)[0][0], _cycles(r)[-1][1]
+        sel = (r.t > a) & (r.t < b)
+        k = int(np.argmax(np.abs(r.tau[sel, j])))
+        peaks[kind] = (abs(float(r.tau[sel, j][k])), float(((r.t[sel][k] - a) / PERIOD) % 1))
+    print("largest |right hip torque| [N m] and its phase:", peaks)
+    assert peaks["lift"][0] > 1.5 * peaks["soft"][0]
+    assert 0.9 < peaks["lift"][1] < 1.0  # terminal swing
