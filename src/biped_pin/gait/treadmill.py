@@ -50,12 +50,13 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from biped_pin._checks import non_negative
 from biped_pin.choices import ENVIRONMENT_REFERENCES
-from biped_pin.errors import ConfigError, ModelError
+from biped_pin.errors import ConfigError
+from biped_pin.gait._double_support import double_support_lift, lift
+from biped_pin.gait._leg_chain import Leg, ankle, leg_chain, rot, smooth
 from biped_pin.gait.normative import GaitReference
 from biped_pin.gait.spline import QuinticSpline
 from biped_pin.model.joint_map import JOINT_KINDS, SIDES
@@ -92,10 +93,6 @@ of the cycle]: over terminal stance (30-50 %), so the body is lowered slowly (me
 0.05 raises the push-off hump to 1.7 W)."""
 
 _KNOTS_PER_CYCLE = 400
-_FD = 1e-4
-"""Central-difference step [s] of the lifted angles' velocity and acceleration."""
-_CROSS_BAND = 0.01
-"""Half-width [fraction of the cycle] of the double-support lift's fade about the crossing."""
 
 
 @dataclass(frozen=True)
@@ -119,91 +116,16 @@ class BeltAdaptation:
     max_lift_mm: float = 0.0
 
 
-def _smooth(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Quintic smoothstep S(x) = 10x^3 - 15x^4 + 6x^5 on [0, 1] (clipped) and S', S''."""
-    u = np.clip(x, 0.0, 1.0)
-    inside = (x > 0.0) & (x < 1.0)
-    s = 10 * u**3 - 15 * u**4 + 6 * u**5
-    d1 = np.where(inside, 30 * u**2 * (1 - u) ** 2, 0.0)
-    d2 = np.where(inside, 60 * u * (1 - u) * (1 - 2 * u), 0.0)
-    return s, d1, d2
-
-
-def _rot(phi: FloatArray, r: FloatArray) -> FloatArray:
-    """R(phi) r for rotations about +x of (y, z) vectors: phi (N,), r (N, 2) or (2,)."""
-    c, s = np.cos(phi), np.sin(phi)
-    r = np.broadcast_to(r, (*np.shape(phi), 2))
-    return np.stack([c * r[..., 0] - s * r[..., 1], s * r[..., 0] + c * r[..., 1]], -1)
-
-
-def _perp(r: FloatArray) -> FloatArray:
-    """Omega r = (-r_z, r_y): d/dphi R(phi) r."""
-    return np.stack([-r[..., 1], r[..., 0]], -1)
-
-
-@dataclass(frozen=True)
-class _Leg:
-    """The sagittal chain of one leg at q = 0: hip-to-knee ``d1``, knee-to-ankle ``d2``, ankle
-    to heel and to metatarsal head [m] (y, z), the flat-foot angle ``phi_flat`` [rad] and the
-    q indices of hip, knee, ankle."""
-
-    d1: FloatArray
-    d2: FloatArray
-    heel: FloatArray
-    mtp: FloatArray
-    phi_flat: float
-    idx: tuple[int, int, int]
-
-
-def _leg(bm: BipedModel, side: str) -> _Leg:
-    model = bm.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, np.zeros(model.nq))
-    pts = []
-    for j in JOINT_KINDS:
-        jid = bm.roles[f"{side}_{j}"].joint_id
-        if model.joints[jid].shortname() != "JointModelRX" or not np.allclose(
-            data.oMi[jid].rotation, np.eye(3)
-        ):
-            raise ModelError(
-                f"the belt reference needs sagittal legs (revolute joints about the world x "
-                f"axis); {side}_{j} of {bm.name!r} is {model.joints[jid].shortname()}"
-            )
-        pts.append(data.oMi[jid].translation[1:].copy())
-    feet = []
-    for kind in ("heel", "mtp"):
-        name = f"{side}_{kind}"
-        if not model.existFrame(name):
-            raise ModelError(f"the belt reference needs the sole frame {name!r} on {bm.name!r}")
-        feet.append(data.oMf[model.getFrameId(name)].translation[1:] - pts[2])
-    sole = feet[1] - feet[0]
-    idx = (bm.index(f"{side}_hip"), bm.index(f"{side}_knee"), bm.index(f"{side}_ankle"))
-    return _Leg(pts[1] - pts[0], pts[2] - pts[1], feet[0], feet[1],
-                -math.atan2(sole[1], sole[0]), idx)  # fmt: skip
-
-
-def _ankle(leg: _Leg, q: FloatArray, v: FloatArray, a: FloatArray) -> tuple[FloatArray, ...]:
-    """Ankle from the hip (N, 2) [m] and its two time derivatives; q, v, a (N, 2) of hip,
-    knee [rad, rad/s, rad/s^2]."""
-    r1, r2 = _rot(q[:, 0], leg.d1), _rot(q[:, 0] + q[:, 1], leg.d2)
-    w1, w2 = v[:, :1], v[:, :1] + v[:, 1:]
-    e1, e2 = a[:, :1], a[:, :1] + a[:, 1:]
-    p = r1 + r2
-    dp = _perp(r1) * w1 + _perp(r2) * w2
-    ddp = _perp(r1) * e1 - r1 * w1**2 + _perp(r2) * e2 - r2 * w2**2
-    return p, dp, ddp
-
-
-def _rhs(leg: _Leg, belt: float, band: float, q: FloatArray, v: FloatArray, a: FloatArray,
+def _rhs(leg: Leg, belt: float, band: float, q: FloatArray, v: FloatArray, a: FloatArray,
          delta: FloatArray) -> tuple[FloatArray, FloatArray]:  # fmt: skip
     """delta' and delta'' [rad/s, rad/s^2] of the stance law at normative leg states q, v, a
     (N, 3) of hip, knee, ankle with the hip turned by ``delta`` (N,) [rad]."""
     phi, dphi, ddphi = q.sum(1), v.sum(1), a.sum(1)
-    sig, ds, _ = _smooth((band - (phi - leg.phi_flat)) / (2 * band))
+    sig, ds, _ = smooth((band - (phi - leg.phi_flat)) / (2 * band))
     dsig = ds * (-dphi / (2 * band))
-    r = _rot(phi, leg.heel + sig[:, None] * (leg.mtp - leg.heel))
-    dr_z = dphi * r[:, 0] + _rot(phi, leg.mtp - leg.heel)[:, 1] * dsig
-    p, dp, ddp = (_rot(delta, x) for x in _ankle(leg, q[:, :2], v[:, :2], a[:, :2]))
+    r = rot(phi, leg.heel + sig[:, None] * (leg.mtp - leg.heel))
+    dr_z = dphi * r[:, 0] + rot(phi, leg.mtp - leg.heel)[:, 1] * dsig
+    p, dp, ddp = (rot(delta, x) for x in ankle(leg, q[:, :2], v[:, :2], a[:, :2]))
     num = dp[:, 0] - dphi * r[:, 1] + belt
     d1 = num / p[:, 1]
     dnum = ddp[:, 0] - d1 * dp[:, 1] - ddphi * r[:, 1] - dphi * dr_z
@@ -211,7 +133,7 @@ def _rhs(leg: _Leg, belt: float, band: float, q: FloatArray, v: FloatArray, a: F
     return d1, (dnum - d1 * dden) / p[:, 1]
 
 
-def _stance_shift(ref: GaitReference, leg: _Leg, side: str, belt: float, end: float,
+def _stance_shift(ref: GaitReference, leg: Leg, side: str, belt: float, end: float,
                   band: float, pre: float) -> tuple[FloatArray, FloatArray]:  # fmt: skip
     """Leg phases u_k of the stance law (-``pre`` to ``end``), k / 400 of a cycle, and (3, K)
     delta [rad], delta', delta'' there: RK4 on the grid, the start chosen so that delta's
@@ -276,7 +198,7 @@ def _leg_shift(u: FloatArray, stance: tuple[FloatArray, FloatArray], end: float,
         tau = (u[sel] - (lo if not rising else 1.0 - pre)) * period
         # Taylor terms of order 1 and 2, fading over half the blend: g = 1 - S(|tau| / tg)
         tg = 0.5 * blend * period
-        g0, g1, g2 = _smooth(np.abs(tau) / tg)
+        g0, g1, g2 = smooth(np.abs(tau) / tg)
         g = (1.0 - g0, -g1 * np.sign(tau) / tg, -g2 / tg**2)
         poly = (anchor[1] * tau + 0.5 * anchor[2] * tau**2, anchor[1] + anchor[2] * tau, anchor[2])
         taylor = np.stack([
@@ -284,7 +206,7 @@ def _leg_shift(u: FloatArray, stance: tuple[FloatArray, FloatArray], end: float,
             g[1] * poly[0] + g[0] * poly[1],
             g[2] * poly[0] + 2 * g[1] * poly[1] + g[0] * poly[2],
         ])  # fmt: skip
-        s, s1, s2 = _smooth((u[sel] - lo) / blend)
+        s, s1, s2 = smooth((u[sel] - lo) / blend)
         k = 1.0 / (blend * period)
         w = (s, s1 * k, s2 * k**2) if rising else (1 - s, -s1 * k, -s2 * k**2)
         out[0, sel] = w[0] * taylor[0]
@@ -293,151 +215,12 @@ def _leg_shift(u: FloatArray, stance: tuple[FloatArray, FloatArray], end: float,
     return out
 
 
-def _point(leg: _Leg, q: FloatArray, v: FloatArray, a: FloatArray, c: FloatArray
-           ) -> tuple[FloatArray, FloatArray, FloatArray]:  # fmt: skip
-    """Foot point ``c`` (ankle to the point at q = 0 [m]) from the hip (N, 2) [m] and its two
-    time derivatives; q, v, a (N, 3) of hip, knee, ankle."""
-    p, dp, ddp = _ankle(leg, q[:, :2], v[:, :2], a[:, :2])
-    w, e = v.sum(1)[:, None], a.sum(1)[:, None]
-    r = _rot(q.sum(1), c)
-    return p + r, dp + _perp(r) * w, ddp + _perp(r) * e - r * w**2
-
-
-def _window(u: FloatArray, rise: tuple[float, float], fall: tuple[float, float]) -> FloatArray:
-    """C2 window (3, N) of leg phase u [fraction]: 0 before ``rise[0]``, a quintic smoothstep
-    to 1 at ``rise[1]``, 1 up to ``fall[0]``, down to 0 at ``fall[1]``; derivatives per
-    phase."""
-    up = _smooth((u - rise[0]) / (rise[1] - rise[0]))
-    dn = _smooth((fall[1] - u) / (fall[1] - fall[0]))
-    ku, kd = 1.0 / (rise[1] - rise[0]), 1.0 / (fall[1] - fall[0])
-    return np.stack([
-        up[0] * dn[0],
-        ku * up[1] * dn[0] - kd * up[0] * dn[1],
-        ku * ku * up[2] * dn[0] - 2 * ku * kd * up[1] * dn[1] + kd * kd * up[0] * dn[2],
-    ])  # fmt: skip
-
-
-def _gaps(ref: GaitReference, legs: dict[str, _Leg], t: FloatArray, q: FloatArray,
-          v: FloatArray, a: FloatArray) -> dict[str, FloatArray]:  # fmt: skip
-    """Per side, the other leg's heel height minus this leg's metatarsal head height and
-    their two time derivatives (3, N) [m, m/s, m/s^2] at the states q, v, a (N, nq)."""
-    out = {}
-    for side, leg in legs.items():
-        other = legs[SIDES[1 - SIDES.index(side)]]
-        mine, heel = (_point(g, q[:, list(g.idx)], v[:, list(g.idx)], a[:, list(g.idx)], c)
-                      for g, c in ((leg, leg.mtp), (other, other.heel)))  # fmt: skip
-        out[side] = np.stack([heel[k][:, 1] - mine[k][:, 1] for k in range(3)])
-    return out
-
-
-def _double_support(ref: GaitReference, legs: dict[str, _Leg], t: FloatArray, q: FloatArray,
-                    v: FloatArray, a: FloatArray, fade: FloatArray, share: float,
-                    lead_in: float) -> dict[str, FloatArray]:  # fmt: skip
-    """The trailing leg's lift h, h', h'' (3, N) [m, m/s, m/s^2] per side (module
-    docstring): ``share`` of the gap between the leading heel and its metatarsal head, from
-    the leading heel strike to where the two cross, faded in over ``lead_in`` [fraction]
-    before the strike and out over +-``_CROSS_BAND`` about the crossing; q, v, a the
-    belt-adapted states at t."""
-    T = ref.period
-    gaps = _gaps(ref, legs, t, q, v, a)
-    phase = {"right": np.mod((t - ref.cycle_start) / T, 1.0)}
-    phase["left"] = np.mod(phase["right"] - ref.phase_shift, 1.0)
-    strike = {"right": ref.phase_shift, "left": 1.0 - ref.phase_shift}
-    # the steady right cycles (the gait is symmetric): the gap at the strike and the crossing
-    u, gap = phase["right"], gaps["right"]
-    steady = np.flatnonzero((fade[0] == 1.0) & (u >= strike["right"]) & (u < 0.95))
-    steady = steady[np.argsort(u[steady], kind="stable")]
-    anchor = gap[:, steady[0]]
-    neg = np.flatnonzero(gap[0, steady] <= 0.0)
-    if anchor[0] <= 0.0 or neg.size == 0:  # the feet already agree: nothing to lift
-        return {side: np.zeros((3, t.size)) for side in SIDES}
-    k0, k1 = steady[neg[0] - 1], steady[neg[0]]
-    cross = u[k0] - gap[0, k0] * (u[k1] - u[k0]) / (gap[0, k1] - gap[0, k0])
-    out = {}
-    for side in SIDES:
-        u, gap = phase[side], gaps[side].copy()
-        # before the strike the other foot swings: the gap there is its Taylor extension at
-        # the strike (orders 1 and 2 fading over _CROSS_BAND), so the lift is C2 at the strike
-        before = u < strike[side]
-        tau = (u[before] - strike[side]) * T
-        tg = _CROSS_BAND * T
-        g0, g1, g2 = _smooth(np.abs(tau) / tg)
-        g = (1.0 - g0, g1 / tg, -g2 / tg**2)  # tau < 0: d|tau|/dtau = -1
-        poly = (anchor[1] * tau + 0.5 * anchor[2] * tau**2, anchor[1] + anchor[2] * tau,
-                anchor[2])  # fmt: skip
-        gap[:, before] = np.stack([
-            anchor[0] + g[0] * poly[0],
-            g[1] * poly[0] + g[0] * poly[1],
-            g[2] * poly[0] + 2 * g[1] * poly[1] + g[0] * poly[2],
-        ])  # fmt: skip
-        rise = (strike[side] - lead_in, strike[side])
-        w = _window(u, rise, (cross - _CROSS_BAND, cross + _CROSS_BAND))
-        w[1:] /= T
-        f = share * np.stack([  # the rest transitions' fade times the window
-            fade[0] * w[0], fade[1] * w[0] + fade[0] * w[1],
-            fade[2] * w[0] + 2 * fade[1] * w[1] + fade[0] * w[2],
-        ])  # fmt: skip
-        out[side] = np.stack([
-            f[0] * gap[0], f[1] * gap[0] + f[0] * gap[1],
-            f[2] * gap[0] + 2 * f[1] * gap[1] + f[0] * gap[2],
-        ])  # fmt: skip
-    return out
-
-
-def _mtp_chain(leg: _Leg, x: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Metatarsal head from the hip (N, 2) [m] and its Jacobian (N, 2, 3) in hip, knee,
-    ankle at leg angles x (N, 3) [rad]."""
-    r1, r2 = _rot(x[:, 0], leg.d1), _rot(x[:, 0] + x[:, 1], leg.d2)
-    r3 = _rot(x.sum(1), leg.mtp)
-    return r1 + r2 + r3, np.stack([_perp(r1 + r2 + r3), _perp(r2 + r3), _perp(r3)], -1)
-
-
-def _lifted(leg: _Leg, x0: FloatArray, h: FloatArray) -> FloatArray:
-    """Leg angles (N, 3) [rad] with the metatarsal head raised by h (N,) [m] from its place at
-    x0 (N, 3): the change J0^T lam along the rows of the Jacobian J0 at x0 (the smallest
-    change to first order), lam by Newton."""
-    p0, jac0 = _mtp_chain(leg, x0)
-    target = p0.copy()
-    target[:, 1] += h
-    rows = np.swapaxes(jac0, 1, 2)  # (N, 3, 2)
-    lam = np.zeros((x0.shape[0], 2))
-    for _ in range(40):
-        x = x0 + (rows @ lam[..., None])[..., 0]
-        p, jac = _mtp_chain(leg, x)
-        res = target - p
-        if np.abs(res).max() < 1e-14:
-            break
-        lam += np.linalg.solve(jac @ rows, res[..., None])[..., 0]
-    return x0 + (rows @ lam[..., None])[..., 0]
-
-
-def _lift(leg: _Leg, t: FloatArray, q: FloatArray, v: FloatArray, a: FloatArray,
-          h: FloatArray, belt_spline: object) -> None:  # fmt: skip
-    """Raise the metatarsal head of ``leg`` by h (3, N) [m] (h, h', h'') in place, its
-    horizontal position kept (so its velocity along the belt too): :func:`_lifted`; velocity
-    and acceleration by central differences (step ``_FD``) of the lifted angles of the
-    belt-adapted curve ``belt_spline``."""
-    on = np.flatnonzero(h[0] != 0.0)
-    if on.size == 0:
-        return
-    i = list(leg.idx)
-    e = _FD
-    x = []
-    for s in (-1.0, 0.0, 1.0):
-        q0 = np.asarray(belt_spline(t[on] + s * e)[0])[:, i]  # type: ignore[operator]
-        hs = h[0, on] + s * e * h[1, on] + 0.5 * e * e * h[2, on]
-        x.append(_lifted(leg, q0, hs))
-    q[np.ix_(on, i)] = x[1]
-    v[np.ix_(on, i)] = (x[2] - x[0]) / (2 * e)
-    a[np.ix_(on, i)] = (x[2] - 2 * x[1] + x[0]) / (e * e)
-
-
 def _fade(ref: GaitReference, t: FloatArray) -> FloatArray:
     """The rest transitions' fade (3, N): 0 at rest, 1 over the cycles, quintic smoothstep."""
     ttr = ref.transition_time
     k = 1.0 / ttr
-    up = _smooth((t - ref.t0) / ttr)
-    down = _smooth((ref.t_end - t) / ttr)
+    up = smooth((t - ref.t0) / ttr)
+    down = smooth((ref.t_end - t) / ttr)
     k2 = k * k
     return np.stack([
         up[0] * down[0],
@@ -488,7 +271,7 @@ def adapt_to_belt(
     if not 0.0 < pivot_band < 0.5:
         raise ConfigError(f"pivot_band = {pivot_band!r} rad: give a tilt in (0, 0.5)")
     T = ref.period
-    legs = {side: _leg(bm, side) for side in SIDES}
+    legs = {side: leg_chain(bm, side) for side in SIDES}
     stance = {s: _stance_shift(ref, legs[s], s, belt, stance_end, pivot_band, pre_strike)
               for s in SIDES}  # fmt: skip
     dense = ref.t0 + np.arange(0, round(ref.duration / T * _KNOTS_PER_CYCLE) + 1) * (
@@ -513,10 +296,10 @@ def adapt_to_belt(
             x[:, ankle] -= d[k]
     lift_mm = 0.0
     if double_support > 0.0:
-        lifts = _double_support(ref, legs, t, q, v, a, fade, double_support, lead_in)
+        lifts = double_support_lift(ref, legs, t, q, v, a, fade, double_support, lead_in)
         belt_spline = QuinticSpline(t, q, v, a, mode="matlab").to_piecewise()
         for side, leg in legs.items():
-            _lift(leg, t, q, v, a, lifts[side], belt_spline)
+            lift(leg, t, q, v, a, lifts[side], belt_spline)
         lift_mm = 1e3 * max(float(np.abs(h[0]).max()) for h in lifts.values())
     spline = QuinticSpline(t, q, v, a, mode="matlab").to_piecewise()
     normative = ref(t)[0]
