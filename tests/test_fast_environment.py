@@ -24,7 +24,7 @@ from biped_pin.environment import (
     environment_forces,
     hold_pose,
 )
-from biped_pin.fast import _env_loop, _sagittal, single, structs
+from biped_pin.fast import single, structs
 from biped_pin.fast import environment as fe
 from biped_pin.fast import kernel as kn
 from biped_pin.gait.reference import SetPoint
@@ -110,45 +110,38 @@ def test_accelerations_equal_pinocchio_with_the_environment(
 
 
 @pytest.mark.parametrize("mode", ["fixed", "treadmill", "planar"])
-def test_gravity_and_energies_equal_pinocchio(bm: Any, mode: str) -> None:
+def test_energies_equal_pinocchio(bm: Any, mode: str) -> None:
+    """The kernel's kinetic energy = 1/2 v'Mv (Pinocchio's CRBA, armature included) and its
+    potential = Pinocchio's at random states."""
     scn = build_scenario(bm, mode)
-    tree, _, reason = fe.sagittal_tree(scn.model)
-    assert tree is not None, reason
+    ker, reason = fe.try_environment(scn, Environment(contact=None))
+    assert ker is not None, reason
     m, d = scn.model, scn.data
     rng = np.random.default_rng(11)
-    n = m.nv
-    ws = _env_loop.workspace(n, 0)
-    X, pose, vel, bias, _, _, acc, _, _, _, _, _ = ws
-    g = np.empty(n)
-    for _ in range(20):
-        q, v = rng.uniform(-2.0, 2.0, (2, n))
-        _sagittal.forward(tree, q, v, X, pose, vel, bias)
-        _sagittal.gravity(tree, pose, g, acc, tree.gravity[1], tree.gravity[2])
-        assert np.max(np.abs(g - pin.computeGeneralizedGravity(m, d, q))) < 1e-10
-        kin, pot = _sagittal.energies(tree, pose, vel, v)
-        M = pin.crba(m, d, q)
+    Q, V = rng.uniform(-2.0, 2.0, (2, 20, m.nv))
+    kin, pot, _ = fe.terms(ker, Q, V)
+    for k in range(20):
+        M = pin.crba(m, d, Q[k])
         M = np.triu(M) + np.triu(M, 1).T
-        assert abs(kin - 0.5 * v @ M @ v) < 1e-10
-        assert abs(pot - pin.computePotentialEnergy(m, d, q)) < 1e-10
+        assert abs(kin[k] - 0.5 * V[k] @ M @ V[k]) < 1e-10
+        assert abs(pot[k] - pin.computePotentialEnergy(m, d, Q[k])) < 1e-10
 
 
 @pytest.mark.parametrize("mode", ["fixed", "treadmill", "planar"])
 def test_the_controllers_gravity_is_the_legs_only_models(bm: Any, mode: str) -> None:
     """PD + gravity's g in a scenario is the fixed-base legs' g_legs(q_legs) (the Pinocchio
     path binds the law to bm): equal to pin.computeGeneralizedGravity(bm.model) on the leg
-    rows at any pelvis height, position and tilt."""
+    rows at any pelvis height, position and tilt (in ``fixed`` the scenario's whole g)."""
     scn = build_scenario(bm, mode)
     ker, reason = fe.try_environment(scn, Environment(contact=None))
     assert ker is not None, reason
     rng = np.random.default_rng(5)
-    ws = _env_loop.workspace(scn.nv, 0)
-    g = np.empty(scn.nv)
-    for _ in range(20):
-        q = rng.uniform(-1.0, 1.0, scn.nv)
-        _env_loop.legs_gravity(ker.tree, ker.law, q, g, ws)
-        legs = scn.leg_indices
-        truth = pin.computeGeneralizedGravity(bm.model, bm.model.createData(), q[legs])
-        assert np.max(np.abs(g[legs] - truth)) < 1e-10
+    Q = rng.uniform(-1.0, 1.0, (20, scn.nv))
+    _, _, g = fe.terms(ker, Q, np.zeros_like(Q))
+    data = bm.model.createData()
+    for k in range(20):
+        truth = pin.computeGeneralizedGravity(bm.model, data, Q[k, scn.leg_indices])
+        assert np.max(np.abs(g[k] - truth)) < 1e-10
 
 
 def test_a_non_sagittal_joint_is_refused() -> None:

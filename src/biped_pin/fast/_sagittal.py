@@ -1,5 +1,6 @@
-"""Featherstone's planar (sagittal) spatial algebra, compiled: kinematics, ABA with external
-forces, gravity RNEA and energies of a tree whose joints all move in the world y-z plane.
+"""Featherstone's planar (sagittal) spatial algebra, written as LLVM IR for one tree with its
+constants folded: kinematics, ABA with external forces, gravity and energies of a tree whose
+joints all move in the world y-z plane.
 
 The environment scenarios (:func:`biped_pin.environment.build_scenario`) are planar: the leg
 joints rotate about the world x axis and the pelvis slides along z (``treadmill``) or y, z
@@ -20,234 +21,256 @@ angle and its origin [m] in the parent's axes, so the motion transform parent ->
 and the force transform body -> parent is its transpose. Joint kinds: ``REVOLUTE`` (about
 x, S = (1, 0, 0)), ``SLIDE_Y`` and ``SLIDE_Z`` (prismatic along the joint frame's y / z axis,
 S = (0, 1, 0) / (0, 0, 1)). The tree is in parent-before-child order; index -1 is the world.
-Verified against Pinocchio's 6-D ABA by :mod:`biped_pin.fast.environment` at first use.
+
+Each function emits the arithmetic for the tree ``tr`` (a :class:`biped_pin.fast.environment.
+SagittalTree`: its kinds, parents, placements, inertias, masses and armature become
+constants) through :class:`biped_pin.fast._ir_arith.Arith`, unrolled over the bodies, on
+values (floats or IR values) per coordinate; :mod:`biped_pin.fast._env_codegen` assembles them
+into the environment kernel. Verified against Pinocchio's 6-D ABA by
+:mod:`biped_pin.fast.environment` at first use and in ``tests/test_fast_environment.py``.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
+from typing import Any
 
-from numba import njit
+from biped_pin.fast._ir_arith import Arith, Val
 
-from biped_pin.fast.trig import FAST_LIMIT, sincos
+__all__ = ["REVOLUTE", "SLIDE_Y", "SLIDE_Z", "aba", "energies", "forward", "gravity", "project"]
 
 REVOLUTE, SLIDE_Y, SLIDE_Z = 0, 1, 2
 """Joint kinds; the kind is also the index of the joint's motion axis in a planar vector."""
 
+V3 = list[Val]
+V4 = list[Val]
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def forward(tr, q, v, X, pose, vel, bias):  # pragma: no cover - compiled
-    """Placements ``X`` (n, 4) = (c, s, ry, rz) at q, world poses ``pose`` (n, 4) = (cos,
-    sin, y, z) of each body frame, body velocities ``vel`` (n, 3) and velocity-product
-    accelerations ``bias`` (n, 3) = vel x (S qd), for joint positions q and velocities v."""
-    tct, tst, tr_r, tkind, tparent = tr.ct, tr.st, tr.r, tr.kind, tr.parent  # hoisted: no
-    for i in range(q.shape[0]):  # reference counting per access in the loop
-        ct, st, ry, rz = tct[i], tst[i], tr_r[i, 0], tr_r[i, 1]
-        kind = tkind[i]
+
+def _f(x: Any) -> float:
+    return float(x)
+
+
+def forward(
+    a: Arith, tr: Any, q: list[Val], v: list[Val], sincos: Callable[[int, Val], tuple[Val, Val]]
+) -> tuple[list[V4], list[V4], list[V3], list[V3]]:
+    """Placements X_i = (c, s, ry, rz) at q, world poses (cos, sin, y, z) of each body frame,
+    body velocities (w, vy, vz) and velocity-product accelerations bias_i = vel_i x (S_i qd_i),
+    for joint positions ``q`` and velocities ``v``; ``sincos(i, q_i)`` emits (sin, cos)."""
+    X: list[V4] = []
+    pose: list[V4] = []
+    vel: list[V3] = []
+    bias: list[V3] = []
+    for i in range(len(q)):
+        ct, st = _f(tr.ct[i]), _f(tr.st[i])
+        ry, rz = _f(tr.r[i, 0]), _f(tr.r[i, 1])
+        kind = int(tr.kind[i])
+        c: Val
+        s: Val
         if kind == REVOLUTE:
-            if abs(q[i]) <= FAST_LIMIT:  # the kernels' polynomial sine and cosine
-                sq, cq = sincos(q[i])
-            else:
-                sq, cq = math.sin(q[i]), math.cos(q[i])
-            c, s = ct * cq - st * sq, st * cq + ct * sq
+            sq, cq = sincos(i, q[i])
+            c = a.sub(a.mul(ct, cq), a.mul(st, sq))
+            s = a.add(a.mul(st, cq), a.mul(ct, sq))
         else:
             c, s = ct, st
             if kind == SLIDE_Y:
-                ry += q[i] * ct
-                rz += q[i] * st
+                ry = a.add(ry, a.mul(q[i], ct))
+                rz = a.add(rz, a.mul(q[i], st))
             else:
-                ry -= q[i] * st
-                rz += q[i] * ct
-        X[i, 0], X[i, 1], X[i, 2], X[i, 3] = c, s, ry, rz
-        j = tparent[i]
+                ry = a.sub(ry, a.mul(q[i], st))
+                rz = a.add(rz, a.mul(q[i], ct))
+        X.append([c, s, ry, rz])
+        j = int(tr.parent[i])
         if j < 0:
-            pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3] = c, s, ry, rz
-            w, vy, vz = 0.0, 0.0, 0.0
+            pose.append([c, s, ry, rz])
+            w: Val = 0.0
+            vy: Val = 0.0
+            vz: Val = 0.0
         else:
-            pc, ps = pose[j, 0], pose[j, 1]
-            pose[i, 0] = pc * c - ps * s
-            pose[i, 1] = ps * c + pc * s
-            pose[i, 2] = pose[j, 2] + pc * ry - ps * rz
-            pose[i, 3] = pose[j, 3] + ps * ry + pc * rz
-            w = vel[j, 0]
-            vy = w * (s * ry - c * rz) + c * vel[j, 1] + s * vel[j, 2]
-            vz = w * (c * ry + s * rz) - s * vel[j, 1] + c * vel[j, 2]
-        vel[i, 0], vel[i, 1], vel[i, 2] = w, vy, vz
-        vel[i, kind] += v[i]
-        # bias = vel x (S qd): crm(vel) e_kind qd
+            pc, ps, py, pz = pose[j]
+            pose.append([
+                a.sub(a.mul(pc, c), a.mul(ps, s)),
+                a.add(a.mul(ps, c), a.mul(pc, s)),
+                a.sub(a.add(py, a.mul(pc, ry)), a.mul(ps, rz)),
+                a.add(a.add(pz, a.mul(ps, ry)), a.mul(pc, rz)),
+            ])  # fmt: skip
+            w, vy, vz = _x_apply(a, X[i], *vel[j])
+        out = [w, vy, vz]
+        out[kind] = a.add(out[kind], v[i])
+        vel.append(out)
         qd = v[i]
         if kind == REVOLUTE:
-            bias[i, 0], bias[i, 1], bias[i, 2] = 0.0, vel[i, 2] * qd, -vel[i, 1] * qd
+            bias.append([0.0, a.mul(out[2], qd), a.neg(a.mul(out[1], qd))])
         elif kind == SLIDE_Y:
-            bias[i, 0], bias[i, 1], bias[i, 2] = 0.0, 0.0, vel[i, 0] * qd
+            bias.append([0.0, 0.0, a.mul(out[0], qd)])
         else:
-            bias[i, 0], bias[i, 1], bias[i, 2] = 0.0, -vel[i, 0] * qd, 0.0
+            bias.append([0.0, a.neg(a.mul(out[0], qd)), 0.0])
+    return X, pose, vel, bias
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _x_apply(X, i, m0, m1, m2):  # pragma: no cover - compiled
-    """X_i m for a motion vector m (parent -> body i)."""
-    c, s, ry, rz = X[i, 0], X[i, 1], X[i, 2], X[i, 3]
-    return m0, m0 * (s * ry - c * rz) + c * m1 + s * m2, m0 * (c * ry + s * rz) - s * m1 + c * m2
+def _x_apply(a: Arith, X: V4, m0: Val, m1: Val, m2: Val) -> tuple[Val, Val, Val]:
+    """X m for a motion vector m (parent -> body)."""
+    c, s, ry, rz = X
+    e1 = a.sub(a.mul(s, ry), a.mul(c, rz))
+    e2 = a.add(a.mul(c, ry), a.mul(s, rz))
+    return (m0, a.add(a.add(a.mul(m0, e1), a.mul(c, m1)), a.mul(s, m2)),
+            a.add(a.sub(a.mul(m0, e2), a.mul(s, m1)), a.mul(c, m2)))  # fmt: skip
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _xt_apply(X, i, f0, f1, f2):  # pragma: no cover - compiled
-    """X_i^T f for a force vector f (body i -> parent)."""
-    c, s, ry, rz = X[i, 0], X[i, 1], X[i, 2], X[i, 3]
-    return f0 + (s * ry - c * rz) * f1 + (c * ry + s * rz) * f2, c * f1 - s * f2, s * f1 + c * f2
+def _xt_apply(a: Arith, X: V4, f0: Val, f1: Val, f2: Val) -> tuple[Val, Val, Val]:
+    """X^T f for a force vector f (body -> parent)."""
+    c, s, ry, rz = X
+    e1 = a.sub(a.mul(s, ry), a.mul(c, rz))
+    e2 = a.add(a.mul(c, ry), a.mul(s, rz))
+    return (a.add(a.add(f0, a.mul(e1, f1)), a.mul(e2, f2)), a.sub(a.mul(c, f1), a.mul(s, f2)),
+            a.add(a.mul(s, f1), a.mul(c, f2)))  # fmt: skip
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def aba(tr, X, vel, bias, v, tau, fext, out, IA, pA, acc, du):  # pragma: no cover - compiled
-    """Articulated-body algorithm: out = M^-1 (tau + sum J^T f_ext - C v - g) [m/s^2, rad/s^2].
+def aba(
+    a: Arith, tr: Any, X: list[V4], vel: list[V3], bias: list[V3], v: list[Val],
+    tau: list[Val], fext: list[V3],
+) -> list[Val]:  # fmt: skip
+    """Articulated-body algorithm: M^-1 (tau + sum J^T f_ext - C v - g) [m/s^2, rad/s^2].
 
-    ``X``, ``vel``, ``bias`` from :func:`forward` at (q, v); ``fext`` (n, 3): the external
-    force on each body in its own frame (moment about its origin). Scratch: ``IA`` (n, 3, 3),
-    ``pA``, ``acc`` (n, 3), ``du`` (n, 2). Armature ``tr.armature`` adds to each joint's D.
+    ``X``, ``vel``, ``bias`` from :func:`forward` at (q, v); ``fext``: the external force on
+    each body in its own frame (moment about its origin). Armature ``tr.armature`` adds to
+    each joint's D; gravity enters as the world's acceleration -g.
     """
-    n = v.shape[0]
-    Ib, kind, parent, arm = tr.inertia, tr.kind, tr.parent, tr.armature
-    g0, g1, g2 = -tr.gravity[0], -tr.gravity[1], -tr.gravity[2]
+    n = len(v)
+    g = [0.0, -_f(tr.gravity[1]), -_f(tr.gravity[2])]
+    IA: list[list[list[Val]]] = []
+    pA: list[list[Val]] = []
     for i in range(n):
-        w, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
-        h1 = Ib[i, 1, 0] * w + Ib[i, 1, 1] * vy + Ib[i, 1, 2] * vz
-        h2 = Ib[i, 2, 0] * w + Ib[i, 2, 1] * vy + Ib[i, 2, 2] * vz
+        Ib = [[_f(tr.inertia[i, r, k]) for k in range(3)] for r in range(3)]
+        w, vy, vz = vel[i]
+        h1 = a.sum(a.mul(Ib[1][0], w), a.mul(Ib[1][1], vy), a.mul(Ib[1][2], vz))
+        h2 = a.sum(a.mul(Ib[2][0], w), a.mul(Ib[2][1], vy), a.mul(Ib[2][2], vz))
         # pA = vel x* (I vel) - f_ext with crf(vel) = [[0, -vz, vy], [0, 0, -w], [0, w, 0]]
-        pA[i, 0] = -vz * h1 + vy * h2 - fext[i, 0]
-        pA[i, 1] = -w * h2 - fext[i, 1]
-        pA[i, 2] = w * h1 - fext[i, 2]
-        for r in range(3):
-            for k in range(3):
-                IA[i, r, k] = Ib[i, r, k]
+        pA.append([
+            a.sub(a.add(a.neg(a.mul(vz, h1)), a.mul(vy, h2)), fext[i][0]),
+            a.sub(a.neg(a.mul(w, h2)), fext[i][1]),
+            a.sub(a.mul(w, h1), fext[i][2]),
+        ])  # fmt: skip
+        IA.append([list(row) for row in Ib])
+    D: list[Val] = [0.0] * n
+    u: list[Val] = [0.0] * n
     for i in range(n - 1, -1, -1):
-        k = kind[i]  # S = e_k: U = IA[:, k], D = IA[k, k] + armature, u = tau - pA[k]
-        d = IA[i, k, k] + arm[i]
-        u = tau[i] - pA[i, k]
-        du[i, 0], du[i, 1] = d, u
-        j = parent[i]
+        k = int(tr.kind[i])  # S = e_k: U = IA[:, k], D = IA[k, k] + armature, u = tau - pA[k]
+        A_ = IA[i]
+        d = a.add(A_[k][k], _f(tr.armature[i]))
+        D[i] = d
+        u[i] = a.sub(tau[i], pA[i][k])
+        j = int(tr.parent[i])
         if j < 0:
             continue
-        U0, U1, U2 = IA[i, 0, k], IA[i, 1, k], IA[i, 2, k]
-        a00 = IA[i, 0, 0] - U0 * U0 / d
-        a01 = IA[i, 0, 1] - U0 * U1 / d
-        a02 = IA[i, 0, 2] - U0 * U2 / d
-        a11 = IA[i, 1, 1] - U1 * U1 / d
-        a12 = IA[i, 1, 2] - U1 * U2 / d
-        a22 = IA[i, 2, 2] - U2 * U2 / d
-        b0, b1, b2 = bias[i, 0], bias[i, 1], bias[i, 2]
-        ud = u / d
-        p0 = pA[i, 0] + a00 * b0 + a01 * b1 + a02 * b2 + U0 * ud
-        p1 = pA[i, 1] + a01 * b0 + a11 * b1 + a12 * b2 + U1 * ud
-        p2 = pA[i, 2] + a02 * b0 + a12 * b1 + a22 * b2 + U2 * ud
-        f0, f1, f2 = _xt_apply(X, i, p0, p1, p2)
-        pA[j, 0] += f0
-        pA[j, 1] += f1
-        pA[j, 2] += f2
-        c, s, ry, rz = X[i, 0], X[i, 1], X[i, 2], X[i, 3]
-        e1, e2 = s * ry - c * rz, c * ry + s * rz  # X = [[1, 0, 0], [e1, c, s], [e2, -s, c]]
-        t00 = a00 + a01 * e1 + a02 * e2  # T = Ia X, then IA[j] += X^T T
-        t10 = a01 + a11 * e1 + a12 * e2
-        t20 = a02 + a12 * e1 + a22 * e2
-        t01 = a01 * c - a02 * s
-        t11 = a11 * c - a12 * s
-        t21 = a12 * c - a22 * s
-        t02 = a01 * s + a02 * c
-        t12 = a11 * s + a12 * c
-        t22 = a12 * s + a22 * c
-        IA[j, 0, 0] += t00 + e1 * t10 + e2 * t20
-        IA[j, 0, 1] += t01 + e1 * t11 + e2 * t21
-        IA[j, 0, 2] += t02 + e1 * t12 + e2 * t22
-        IA[j, 1, 1] += c * t11 - s * t21
-        IA[j, 1, 2] += c * t12 - s * t22
-        IA[j, 2, 2] += s * t12 + c * t22
-        IA[j, 1, 0] = IA[j, 0, 1]
-        IA[j, 2, 0] = IA[j, 0, 2]
-        IA[j, 2, 1] = IA[j, 1, 2]
+        U = [A_[0][k], A_[1][k], A_[2][k]]
+        rd = a.div(1.0, d)
+        Ud = [a.mul(U[r], rd) for r in range(3)]
+        Ia = [[a.sub(A_[r][c], a.mul(Ud[r], U[c])) for c in range(3)] for r in range(3)]
+        ud = a.mul(u[i], rd)
+        b0, b1, b2 = bias[i]
+        p = [a.sum(pA[i][r], a.mul(Ia[r][0], b0), a.mul(Ia[r][1], b1), a.mul(Ia[r][2], b2),
+                   a.mul(U[r], ud)) for r in range(3)]  # fmt: skip
+        f0, f1, f2 = _xt_apply(a, X[i], *p)
+        pA[j] = [a.add(pA[j][0], f0), a.add(pA[j][1], f1), a.add(pA[j][2], f2)]
+        c, s, ry, rz = X[i]
+        e1 = a.sub(a.mul(s, ry), a.mul(c, rz))  # X = [[1, 0, 0], [e1, c, s], [e2, -s, c]]
+        e2 = a.add(a.mul(c, ry), a.mul(s, rz))
+        Xm = [[1.0, 0.0, 0.0], [e1, c, s], [e2, a.neg(s), c]]
+        T = [[a.sum(*(a.mul(Ia[r][m], Xm[m][col]) for m in range(3))) for col in range(3)]
+             for r in range(3)]  # fmt: skip
+        P = IA[j]
+        for r in range(3):
+            for col in range(r, 3):
+                add = a.sum(*(a.mul(Xm[m][r], T[m][col]) for m in range(3)))
+                P[r][col] = a.add(P[r][col], add)
+                if col != r:
+                    P[col][r] = P[r][col]
+    qdd: list[Val] = []
+    acc: list[V3] = []
     for i in range(n):
-        j = parent[i]
-        if j < 0:  # the world's acceleration: -gravity (gravity as a fictitious lift)
-            a0, a1, a2 = _x_apply(X, i, g0, g1, g2)
-        else:
-            a0, a1, a2 = _x_apply(X, i, acc[j, 0], acc[j, 1], acc[j, 2])
-        a0 += bias[i, 0]
-        a1 += bias[i, 1]
-        a2 += bias[i, 2]
-        k = kind[i]
-        qdd = (du[i, 1] - IA[i, 0, k] * a0 - IA[i, 1, k] * a1 - IA[i, 2, k] * a2) / du[i, 0]
-        out[i] = qdd
-        acc[i, 0], acc[i, 1], acc[i, 2] = a0, a1, a2
-        acc[i, k] += qdd
+        j = int(tr.parent[i])
+        src = g if j < 0 else acc[j]
+        a0, a1, a2 = _x_apply(a, X[i], *src)
+        a0, a1, a2 = a.add(a0, bias[i][0]), a.add(a1, bias[i][1]), a.add(a2, bias[i][2])
+        k = int(tr.kind[i])
+        A_ = IA[i]
+        num = a.sub(a.sub(a.sub(u[i], a.mul(A_[0][k], a0)), a.mul(A_[1][k], a1)),
+                    a.mul(A_[2][k], a2))  # fmt: skip
+        x = a.div(num, D[i])
+        qdd.append(x)
+        out = [a0, a1, a2]
+        out[k] = a.add(out[k], x)
+        acc.append(out)
+    return qdd
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def gravity(tr, pose, out, sub, gy, gz):  # pragma: no cover - compiled
+def gravity(a: Arith, tr: Any, pose: list[V4], gy: Val, gz: Val) -> list[Val]:
     """Generalized gravity g(q) = dV/dq [N, N m] under the world gravity (0, gy, gz) [m/s^2]
     from the world poses of :func:`forward`.
 
-    With the subtree sums ``sub`` (n, 3) = (M, sum m c_y, sum m c_z) of mass and first mass
-    moments [kg, kg m]: a revolute joint at o turns every centre of mass below it about x,
-    g_i = g_y (M_z - M o_z) - g_z (M_y - M o_y); a slide along the world direction u moves
-    them all, g_i = -M (g . u) (V = -sum m g . c, Pinocchio's potential). The revolute rows
-    depend on the bodies' orientation only through g x d (d = M_c - M o): the rows of a
-    subtree hanging from a body turned by R in the world equal those of the same subtree on a
-    level base under the gravity R g (how the controller's legs-only g is evaluated).
+    With the subtree sums (M, sum m c_y, sum m c_z) of mass and first mass moments [kg, kg m]:
+    a revolute joint at o turns every centre of mass below it about x, g_i = g_y (M_z - M o_z)
+    - g_z (M_y - M o_y); a slide along the world direction u moves them all, g_i = -M (g . u)
+    (V = -sum m g . c, Pinocchio's potential). The revolute rows depend on the bodies'
+    orientation only through g x d (d = M_c - M o): the rows of a subtree hanging from a body
+    turned by R in the world equal those of the same subtree on a level base under the
+    gravity R g (how the controller's legs-only g is evaluated).
     """
-    n = out.shape[0]
-    mass, com, kind, parent = tr.mass, tr.com, tr.kind, tr.parent
+    n = len(pose)
+    sub: list[list[Val]] = []
     for i in range(n):
-        c, s, m = pose[i, 0], pose[i, 1], mass[i]
-        sub[i, 0] = m
-        sub[i, 1] = m * (pose[i, 2] + c * com[i, 0] - s * com[i, 1])
-        sub[i, 2] = m * (pose[i, 3] + s * com[i, 0] + c * com[i, 1])
+        c, s, y, z = pose[i]
+        m, cy, cz = _f(tr.mass[i]), _f(tr.com[i, 0]), _f(tr.com[i, 1])
+        sub.append([m, a.mul(m, a.sub(a.add(y, a.mul(c, cy)), a.mul(s, cz))),
+                    a.mul(m, a.add(a.add(z, a.mul(s, cy)), a.mul(c, cz)))])  # fmt: skip
+    out: list[Val] = [0.0] * n
     for i in range(n - 1, -1, -1):
-        m, my, mz = sub[i, 0], sub[i, 1], sub[i, 2]
-        k = kind[i]
+        m, my, mz = sub[i]
+        c, s, y, z = pose[i]
+        k = int(tr.kind[i])
         if k == REVOLUTE:
-            out[i] = gy * (mz - m * pose[i, 3]) - gz * (my - m * pose[i, 2])
+            out[i] = a.sub(a.mul(gy, a.sub(mz, a.mul(m, z))), a.mul(gz, a.sub(my, a.mul(m, y))))
         elif k == SLIDE_Y:  # the body frame's y axis in the world: (c, s)
-            out[i] = -m * (gy * pose[i, 0] + gz * pose[i, 1])
+            out[i] = a.neg(a.mul(m, a.add(a.mul(gy, c), a.mul(gz, s))))
         else:  # its z axis: (-s, c)
-            out[i] = -m * (-gy * pose[i, 1] + gz * pose[i, 0])
-        j = parent[i]
+            out[i] = a.neg(a.mul(m, a.add(a.neg(a.mul(gy, s)), a.mul(gz, c))))
+        j = int(tr.parent[i])
         if j >= 0:
-            sub[j, 0] += m
-            sub[j, 1] += my
-            sub[j, 2] += mz
+            sub[j] = [a.add(sub[j][0], m), a.add(sub[j][1], my), a.add(sub[j][2], mz)]
+    return out
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def project(tr, X, fext, out, f):  # pragma: no cover - compiled
-    """Generalized force [N, N m] of the external body forces ``fext`` (n, 3): out_i = S_i^T
-    (sum over i's subtree of the forces moved to body i), i.e. sum J^T f; scratch ``f``."""
-    n = out.shape[0]
-    kind, parent = tr.kind, tr.parent
-    for i in range(n):
-        f[i, 0], f[i, 1], f[i, 2] = fext[i, 0], fext[i, 1], fext[i, 2]
+def project(a: Arith, tr: Any, X: list[V4], fext: list[V3]) -> list[Val]:
+    """Generalized force [N, N m] of the external body forces ``fext``: out_i = S_i^T (sum
+    over i's subtree of the forces moved to body i), i.e. sum J^T f."""
+    n = len(fext)
+    f = [list(x) for x in fext]
+    out: list[Val] = [0.0] * n
     for i in range(n - 1, -1, -1):
-        out[i] = f[i, kind[i]]
-        j = parent[i]
+        out[i] = f[i][int(tr.kind[i])]
+        j = int(tr.parent[i])
         if j >= 0:
-            f0, f1, f2 = _xt_apply(X, i, f[i, 0], f[i, 1], f[i, 2])
-            f[j, 0] += f0
-            f[j, 1] += f1
-            f[j, 2] += f2
+            f0, f1, f2 = _xt_apply(a, X[i], *f[i])
+            f[j] = [a.add(f[j][0], f0), a.add(f[j][1], f1), a.add(f[j][2], f2)]
+    return out
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def energies(tr, pose, vel, v):  # pragma: no cover - compiled
+def energies(
+    a: Arith, tr: Any, pose: list[V4], vel: list[V3], v: list[Val]
+) -> tuple[Val, Val]:
     """Kinetic (1/2 v'Mv with armature) and potential energy [J] from :func:`forward`'s poses
     and velocities; the potential is Pinocchio's, -sum m g . c (zero at the world origin)."""
-    ke, pe = 0.0, 0.0
-    Ib, arm, mass, com = tr.inertia, tr.armature, tr.mass, tr.com
-    gy, gz = tr.gravity[1], tr.gravity[2]
-    for i in range(v.shape[0]):
+    ke: Val = 0.0
+    pe: Val = 0.0
+    gy, gz = _f(tr.gravity[1]), _f(tr.gravity[2])
+    for i in range(len(v)):
+        Ib = [[_f(tr.inertia[i, r, k]) for k in range(3)] for r in range(3)]
         for r in range(3):
-            ke += vel[i, r] * (Ib[i, r, 0] * vel[i, 0] + Ib[i, r, 1] * vel[i, 1]
-                               + Ib[i, r, 2] * vel[i, 2])  # fmt: skip
-        ke += arm[i] * v[i] * v[i]
-        c, s = pose[i, 0], pose[i, 1]
-        cy = pose[i, 2] + c * com[i, 0] - s * com[i, 1]
-        cz = pose[i, 3] + s * com[i, 0] + c * com[i, 1]
-        pe -= mass[i] * (gy * cy + gz * cz)
-    return 0.5 * ke, pe
+            row = a.sum(*(a.mul(Ib[r][k], vel[i][k]) for k in range(3)))
+            ke = a.add(ke, a.mul(vel[i][r], row))
+        ke = a.add(ke, a.mul(_f(tr.armature[i]), a.mul(v[i], v[i])))
+        c, s, y, z = pose[i]
+        cy = a.sub(a.add(y, a.mul(c, _f(tr.com[i, 0]))), a.mul(s, _f(tr.com[i, 1])))
+        cz = a.add(a.add(z, a.mul(s, _f(tr.com[i, 0]))), a.mul(c, _f(tr.com[i, 1])))
+        pe = a.sub(pe, a.mul(_f(tr.mass[i]), a.add(a.mul(gy, cy), a.mul(gz, cz))))
+    return a.mul(0.5, ke), pe

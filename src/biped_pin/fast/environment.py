@@ -32,6 +32,7 @@ import pinocchio as pin
 from biped_pin import _check_cache
 from biped_pin.environment import Environment, Scenario, environment_forces
 from biped_pin.fast import _env_loop
+from biped_pin.fast import kernel as kn
 from biped_pin.fast._cache import content_key, new_cache
 from biped_pin.fast._env_law import EnvLaw, env_law
 from biped_pin.fast._sagittal import REVOLUTE, SLIDE_Y, SLIDE_Z
@@ -49,6 +50,7 @@ __all__ = [
     "run",
     "sagittal_tree",
     "stage",
+    "terms",
     "try_environment",
 ]
 
@@ -257,6 +259,26 @@ def try_environment(scn: Scenario, env: Environment) -> tuple[EnvKernel | None, 
     return out
 
 
+def _samples(
+    ker: EnvKernel, law: EnvLaw, re: Curve | None, t: np.ndarray, Q: np.ndarray, V: np.ndarray,
+    TAU: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The run's first sample at each of m states: rec (7, m, n), scal (N_SCAL, m), GRF."""
+    Q = np.ascontiguousarray(Q, dtype=float)
+    m, n = Q.shape
+    V = np.ascontiguousarray(V, dtype=float)
+    TAU = np.zeros((m, n)) if TAU is None else np.ascontiguousarray(TAU, dtype=float)
+    if re is None:
+        re = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, law.legs.size)), False)
+    rec, scal, GRF = _buffers(m, n)
+    work = np.zeros((m, _env_loop.N_WORK))
+    sat = np.zeros(law.legs.shape[0], dtype=np.int64)
+    grid = Steps(1.0, 0, 0, 1, math.inf)
+    _env_loop.run(ker.tree, law, re, np.ascontiguousarray(t, dtype=float), Q, V, TAU, grid, rec,
+                  scal, GRF, work, sat)  # fmt: skip
+    return rec, scal, GRF
+
+
 def stage(
     ker: EnvKernel,
     law: EnvLaw,
@@ -270,23 +292,21 @@ def stage(
     ``law`` tracking ``re`` (None: a still reference, for zero gains), plus the generalised
     force ``TAU`` (m, n) (None: zero): accelerations (m, n), the ground reaction per foot (m,
     2, 3) = (F_y [N], F_z [N], COP y [m]) in ``SIDES`` order, and (support force [N], contact
-    power [W]) (m, 2). The very compiled function of :func:`run`
+    power [W]) (m, 2). The very compiled code of :func:`run`
     (:func:`biped_pin.fast._env_loop.run` with zero steps: each state gives its first sample)."""
-    Q = np.ascontiguousarray(Q, dtype=float)
-    m, n = Q.shape
-    V = np.ascontiguousarray(V, dtype=float)
-    TAU = np.zeros((m, n)) if TAU is None else np.ascontiguousarray(TAU, dtype=float)
-    if re is None:
-        re = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, law.legs.size)), False)
-    rec, scal, GRF = _buffers(m, n)
-    work = np.zeros((m, _env_loop.N_WORK))
-    sat = np.zeros(law.legs.shape[0], dtype=np.int64)
-    ws = _env_loop.workspace(n, law.cbody.shape[0])
-    grid = Steps(1.0, 0, 0, 1, math.inf)
-    _env_loop.run(ker.tree, law, re, np.ascontiguousarray(t, dtype=float), Q, V, TAU, grid, rec,
-                  scal, GRF, work, sat, ws, _env_loop.loop_scratch(n))  # fmt: skip
-    A, SP = rec[2], np.ascontiguousarray(scal[[1, 5]].T)
-    return A, GRF, SP
+    rec, scal, GRF = _samples(ker, law, re, t, Q, V, TAU)
+    return rec[2], GRF, np.ascontiguousarray(scal[[1, 5]].T)
+
+
+def terms(ker: EnvKernel, Q: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, ...]:
+    """At m states (Q, V (m, n), scenario order), by the run's compiled code: the kinetic
+    energy 1/2 v'Mv (armature included) and the potential energy [J] (m,), and the
+    controller's gravity g (m, n_legs) [N m] on the leg joints (bm order): the legs-only
+    model's g_legs(q_legs), the pelvis's tilt taken out (PD + gravity with zero gains)."""
+    nl = ker.law.legs.size
+    law = ker.with_law(kn.PD_GRAVITY, np.zeros((nl, nl)), np.zeros((nl, nl)), np.full(nl, np.inf))
+    rec, scal, _ = _samples(ker, law, None, np.zeros(len(Q)), Q, V, None)
+    return scal[2], scal[3], rec[3][:, ker.law.legs]
 
 
 def accelerations(
@@ -350,10 +370,8 @@ def run(
     q = np.array(q0, dtype=float).reshape(1, n)
     v = np.array(v0, dtype=float).reshape(1, n)
     wall = time.perf_counter()
-    ws = _env_loop.workspace(n, law.cbody.shape[0])
     row, fail, coord = _env_loop.run(ker.tree, law, re, np.zeros(1), q, v, np.zeros((1, n)),
-                                     grid, rec, scal, grf, work, sat, ws,
-                                     _env_loop.loop_scratch(n))  # fmt: skip
+                                     grid, rec, scal, grf, work, sat)
     wall = time.perf_counter() - wall
     failure = None if fail < 0 else ((fail + 1) * grid.dt, int(coord))
     r, s = rec[:, :row], scal[:, :row]
