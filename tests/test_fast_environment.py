@@ -292,3 +292,70 @@ def test_the_numba_stamp_covers_the_environment_laws(monkeypatch: pytest.MonkeyP
     monkeypatch.setattr(_disk_cache, "_LAWS", ())
     without = _disk_cache.kernel_stamp()
     assert len({with_laws, only_contact, without}) == 3
+
+
+def _c(name: str) -> Any:
+    """The C function of the generated kernel's law wrapper ``name`` (ctypes)."""
+    import ctypes
+
+    from biped_pin.fast import _env_laws
+
+    sig = _env_laws.SIGNATURES[name]
+
+    def ct(t: Any) -> Any:
+        return {"float64": ctypes.c_double, "int64": ctypes.c_int64}.get(str(t), ctypes.c_void_p)
+
+    res = None if str(sig.return_type) == "none" else ct(sig.return_type)
+    return ctypes.CFUNCTYPE(res, *map(ct, sig.args))(_env_laws.addresses((name,))[name])
+
+
+def test_the_generated_kernels_laws_are_the_python_definitions() -> None:
+    """Every law the generated code calls (through its compiled C wrapper) returns what the
+    plain Python definition returns (``py_func``: numba's source, run by the interpreter) at
+    seeded inputs on every branch: the scalar laws, the contact forces, the reference's
+    piecewise quintic (inside, periodic wrap, held ends) and the kernels' sine/cosine."""
+    from biped_pin.environment import contact as ct
+    from biped_pin.environment import resistance as rs
+
+    rng = np.random.default_rng(1605)
+    out = np.zeros(3)
+    for _ in range(200):
+        x = rng.uniform(-2.0, 2.0, 4)
+        for kind in (kn.PD_GRAVITY, kn.PD):
+            assert _c("torque")(kind, *x[:3]) == pytest.approx(kn.pd_law.py_func(kind, *x[:3]),
+                                                               rel=1e-14, abs=1e-14)  # fmt: skip
+        lim = abs(x[3]) if x[3] > -1.5 else np.inf
+        assert _c("clip")(x[0], lim) == kn.clip.py_func(x[0], lim)
+        assert _c("friction")(x[0], 0.8, 1.5, 0.05) == pytest.approx(
+            rs.joint_friction.py_func(x[0], 0.8, 1.5, 0.05), rel=1e-14)  # libm's tanh
+        for d in (-1, 0, 1):
+            assert _c("reflex")(x[0], 3.0, 0.4, d) == pytest.approx(
+                rs.stretch_reflex.py_func(x[0], 3.0, 0.4, d), rel=1e-14)
+        depth = 0.01 * x[1]
+        assert _c("elastic")(depth, 2e6, 1.5) == pytest.approx(
+            ct.hertz_energy.py_func(depth, 2e6, 1.5), rel=1e-14)
+        _c("passive")(*x[:3], out.ctypes.data)
+        assert out == pytest.approx(rs.riener_edrich.py_func(*x[:3]), rel=1e-14)
+        for big in (1.0, 1e6):  # the polynomial path and libm's beyond FAST_LIMIT
+            _c("sincos")(x[0] * big, out.ctypes.data)
+            assert out[:2] == pytest.approx([np.sin(x[0] * big), np.cos(x[0] * big)], abs=1e-15)
+    nc = 40
+    h, vel = rng.uniform(-0.02, 0.01, nc), rng.uniform(-1.0, 1.0, (nc, 2))
+    k, law = rng.uniform(1e5, 1e6, nc), np.array([1.5, 2.0, 0.9, 0.8, 0.1, 0.05])
+    mine, theirs = np.zeros((nc, 2)), np.zeros((nc, 2))
+    _c("contact")(h.ctypes.data, vel.ctypes.data, nc, -1.1, k.ctypes.data, law.ctypes.data,
+                  mine.ctypes.data)  # fmt: skip
+    ct.contact_forces.py_func(h, vel, -1.1, k, *law, theirs)
+    assert np.count_nonzero(theirs[:, 1]) > 10
+    assert mine == pytest.approx(theirs, rel=1e-14, abs=1e-12)
+    breaks = np.cumsum(rng.uniform(0.1, 0.3, 6))
+    coeffs = rng.uniform(-1.0, 1.0, (5, 6, 3))
+    for periodic in (0, 1):
+        hint = 0
+        for t in rng.uniform(breaks[0] - 0.5, breaks[-1] + 0.5, 60):
+            W, W2 = np.zeros((kn.NW, 3)), np.zeros((kn.NW, 3))
+            hint = _c("reference")(breaks.ctypes.data, 6, coeffs.ctypes.data, 3, periodic, t,
+                                   W.ctypes.data, 3, hint)  # fmt: skip
+            assert hint == kn.reference.py_func(breaks, coeffs, bool(periodic), t, W2, 0)
+            rows = [kn.W_QD, kn.W_VD, kn.W_AD]
+            assert W[rows] == pytest.approx(W2[rows], rel=1e-13, abs=1e-13)
