@@ -24,9 +24,9 @@ from biped_pin.environment import (
     environment_forces,
     hold_pose,
 )
-from biped_pin.fast import single, structs
 from biped_pin.fast import environment as fe
 from biped_pin.fast import kernel as kn
+from biped_pin.fast import single, structs
 from biped_pin.gait.reference import SetPoint
 from biped_pin.model.joint_map import SIDES
 
@@ -327,13 +327,16 @@ def test_the_generated_kernels_laws_are_the_python_definitions() -> None:
         lim = abs(x[3]) if x[3] > -1.5 else np.inf
         assert _c("clip")(x[0], lim) == kn.clip.py_func(x[0], lim)
         assert _c("friction")(x[0], 0.8, 1.5, 0.05) == pytest.approx(
-            rs.joint_friction.py_func(x[0], 0.8, 1.5, 0.05), rel=1e-14)  # libm's tanh
+            rs.joint_friction.py_func(x[0], 0.8, 1.5, 0.05), rel=1e-14
+        )  # libm's tanh
         for d in (-1, 0, 1):
             assert _c("reflex")(x[0], 3.0, 0.4, d) == pytest.approx(
-                rs.stretch_reflex.py_func(x[0], 3.0, 0.4, d), rel=1e-14)
+                rs.stretch_reflex.py_func(x[0], 3.0, 0.4, d), rel=1e-14
+            )
         depth = 0.01 * x[1]
         assert _c("elastic")(depth, 2e6, 1.5) == pytest.approx(
-            ct.hertz_energy.py_func(depth, 2e6, 1.5), rel=1e-14)
+            ct.hertz_energy.py_func(depth, 2e6, 1.5), rel=1e-14
+        )
         _c("passive")(*x[:3], out.ctypes.data)
         assert out == pytest.approx(rs.riener_edrich.py_func(*x[:3]), rel=1e-14)
         for big in (1.0, 1e6):  # the polynomial path and libm's beyond FAST_LIMIT

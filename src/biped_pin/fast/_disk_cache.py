@@ -43,8 +43,20 @@ _DIR = Path(__file__).resolve().parent
 KERNELS: dict[str, tuple[str, ...]] = {
     "planar": ("loop.run", "points.jacobians", "region.ray_limits"),
     "tree": ("_tree_loop.run",),
-    "environment": tuple(f"_env_laws.{f}" for f in ("reference", "torque", "clip", "sincos",
-                         "contact", "elastic", "passive", "friction", "reflex")),  # fmt: skip
+    "environment": tuple(
+        f"_env_laws.{f}"
+        for f in (
+            "reference",
+            "torque",
+            "clip",
+            "sincos",
+            "contact",
+            "elastic",
+            "passive",
+            "friction",
+            "reflex",
+        )
+    ),
 }
 """The entry points a single run of each kernel calls first (``module.function``)."""
 

@@ -62,10 +62,8 @@ _STAGE_ARGS = [DBL, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, I64, _IPTR, 
                _PTR, I64]  # fmt: skip
 _RUN_ARGS = [_PTR, _PTR, _PTR, _PTR, I64, DBL, I64, I64, DBL, _PTR, _PTR, _PTR, _PTR, _IPTR,
              I64, _PTR, I64, _PTR, I64, _PTR, _PTR, _PTR, _PTR, _IPTR]  # fmt: skip
-_C_RUN = ctypes.CFUNCTYPE(
-    None, *[ctypes.c_double if t is DBL else ctypes.c_int64 if t is I64 else ctypes.c_void_p
-            for t in _RUN_ARGS]  # fmt: skip
-)
+_C_TYPES: dict[Any, Any] = {DBL: ctypes.c_double, I64: ctypes.c_int64}
+_C_RUN = ctypes.CFUNCTYPE(None, *[_C_TYPES.get(t, ctypes.c_void_p) for t in _RUN_ARGS])
 _SERIAL = itertools.count()
 
 
@@ -119,8 +117,23 @@ class _Stage:
         self.tree, self.law = tree, law
         self.b = ir.IRBuilder(fn.append_basic_block("entry"))
         self.a = Arith(self.b)
-        (self.t, self.q, self.v, self.tau0, self.acc, self.W, self.res, self.par, self.buf,
-         self.rec, self.hint, self.breaks, self.nb, self.coeffs, self.periodic) = fn.args
+        (
+            self.t,
+            self.q,
+            self.v,
+            self.tau0,
+            self.acc,
+            self.W,
+            self.res,
+            self.par,
+            self.buf,
+            self.rec,
+            self.hint,
+            self.breaks,
+            self.nb,
+            self.coeffs,
+            self.periodic,
+        ) = fn.args
         self.laws = laws
         self.n, self.nl, self.nc = tree.parent.size, law.legs.size, law.cbody.size
         self.at = _layout(self.nl, self.nc, law.psign.shape[0], law.ssign.size)
@@ -314,10 +327,10 @@ def _emit_run(fn: ir.Function, stage: ir.Function, n: int, legs: list[int], n_re
     def sp(k: int) -> Any:
         return b.gep(S, [i64(k)])
 
-    s_cond, s_body, k_body, do_rec, after_rec = (fn.append_basic_block(x) for x in
-                                                 ("s_cond", "s_body", "k_body", "rec", "k_rec"))  # fmt: skip
-    rest, s_next, done, fail = (fn.append_basic_block(x) for x in
-                                ("k_rest", "s_next", "done", "fail"))  # fmt: skip
+    names = ("s_cond", "s_body", "k_body", "rec", "k_rec", "k_rest", "s_next", "done", "fail")
+    s_cond, s_body, k_body, do_rec, after_rec, rest, s_next, done, fail = (
+        fn.append_basic_block(x) for x in names
+    )
     failk = b.alloca(I64)
     faili = b.alloca(I64)
     b.branch(s_cond)
@@ -429,7 +442,6 @@ def _emit_run(fn: ir.Function, stage: ir.Function, n: int, legs: list[int], n_re
     for c, x in enumerate((b.load(rowp), b.load(failk), b.load(faili))):
         b.store(x, b.gep(out, [i64(c)]))
     b.ret_void()
-
 
 
 def compile_kernel(tree: Any, law: Any) -> EnvCode:

@@ -255,9 +255,7 @@ def project(a: Arith, tr: Any, X: list[V4], fext: list[V3]) -> list[Val]:
     return out
 
 
-def energies(
-    a: Arith, tr: Any, pose: list[V4], vel: list[V3], v: list[Val]
-) -> tuple[Val, Val]:
+def energies(a: Arith, tr: Any, pose: list[V4], vel: list[V3], v: list[Val]) -> tuple[Val, Val]:
     """Kinetic (1/2 v'Mv with armature) and potential energy [J] from :func:`forward`'s poses
     and velocities; the potential is Pinocchio's, -sum m g . c (zero at the world origin)."""
     ke: Val = 0.0

@@ -370,8 +370,9 @@ def run(
     q = np.array(q0, dtype=float).reshape(1, n)
     v = np.array(v0, dtype=float).reshape(1, n)
     wall = time.perf_counter()
-    row, fail, coord = _env_loop.run(ker.tree, law, re, np.zeros(1), q, v, np.zeros((1, n)),
-                                     grid, rec, scal, grf, work, sat)
+    row, fail, coord = _env_loop.run(
+        ker.tree, law, re, np.zeros(1), q, v, np.zeros((1, n)), grid, rec, scal, grf, work, sat
+    )
     wall = time.perf_counter() - wall
     failure = None if fail < 0 else ((fail + 1) * grid.dt, int(coord))
     r, s = rec[:, :row], scal[:, :row]
