@@ -35,10 +35,10 @@ from llvmlite import ir
 
 from biped_pin.fast import _sagittal as sg
 from biped_pin.fast import kernel as kn
-from biped_pin.fast._env_laws import addresses
+from biped_pin.fast._env_laws import NAMES, addresses
 from biped_pin.fast._ir_arith import DBL, I64, Arith, Val
 
-__all__ = ["N_RES", "EnvCode", "compile_kernel", "params", "structure"]
+__all__ = ["N_RES", "EnvCode", "compile_kernel", "params", "scheduled", "structure"]
 
 N_RES = 14
 """Fixed slots of a stage's result row: support force, the 4 powers, GRF (2, 3), kinetic,
@@ -57,11 +57,12 @@ _LAWS = {
     "passive": ir.FunctionType(ir.VoidType(), [DBL, DBL, DBL, _PTR]),
     "friction": ir.FunctionType(DBL, [DBL, DBL, DBL, DBL]),
     "reflex": ir.FunctionType(DBL, [DBL, DBL, DBL, I64]),
+    "schedule": ir.FunctionType(ir.VoidType(), [_PTR, I64, I64, DBL, DBL, I64, _PTR]),
 }
 _STAGE_ARGS = [DBL, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, I64, _IPTR, _PTR, I64,
-               _PTR, I64]  # fmt: skip
+               _PTR, I64, _PTR, I64]  # fmt: skip
 _RUN_ARGS = [_PTR, _PTR, _PTR, _PTR, I64, DBL, I64, I64, DBL, _PTR, _PTR, _PTR, _PTR, _IPTR,
-             I64, _PTR, I64, _PTR, I64, _PTR, _PTR, _PTR, _PTR, _IPTR]  # fmt: skip
+             I64, _PTR, I64, _PTR, I64, _PTR, _PTR, _PTR, _PTR, _IPTR, _PTR, I64]  # fmt: skip
 _C_TYPES: dict[Any, Any] = {DBL: ctypes.c_double, I64: ctypes.c_int64}
 _C_RUN = ctypes.CFUNCTYPE(None, *[_C_TYPES.get(t, ctypes.c_void_p) for t in _RUN_ARGS])
 _SERIAL = itertools.count()
@@ -74,8 +75,16 @@ def structure(tree: Any, law: Any) -> tuple[Any, ...]:
     return (
         tuple(np.ascontiguousarray(x).tobytes() for x in (*tree, *ints, law.cpoint)),
         int(law.kind), int(law.iz), int(law.iy), int(law.sdir), int(law.gbase),
-        float(law.gweight), law.psign.shape, law.ssign.shape,
+        float(law.gweight), law.psign.shape, law.ssign.shape, scheduled(law),
     )  # fmt: skip
+
+
+def scheduled(law: Any) -> bool:
+    """Whether ``law`` carries a feedforward schedule (``fft``, ``ffh`` of issue 14's softer
+    heel strike, read by ``_env_law.feedforward``): else the stance weight is 1 and there is
+    no inertial torque."""
+    table = getattr(law, "fft", None)
+    return table is not None and table.shape[0] > 0
 
 
 def _layout(nl: int, nc: int, npas: int, ns: int) -> dict[str, int]:
@@ -83,7 +92,7 @@ def _layout(nl: int, nc: int, npas: int, ns: int) -> dict[str, int]:
     sizes += [(k, 1) for k in ("belt", "ground", "lift0", "sk", "zref", "gk", "gd")]
     sizes += [("psign", 3 * npas), ("poff", 3 * npas)]
     sizes += [(k, 1) for k in ("pscale", "fvisc", "fcoul", "feps")]
-    sizes += [("ssign", ns), ("sgain", 1), ("sthr", 1), ("stance", 1), ("size", 0)]
+    sizes += [("ssign", ns), ("sgain", 1), ("sthr", 1), ("stance", 1), ("ffh", 1), ("size", 0)]
     out, at = {}, 0
     for name, size in sizes:
         out[name] = at
@@ -95,7 +104,8 @@ def params(law: Any) -> np.ndarray:
     """The run-time numbers of ``law`` in the order the generated code reads them."""
     parts = [law.kp, law.kv, law.lim, law.claw, law.cstiff, law.belt, law.ground, law.lift0,
              law.sk, law.zref, law.gk, law.gd, law.psign, law.poff, law.pscale, law.fvisc,
-             law.fcoul, law.feps, law.ssign, law.sgain, law.sthr, law.stance]  # fmt: skip
+             law.fcoul, law.feps, law.ssign, law.sgain, law.sthr, law.stance,
+             getattr(law, "ffh", 1.0)]  # fmt: skip
     return np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
 
 
@@ -133,6 +143,8 @@ class _Stage:
             self.nb,
             self.coeffs,
             self.periodic,
+            self.fft,
+            self.nfft,
         ) = fn.args
         self.laws = laws
         self.n, self.nl, self.nc = tree.parent.size, law.legs.size, law.cbody.size
@@ -190,7 +202,14 @@ class _Stage:
                 pe = a.add(pe, a.mul(self.p("kp", i * nl + k), e[k]))
                 dv = a.add(dv, a.mul(self.p("kv", i * nl + k), de[k]))
             j = legs[i]
-            raw = a.sub(self.call("torque", int(en.kind), pe, dv, g[j]), a.mul(stance, wg[j]))
+            tq = self.call("torque", int(en.kind), pe, dv, g[j])
+            if scheduled(en):  # - stance w (J^T F) + inertial: _env_law.feedforward's order
+                out = self.bptr(5 * self.nc + 3)
+                self.call("schedule", self.fft, self.nfft, nl, self.p("ffh"), self.t, i, out)
+                w_i, ff = a.load(out, 0), a.load(out, 1)
+                raw = a.add(a.sub(tq, a.mul(a.mul(stance, w_i), wg[j])), ff)
+            else:
+                raw = a.sub(tq, a.mul(stance, wg[j]))
             lim = self.p("lim", i)
             fabs = b.module.declare_intrinsic("llvm.fabs", [DBL])
             over = b.fcmp_ordered(">", b.call(fabs, [a.v(raw)]), lim)
@@ -312,7 +331,7 @@ def _emit_run(fn: ir.Function, stage: ir.Function, n: int, legs: list[int], n_re
     ``legs`` the scenario index of each leg joint."""
     nl = len(legs)
     (T0, Q0, V0, TAU0, m, dt, n_steps, every, vmax, rec, scal, grf_rec, work_rec, sat, N,
-     breaks, nb, coeffs, periodic, W, par, buf, S, out) = fn.args  # fmt: skip
+     breaks, nb, coeffs, periodic, W, par, buf, S, out, fft, nfft) = fn.args  # fmt: skip
     b = ir.IRBuilder(fn.append_basic_block("entry"))
     a = Arith(b)
     i64 = lambda x: ir.Constant(I64, x)  # noqa: E731
@@ -359,7 +378,7 @@ def _emit_run(fn: ir.Function, stage: ir.Function, n: int, legs: list[int], n_re
     for i in range(n):
         a.store(a.load(S, i), S, at_Q + i)
         a.store(a.load(S, n + i), S, at_V + i)
-    ref = (breaks, nb, coeffs, periodic)
+    ref = (breaks, nb, coeffs, periodic, fft, nfft)
     b.call(stage, [t, sp(at_Q), sp(at_V), tau0, sp(at_A), W, sp(at_R), par, buf,
                    b.zext(take, I64), hintp, *ref])  # fmt: skip
     b.cbranch(take, do_rec, after_rec)
@@ -451,7 +470,7 @@ def compile_kernel(tree: Any, law: Any) -> EnvCode:
     from numba.core.compiler_lock import global_compiler_lock
     from numba.core.registry import cpu_target
 
-    laws = addresses()
+    laws = addresses(NAMES + (("schedule",) if scheduled(law) else ()))
     name = f"biped_pin_env_{next(_SERIAL)}"
     codegen = cpu_target.target_context.codegen()
     module = codegen._create_empty_module(name)

@@ -7,7 +7,8 @@ package, called through the address of the C wrapper numba makes for each compil
 reference`), the PD (+ gravity) torque and its clipping (``kernel.pd_law``, ``kernel.clip``),
 the kernels' sine and cosine (:func:`biped_pin.fast.trig.sincos`, libm beyond
 ``FAST_LIMIT``), foot contact (:func:`biped_pin.environment.contact.contact_forces`,
-``hertz_energy``) and the resistances (:mod:`biped_pin.environment.resistance`). Arrays cross
+``hertz_energy``), the resistances (:mod:`biped_pin.environment.resistance`) and, when the
+law has one, the feedforward schedule (``_env_law.feedforward``). Arrays cross
 the interface as data pointers (C order) with their sizes.
 
 Each wrapper is compiled for one explicit signature (:data:`SIGNATURES`) on first use and
@@ -24,10 +25,10 @@ from numba import carray, njit, types
 
 from biped_pin.environment.contact import contact_forces, hertz_energy
 from biped_pin.environment.resistance import joint_friction, riener_edrich, stretch_reflex
+from biped_pin.fast import _env_law, trig
 from biped_pin.fast import kernel as kn
-from biped_pin.fast import trig
 
-__all__ = ["NAMES", "SIGNATURES", "addresses"]
+__all__ = ["NAMES", "SCHEDULE", "SIGNATURES", "addresses"]
 
 _F, _I, _P = types.float64, types.int64, types.CPointer(types.float64)
 
@@ -99,6 +100,20 @@ def reflex(velocity, gain, threshold, direction):  # pragma: no cover - compiled
     return stretch_reflex(velocity, gain, threshold, direction)
 
 
+SCHEDULE = hasattr(_env_law, "feedforward")
+"""Whether :mod:`biped_pin.fast._env_law` defines the feedforward schedule's law
+(``feedforward``, added by issue 14's softer heel strike in parallel with this module)."""
+
+if SCHEDULE:
+
+    @njit(cache=True, error_model="numpy", fastmath={"contract"})
+    def schedule(table, k, nl, step, t, i, out):  # pragma: no cover - compiled
+        """``_env_law.feedforward`` of leg joint i at t [s] on the schedule ``table`` (k, 2,
+        nl) sampled every ``step`` [s]: (stance weight, inertial torque [N m]) into ``out``."""
+        o = carray(out, (2,))
+        o[0], o[1] = _env_law.feedforward(carray(table, (k, 2, nl)), step, t, i)
+
+
 SIGNATURES: dict[str, Any] = {
     "reference": _I(_P, _I, _P, _I, _I, _F, _P, _I, _I),
     "torque": _F(_I, _F, _F, _F),
@@ -110,10 +125,12 @@ SIGNATURES: dict[str, Any] = {
     "friction": _F(_F, _F, _F, _F),
     "reflex": _F(_F, _F, _F, _I),
 }
+if SCHEDULE:
+    SIGNATURES["schedule"] = types.void(_P, _I, _I, _F, _F, _I, _P)
 """The one signature each wrapper is compiled for (arrays as float64 data pointers)."""
 
-NAMES = tuple(SIGNATURES)
-"""The wrappers, in the order of :func:`addresses`."""
+NAMES = tuple(k for k in SIGNATURES if k != "schedule")
+"""The wrappers every kernel calls (``schedule`` only a law with a feedforward schedule)."""
 
 _ADDRESSES: dict[str, int] = {}
 

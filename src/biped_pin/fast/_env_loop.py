@@ -31,7 +31,7 @@ import numpy as np
 
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._cache import new_cache
-from biped_pin.fast._env_codegen import EnvCode, compile_kernel, params, structure
+from biped_pin.fast._env_codegen import EnvCode, compile_kernel, params, scheduled, structure
 
 __all__ = ["N_GRF", "N_SCAL", "N_WORK", "code", "run"]
 
@@ -85,10 +85,12 @@ def run(
     W = np.zeros((kn.NW, max(nl, 1)))
     buf, S = np.zeros(c.n_buf), np.zeros(c.n_scratch)
     out = np.zeros(3, dtype=np.int64)
+    fft = np.ascontiguousarray(getattr(en, "fft", np.zeros(1)), dtype=float)
+    nfft = fft.shape[0] if scheduled(en) else 0
     assert rec.shape[0] == 7 and rec.shape[2] == n and scal.shape[1] == rec.shape[1]
     c.run(_ptr(T0), _ptr(Q0), _ptr(V0), _ptr(TAU0), Q0.shape[0], float(grid.dt),
           int(grid.n_steps), int(grid.every), float(grid.vmax), _ptr(rec), _ptr(scal),
           _ptr(grf_rec), _ptr(work_rec), _ptr(sat, np.int64), rec.shape[1], _ptr(breaks),
           breaks.shape[0], _ptr(coeffs), int(bool(re.periodic)), _ptr(W), _ptr(par), _ptr(buf),
-          _ptr(S), _ptr(out, np.int64))  # fmt: skip
+          _ptr(S), _ptr(out, np.int64), _ptr(fft), nfft)  # fmt: skip
     return int(out[0]), int(out[1]), int(out[2])
