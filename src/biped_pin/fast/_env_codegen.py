@@ -3,8 +3,7 @@ RK4 loop, the tree's constants folded, the laws called through their compiled ad
 
 :func:`compile_kernel` writes two functions for a :class:`~biped_pin.fast.environment.
 SagittalTree` and the structure of an :class:`~biped_pin.fast._env_law.EnvLaw` (which
-coordinates are legs, which terms exist, the contact points on their bodies, the law's kind)
-and compiles them with numba's code generator (no Python front end: a fraction of a second):
+coordinates are legs, which terms exist, the contact points on their bodies) and compiles them with numba's code generator (no Python front end: a fraction of a second):
 
 * ``stage``: at (t, q, v) plus a constant generalised force, the reference (the compiled
   :func:`biped_pin.fast.kernel.reference`), the forward kinematics, the environment's forces
@@ -16,10 +15,12 @@ and compiles them with numba's code generator (no Python front end: a fraction o
 * ``run``: RK4 over a grid from each of m initial states, recording every ``every``-th sample
   and the last (the arrays of :func:`biped_pin.fast._env_loop.run`).
 
-Every number that may change between runs of one structure (gains, limits, contact law,
-belt, ground, support, guidance, resistance parameters, stance switch) is read from the
-parameter array of :func:`params` at run time, so a sweep over them reuses the code. The
-laws' addresses come from :func:`biped_pin.fast._env_laws.addresses`.
+Every number that may change between runs of one structure (the law's kind, gains, limits,
+contact law, belt, ground, support, guidance, resistance parameters, the stance switch and
+the feedforward schedule) is read at run time from the parameter array of :func:`params`
+(the schedule from its own table), so the verification, the step check, the run and a sweep
+over them share one compiled code. The laws' addresses come from
+:func:`biped_pin.fast._env_laws.addresses`.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from llvmlite import ir
 
 from biped_pin.fast import _sagittal as sg
 from biped_pin.fast import kernel as kn
-from biped_pin.fast._env_laws import NAMES, addresses
+from biped_pin.fast._env_laws import NAMES, SCHEDULE, addresses
 from biped_pin.fast._ir_arith import DBL, I64, Arith, Val
 
 __all__ = ["N_RES", "EnvCode", "compile_kernel", "params", "scheduled", "structure"]
@@ -74,8 +75,8 @@ def structure(tree: Any, law: Any) -> tuple[Any, ...]:
     ints = (law.legs, law.cbody, law.cside, law.pidx, law.fidx, law.sidx)
     return (
         tuple(np.ascontiguousarray(x).tobytes() for x in (*tree, *ints, law.cpoint)),
-        int(law.kind), int(law.iz), int(law.iy), int(law.sdir), int(law.gbase),
-        float(law.gweight), law.psign.shape, law.ssign.shape, scheduled(law),
+        int(law.iz), int(law.iy), int(law.sdir), int(law.gbase), float(law.gweight),
+        law.psign.shape, law.ssign.shape,
     )  # fmt: skip
 
 
@@ -92,7 +93,8 @@ def _layout(nl: int, nc: int, npas: int, ns: int) -> dict[str, int]:
     sizes += [(k, 1) for k in ("belt", "ground", "lift0", "sk", "zref", "gk", "gd")]
     sizes += [("psign", 3 * npas), ("poff", 3 * npas)]
     sizes += [(k, 1) for k in ("pscale", "fvisc", "fcoul", "feps")]
-    sizes += [("ssign", ns), ("sgain", 1), ("sthr", 1), ("stance", 1), ("ffh", 1), ("size", 0)]
+    sizes += [("ssign", ns), ("sgain", 1), ("sthr", 1), ("stance", 1), ("ffh", 1), ("kind", 1)]
+    sizes += [("size", 0)]
     out, at = {}, 0
     for name, size in sizes:
         out[name] = at
@@ -105,7 +107,7 @@ def params(law: Any) -> np.ndarray:
     parts = [law.kp, law.kv, law.lim, law.claw, law.cstiff, law.belt, law.ground, law.lift0,
              law.sk, law.zref, law.gk, law.gd, law.psign, law.poff, law.pscale, law.fvisc,
              law.fcoul, law.feps, law.ssign, law.sgain, law.sthr, law.stance,
-             getattr(law, "ffh", 1.0)]  # fmt: skip
+             getattr(law, "ffh", 1.0), float(law.kind)]  # fmt: skip
     return np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
 
 
@@ -195,6 +197,7 @@ class _Stage:
         de = [a.sub(a.load(self.W, kn.W_VD * nl + i), v[legs[i]]) for i in range(nl)]
         p_act: Val = 0.0
         stance = self.p("stance")
+        kind = b.fptosi(self.p("kind"), I64)
         for i in range(nl):
             pe: Val = 0.0
             dv: Val = 0.0
@@ -202,10 +205,16 @@ class _Stage:
                 pe = a.add(pe, a.mul(self.p("kp", i * nl + k), e[k]))
                 dv = a.add(dv, a.mul(self.p("kv", i * nl + k), de[k]))
             j = legs[i]
-            tq = self.call("torque", int(en.kind), pe, dv, g[j])
-            if scheduled(en):  # - stance w (J^T F) + inertial: _env_law.feedforward's order
+            tq = self.call("torque", kind, pe, dv, g[j])
+            if SCHEDULE:  # - stance w (J^T F) + inertial: _env_law.feedforward's order
                 out = self.bptr(5 * self.nc + 3)
-                self.call("schedule", self.fft, self.nfft, nl, self.p("ffh"), self.t, i, out)
+                with b.if_else(b.icmp_signed(">", self.nfft, ir.Constant(I64, 0))) as (on, off):
+                    with on:
+                        self.call("schedule", self.fft, self.nfft, nl, self.p("ffh"), self.t, i,
+                                  out)  # fmt: skip
+                    with off:  # no schedule: weight 1, no inertial torque
+                        a.store(1.0, out, 0)
+                        a.store(0.0, out, 1)
                 w_i, ff = a.load(out, 0), a.load(out, 1)
                 raw = a.add(a.sub(tq, a.mul(a.mul(stance, w_i), wg[j])), ff)
             else:
@@ -470,7 +479,7 @@ def compile_kernel(tree: Any, law: Any) -> EnvCode:
     from numba.core.compiler_lock import global_compiler_lock
     from numba.core.registry import cpu_target
 
-    laws = addresses(NAMES + (("schedule",) if scheduled(law) else ()))
+    laws = addresses(NAMES + (("schedule",) if SCHEDULE else ()))
     name = f"biped_pin_env_{next(_SERIAL)}"
     codegen = cpu_target.target_context.codegen()
     module = codegen._create_empty_module(name)
