@@ -1,34 +1,30 @@
-"""The environment kernel of one scenario written as LLVM IR: the closed-loop stage and the
-RK4 loop, the tree's constants folded, the laws called through their compiled addresses.
+"""The stage of the environment kernel of one scenario written as LLVM IR: the closed loop at
+one state, the tree's constants folded, the laws called through their compiled addresses.
 
-:func:`compile_kernel` writes two functions for a :class:`~biped_pin.fast.environment.
-SagittalTree` and the structure of an :class:`~biped_pin.fast._env_law.EnvLaw` (which
-coordinates are legs, which terms exist, the contact points on their bodies) and compiles them with numba's code generator (no Python front end: a fraction of a second):
-
-* ``stage``: at (t, q, v) plus a constant generalised force, the reference (the compiled
-  :func:`biped_pin.fast.kernel.reference`), the forward kinematics, the environment's forces
-  as :func:`biped_pin.fast._env_loop` documents them term by term (contact through
-  :func:`biped_pin.environment.contact.contact_forces`, support, guidance, passive moments,
-  joint friction, spasticity), the controller's legs-only g and the stance feedforward's
-  projection, the torque law (``kernel.pd_law``, clipped by ``kernel.clip``) and the planar
-  ABA (:mod:`biped_pin.fast._sagittal`); with ``rec`` also the energies;
-* ``run``: RK4 over a grid from each of m initial states, recording every ``every``-th sample
-  and the last (the arrays of :func:`biped_pin.fast._env_loop.run`).
+:class:`Stage` writes it for a :class:`~biped_pin.fast.environment.SagittalTree` and the
+structure of an :class:`~biped_pin.fast._env_law.EnvLaw` (:func:`structure`: which coordinates
+are legs, which terms exist, the contact points on their bodies): at (t, q, v) plus a constant
+generalised force, the reference (the compiled :func:`biped_pin.fast.kernel.reference`), the
+forward kinematics, the environment's forces as :mod:`biped_pin.fast._env_loop` documents
+them term by term (contact through :func:`biped_pin.environment.contact.contact_forces`,
+support, guidance, passive moments, joint friction, spasticity), the controller's legs-only g
+and the stance feedforward's projection, the torque law (``kernel.pd_law`` with the
+feedforward schedule when the law has one, clipped by ``kernel.clip``) and the planar ABA
+(:mod:`biped_pin.fast._sagittal`); with ``rec`` also the energies. The RK4 loop around it:
+:mod:`biped_pin.fast._env_rk4`; compiled and cached by :mod:`biped_pin.fast._env_loop`.
 
 Every number that may change between runs of one structure (the law's kind, gains, limits,
 contact law, belt, ground, support, guidance, resistance parameters, the stance switch and
 the feedforward schedule) is read at run time from the parameter array of :func:`params`
 (the schedule from its own table), so the verification, the step check, the run and a sweep
-over them share one compiled code. The laws' addresses come from
-:func:`biped_pin.fast._env_laws.addresses`.
+over them share one compiled code; the laws' addresses too (a table in :data:`LAWS` order,
+from :func:`biped_pin.fast._env_laws.addresses`), so the machine code does not depend on the
+process and can be kept on disk.
 """
 
 from __future__ import annotations
 
-import ctypes
-import itertools
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -36,15 +32,16 @@ from llvmlite import ir
 
 from biped_pin.fast import _sagittal as sg
 from biped_pin.fast import kernel as kn
-from biped_pin.fast._env_laws import NAMES, SCHEDULE, addresses
+from biped_pin.fast._env_laws import NAMES, SCHEDULE
 from biped_pin.fast._ir_arith import DBL, I64, Arith, Val
 
-__all__ = ["N_RES", "EnvCode", "compile_kernel", "params", "scheduled", "structure"]
+__all__ = ["LAWS", "N_RES", "STAGE_ARGS", "Stage", "params", "scheduled", "structure"]
 
 N_RES = 14
 """Fixed slots of a stage's result row: support force, the 4 powers, GRF (2, 3), kinetic,
 potential and elastic energy; then the leg torques and their saturation flags."""
-_LIFT, _PW, _GRF, _KIN, _POT, _ELA = 0, 1, 5, 11, 12, 13
+LIFT, PW, GRF, KIN, POT, ELA = 0, 1, 5, 11, 12, 13
+"""Slots of those in the result row."""
 
 _PTR = DBL.as_pointer()
 _IPTR = I64.as_pointer()
@@ -60,13 +57,12 @@ _LAWS = {
     "reflex": ir.FunctionType(DBL, [DBL, DBL, DBL, I64]),
     "schedule": ir.FunctionType(ir.VoidType(), [_PTR, I64, I64, DBL, DBL, I64, _PTR]),
 }
-_STAGE_ARGS = [DBL, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, I64, _IPTR, _PTR, I64,
-               _PTR, I64, _PTR, I64]  # fmt: skip
-_RUN_ARGS = [_PTR, _PTR, _PTR, _PTR, I64, DBL, I64, I64, DBL, _PTR, _PTR, _PTR, _PTR, _IPTR,
-             I64, _PTR, I64, _PTR, I64, _PTR, _PTR, _PTR, _PTR, _IPTR, _PTR, I64]  # fmt: skip
-_C_TYPES: dict[Any, Any] = {DBL: ctypes.c_double, I64: ctypes.c_int64}
-_C_RUN = ctypes.CFUNCTYPE(None, *[_C_TYPES.get(t, ctypes.c_void_p) for t in _RUN_ARGS])
-_SERIAL = itertools.count()
+STAGE_ARGS = [DBL, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, I64, _IPTR, _PTR, I64,
+               _PTR, I64, _PTR, I64, _IPTR]  # fmt: skip
+"""The stage's arguments: t, q, v, tau0, acc, W, res, par, buf, rec, hint, breaks, nb, coeffs,
+periodic, fft, nfft, laws."""
+LAWS = NAMES + (("schedule",) if SCHEDULE else ())
+"""The law wrappers in the order of the address table the generated code reads."""
 
 
 def structure(tree: Any, law: Any) -> tuple[Any, ...]:
@@ -111,21 +107,10 @@ def params(law: Any) -> np.ndarray:
     return np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
 
 
-@dataclass(frozen=True, eq=False)
-class EnvCode:
-    """A compiled kernel: its code library (keep it alive: it owns the machine code), the
-    ``run`` entry (ctypes) and the sizes of its scratch arrays ``buf`` and ``S``."""
-
-    library: Any
-    run: Any
-    n_buf: int
-    n_scratch: int
-
-
-class _Stage:
+class Stage:
     """Emits the stage function (module docstring) into ``fn``."""
 
-    def __init__(self, fn: ir.Function, tree: Any, law: Any, laws: dict[str, int]) -> None:
+    def __init__(self, fn: ir.Function, tree: Any, law: Any) -> None:
         self.tree, self.law = tree, law
         self.b = ir.IRBuilder(fn.append_basic_block("entry"))
         self.a = Arith(self.b)
@@ -147,13 +132,15 @@ class _Stage:
             self.periodic,
             self.fft,
             self.nfft,
+            self.laws,
         ) = fn.args
-        self.laws = laws
         self.n, self.nl, self.nc = tree.parent.size, law.legs.size, law.cbody.size
         self.at = _layout(self.nl, self.nc, law.psign.shape[0], law.ssign.size)
 
     def call(self, name: str, *args: Any) -> Any:
-        ptr = self.b.inttoptr(ir.Constant(I64, self.laws[name]), _LAWS[name].as_pointer())
+        """Call the law wrapper ``name`` at its address in the table ``laws`` (:data:`LAWS`)."""
+        addr = self.a.b.load(self.b.gep(self.laws, [ir.Constant(I64, LAWS.index(name))]))
+        ptr = self.b.inttoptr(addr, _LAWS[name].as_pointer())
         conv = [self.a.v(x) if t is DBL else (ir.Constant(I64, x) if isinstance(x, int) else x)
                 for t, x in zip(_LAWS[name].args, args, strict=True)]  # fmt: skip
         return self.b.call(ptr, conv)
@@ -230,7 +217,7 @@ class _Stage:
         for k, x in enumerate((lift, p_act, p_sup, p_res, p_con)):
             a.store(x, self.res, k)
         for k in range(6):
-            a.store(grf[k // 3][k % 3], self.res, _GRF + k)
+            a.store(grf[k // 3][k % 3], self.res, GRF + k)
         qdd = sg.aba(a, tr, X, vel, bias, v, tau, fext)
         for i in range(n):
             a.store(qdd[i], self.acc, i)
@@ -241,9 +228,9 @@ class _Stage:
             for k in range(nc):
                 d = a.neg(ch[k])
                 ela = a.add(ela, self.call("elastic", d, self.p("cstiff", k), self.p("claw", 0)))
-            a.store(kin, self.res, _KIN)
-            a.store(pot, self.res, _POT)
-            a.store(ela, self.res, _ELA)
+            a.store(kin, self.res, KIN)
+            a.store(pot, self.res, POT)
+            a.store(ela, self.res, ELA)
         b.ret_void()
 
     def _contact(self, pose: list[Any], vel: list[Any]) -> tuple[Any, Any, Val, list[Val]]:
@@ -333,169 +320,3 @@ class _Stage:
             tau[i] = a.add(tau[i], m)
             p_res = a.add(p_res, a.mul(m, v[i]))
         return p_res
-
-
-def _emit_run(fn: ir.Function, stage: ir.Function, n: int, legs: list[int], n_res: int) -> None:
-    """The RK4 loop (:func:`biped_pin.fast._env_loop.run`'s contract) calling ``stage``;
-    ``legs`` the scenario index of each leg joint."""
-    nl = len(legs)
-    (T0, Q0, V0, TAU0, m, dt, n_steps, every, vmax, rec, scal, grf_rec, work_rec, sat, N,
-     breaks, nb, coeffs, periodic, W, par, buf, S, out, fft, nfft) = fn.args  # fmt: skip
-    b = ir.IRBuilder(fn.append_basic_block("entry"))
-    a = Arith(b)
-    i64 = lambda x: ir.Constant(I64, x)  # noqa: E731
-    s0p, kp, rowp, hintp = (b.alloca(I64) for _ in range(4))
-    for p in (s0p, rowp, hintp):
-        b.store(i64(0), p)
-    fabs = b.module.declare_intrinsic("llvm.fabs", [DBL])
-    at_Q, at_V, at_A, at_R = 2 * n, 6 * n, 10 * n, 14 * n
-    at_W = at_R + 4 * n_res
-    half, sixth = a.mul(0.5, dt), a.div(dt, 6.0)
-
-    def sp(k: int) -> Any:
-        return b.gep(S, [i64(k)])
-
-    names = ("s_cond", "s_body", "k_body", "rec", "k_rec", "k_rest", "s_next", "done", "fail")
-    s_cond, s_body, k_body, do_rec, after_rec, rest, s_next, done, fail = (
-        fn.append_basic_block(x) for x in names
-    )
-    failk = b.alloca(I64)
-    faili = b.alloca(I64)
-    b.branch(s_cond)
-    b.position_at_end(s_cond)
-    s0 = b.load(s0p)
-    b.cbranch(b.icmp_signed("<", s0, m), s_body, done)
-    b.position_at_end(s_body)
-    base = b.mul(s0, i64(n))
-    for i in range(n):
-        at = b.add(base, i64(i))
-        a.store(a.load(Q0, at), S, i)
-        a.store(a.load(V0, at), S, n + i)
-    for c in range(4):
-        a.store(0.0, S, at_W + c)
-    b.store(i64(0), kp)
-    b.branch(k_body)
-
-    b.position_at_end(k_body)
-    s0 = b.load(s0p)
-    k = b.load(kp)
-    t0 = a.load(T0, s0)
-    t = a.add(t0, a.mul(b.sitofp(k, DBL), dt))
-    tau0 = b.gep(TAU0, [b.mul(s0, i64(n))])
-    last = b.icmp_signed("==", k, n_steps)
-    take = b.or_(b.icmp_signed("==", b.srem(k, every), i64(0)), last)
-    for i in range(n):
-        a.store(a.load(S, i), S, at_Q + i)
-        a.store(a.load(S, n + i), S, at_V + i)
-    ref = (breaks, nb, coeffs, periodic, fft, nfft)
-    b.call(stage, [t, sp(at_Q), sp(at_V), tau0, sp(at_A), W, sp(at_R), par, buf,
-                   b.zext(take, I64), hintp, *ref])  # fmt: skip
-    b.cbranch(take, do_rec, after_rec)
-
-    b.position_at_end(do_rec)
-    row = b.load(rowp)
-    res0 = [a.load(S, at_R + x) for x in range(n_res)]
-    for c, src in enumerate((0, n, at_A)):
-        for i in range(n):
-            a.store(a.load(S, src + i), rec, b.add(b.mul(b.add(b.mul(i64(c), N), row), i64(n)),
-                                                   i64(i)))  # fmt: skip
-    for i in range(nl):
-        vals = (res0[N_RES + i], a.load(W, kn.W_QD * nl + i), a.load(W, kn.W_VD * nl + i),
-                a.load(W, kn.W_AD * nl + i))  # fmt: skip
-        for c, x in enumerate(vals):
-            at = b.add(b.mul(b.add(b.mul(i64(3 + c), N), row), i64(n)), i64(legs[i]))
-            a.store(x, rec, at)
-        over = b.fcmp_ordered(">", res0[N_RES + nl + i], ir.Constant(DBL, 0.0))
-        ptr = b.gep(sat, [i64(i)])
-        b.store(b.add(b.load(ptr), b.zext(over, I64)), ptr)
-    scalars = (t, res0[_LIFT], res0[_KIN], res0[_POT], res0[_ELA], res0[_PW + 3])
-    for c, x in enumerate(scalars):
-        a.store(x, scal, b.add(b.mul(i64(c), N), row))
-    for c in range(6):
-        a.store(res0[_GRF + c], grf_rec, b.add(b.mul(row, i64(6)), i64(c)))
-    for c in range(4):
-        a.store(a.load(S, at_W + c), work_rec, b.add(b.mul(row, i64(4)), i64(c)))
-    b.store(b.add(row, i64(1)), rowp)
-    b.branch(after_rec)
-
-    b.position_at_end(after_rec)
-    b.cbranch(last, s_next, rest)
-
-    b.position_at_end(rest)
-    for st in (1, 2, 3):
-        hs = dt if st == 3 else half
-        for i in range(n):
-            qi, vi = a.load(S, i), a.load(S, n + i)
-            a.store(a.add(qi, a.mul(hs, a.load(S, at_V + (st - 1) * n + i))), S, at_Q + st * n + i)
-            a.store(a.add(vi, a.mul(hs, a.load(S, at_A + (st - 1) * n + i))), S, at_V + st * n + i)
-        b.call(stage, [a.add(t, hs), sp(at_Q + st * n), sp(at_V + st * n), tau0,
-                       sp(at_A + st * n), W, sp(at_R + st * n_res), par, buf, i64(0), hintp,
-                       *ref])  # fmt: skip
-
-    def rk4(x: Any, at: int, stride: int) -> Any:
-        k1, k2, k3, k4 = (a.load(S, at + j * stride) for j in range(4))
-        return a.add(x, a.mul(sixth, a.add(a.add(a.add(k1, a.mul(2.0, k2)), a.mul(2.0, k3)), k4)))
-
-    for i in range(n):
-        a.store(rk4(a.load(S, i), at_V + i, n), S, i)
-        a.store(rk4(a.load(S, n + i), at_A + i, n), S, n + i)
-    for c in range(4):
-        a.store(rk4(a.load(S, at_W + c), at_R + _PW + c, n_res), S, at_W + c)
-    inf = ir.Constant(DBL, math.inf)
-    for i in range(n):
-        qi, vi = a.load(S, i), a.load(S, n + i)
-        aq, av = b.call(fabs, [qi]), b.call(fabs, [vi])
-        ok = b.and_(b.and_(b.fcmp_ordered("<", aq, inf), b.fcmp_ordered("<", av, inf)),
-                    b.fcmp_ordered("<=", av, vmax))  # fmt: skip
-        nxt = fn.append_basic_block(f"ok{i}")
-        bad = fn.append_basic_block(f"bad{i}")
-        b.cbranch(ok, nxt, bad)
-        b.position_at_end(bad)
-        b.store(k, failk)
-        b.store(i64(i), faili)
-        b.branch(fail)
-        b.position_at_end(nxt)
-    b.store(b.add(k, i64(1)), kp)
-    b.branch(k_body)
-
-    b.position_at_end(s_next)
-    b.store(b.add(b.load(s0p), i64(1)), s0p)
-    b.branch(s_cond)
-
-    b.position_at_end(done)
-    for c, x in enumerate((b.load(rowp), i64(-1), i64(-1))):
-        b.store(x, b.gep(out, [i64(c)]))
-    b.ret_void()
-    b.position_at_end(fail)
-    for c, x in enumerate((b.load(rowp), b.load(failk), b.load(faili))):
-        b.store(x, b.gep(out, [i64(c)]))
-    b.ret_void()
-
-
-def compile_kernel(tree: Any, law: Any) -> EnvCode:
-    """Write and compile the stage and the loop of ``tree`` under the structure of ``law``
-    (:func:`structure`) with numba's LLVM code generator (the host CPU's instructions,
-    numba's optimisation level)."""
-    from numba.core.compiler_lock import global_compiler_lock
-    from numba.core.registry import cpu_target
-
-    laws = addresses(NAMES + (("schedule",) if SCHEDULE else ()))
-    name = f"biped_pin_env_{next(_SERIAL)}"
-    codegen = cpu_target.target_context.codegen()
-    module = codegen._create_empty_module(name)
-    n, nc = int(tree.parent.size), int(law.cbody.size)
-    n_res = N_RES + 2 * int(law.legs.size)
-    stage = ir.Function(module, ir.FunctionType(ir.VoidType(), _STAGE_ARGS), f"{name}_stage")
-    stage.linkage = "internal"
-    stage.attributes.add("noinline")
-    stage.attributes.add("nounwind")
-    _Stage(stage, tree, law, laws).emit()
-    run = ir.Function(module, ir.FunctionType(ir.VoidType(), _RUN_ARGS), f"{name}_run")
-    run.attributes.add("nounwind")
-    _emit_run(run, stage, n, [int(x) for x in law.legs], n_res)
-    with global_compiler_lock:
-        library = codegen.create_library(name)
-        library.add_ir_module(module)
-        library.finalize()
-        addr = library.get_pointer_to_function(f"{name}_run")
-    return EnvCode(library, _C_RUN(addr), 5 * nc + 5, 14 * n + 4 * n_res + 4)

@@ -19,21 +19,32 @@ gravity (:func:`biped_pin.fast._sagittal.gravity`).
 The structures: ``tr`` a :class:`~biped_pin.fast.environment.SagittalTree`, ``en`` an
 :class:`~biped_pin.fast.environment.EnvLaw`, ``re`` a :class:`~biped_pin.fast.structs.Curve`,
 ``grid`` a :class:`~biped_pin.fast.structs.Steps`. The code of one tree and law structure is
-compiled once per process (about 0.1 s, :func:`code`); the laws' numba functions once per
-machine (cached on disk with the package's kernels).
+compiled once per machine (about 0.15 s, :func:`code`) and its machine code kept in the
+package's cache folder (:mod:`biped_pin.fast._disk_cache`) keyed by its content, the host and
+the package's sources; the laws' numba functions are cached there by numba.
 """
 
 from __future__ import annotations
 
+import ctypes
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+from llvmlite import ir
 
+from biped_pin.fast import _disk_cache
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._cache import new_cache
-from biped_pin.fast._env_codegen import EnvCode, compile_kernel, params, scheduled, structure
+from biped_pin.fast._env_codegen import LAWS, N_RES, STAGE_ARGS, Stage, params, scheduled, structure
+from biped_pin.fast._env_laws import addresses
+from biped_pin.fast._env_rk4 import RUN_ARGS, emit_run
 
-__all__ = ["N_GRF", "N_SCAL", "N_WORK", "code", "run"]
+__all__ = ["N_GRF", "N_SCAL", "N_WORK", "EnvCode", "code", "run"]
 
 N_GRF = 3
 """Ground reaction per foot: (F_y [N], F_z [N], centre of pressure y [m])."""
@@ -44,7 +55,29 @@ N_WORK = 4
 """Work terms (:data:`biped_pin.sim.environment_record.WORK_TERMS`): actuators, support (+
 guidance), resistance, contact."""
 
+_C_TYPES: dict[Any, Any] = {ir.DoubleType(): ctypes.c_double, ir.IntType(64): ctypes.c_int64}
+_C_RUN = ctypes.CFUNCTYPE(None, *[_C_TYPES.get(t, ctypes.c_void_p) for t in RUN_ARGS])
+_MAGIC = b"biped_pin env 1\0"
+
+
+@dataclass(frozen=True, eq=False)
+class EnvCode:
+    """A compiled kernel: its code library (keep it alive: it owns the machine code), the
+    ``run`` entry (ctypes), the law wrappers' addresses in :data:`LAWS` order, the sizes of
+    its scratch arrays ``buf`` and ``S``, and whether it was ``"compiled"`` or ``"loaded"``
+    from the disk cache."""
+
+    library: Any
+    run: Any
+    laws: np.ndarray
+    n_buf: int
+    n_scratch: int
+    origin: str
+
+
 _CODE: dict[Any, EnvCode] = new_cache("environment code")
+_LOADED: dict[str, EnvCode] = {}  # by content, never emptied: one symbol per name in the JIT
+_STAMP: list[str] = []
 
 
 def code(tr: Any, en: Any) -> EnvCode:
@@ -52,8 +85,96 @@ def code(tr: Any, en: Any) -> EnvCode:
     key = structure(tr, en)
     hit = _CODE.get(key)
     if hit is None:
-        hit = _CODE[key] = compile_kernel(tr, en)
+        hit = _CODE[key] = _compiled(tr, en)
     return hit
+
+
+def _digest(tr: Any, en: Any, codegen: Any) -> str:
+    """SHA-256 of everything the machine code depends on: the structure of (tr, en), the law
+    table, the host (triple, CPU name, features), numba, llvmlite and the package's sources."""
+    import llvmlite
+    import numba
+
+    if not _STAMP:
+        _STAMP.append(_disk_cache.kernel_stamp())
+    parts = (structure(tr, en), LAWS, codegen.magic_tuple(), numba.__version__,
+             llvmlite.__version__, _STAMP[0])  # fmt: skip
+    return hashlib.sha256(repr(parts).encode()).hexdigest()
+
+
+def _path(digest: str) -> Path:
+    return _disk_cache.cache_folder(_STAMP[0]) / f"env-{digest[:32]}.bin"
+
+
+def _load(codegen: Any, name: str, path: Path) -> Any:
+    """The library stored at ``path`` (its checksum verified), or None."""
+    try:
+        blob = path.read_bytes()
+    except OSError:
+        return None
+    head, digest, size = blob[:16], blob[16:48], int.from_bytes(blob[48:56], "little")
+    body = blob[56:]
+    if head != _MAGIC or hashlib.sha256(body).digest() != digest or size > len(body):
+        return None
+    return codegen.unserialize_library((name, "object", (body[:size], body[size:])))
+
+
+def _store(library: Any, path: Path) -> None:
+    """Keep the library's object code and bitcode at ``path`` (written whole, then renamed)."""
+    _, _, (obj, bitcode) = library.serialize_using_object_code()
+    body = bytes(obj) + bytes(bitcode)
+    blob = _MAGIC + hashlib.sha256(body).digest() + len(obj).to_bytes(8, "little") + body
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".env-")
+        with os.fdopen(fd, "wb") as f:
+            f.write(blob)
+        os.replace(tmp, path)
+    except OSError:  # a read-only cache folder: compiled again by the next process
+        pass
+
+
+def _compiled(tr: Any, en: Any) -> EnvCode:
+    """Write the stage and the loop of ``tr`` under the structure of ``en`` as LLVM IR and
+    compile them with numba's code generator (the host CPU's instructions, numba's
+    optimisation level), or load their machine code from the package's cache folder (keyed by
+    :func:`_digest`), where a compilation is kept for later processes."""
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.registry import cpu_target
+
+    codegen = cpu_target.target_context.codegen()
+    digest = _digest(tr, en, codegen)
+    hit = _LOADED.get(digest)
+    if hit is not None:
+        return hit
+    name = f"biped_pin_env_{digest[:24]}"
+    n, nc = int(tr.parent.size), int(en.cbody.size)
+    n_res = N_RES + 2 * int(en.legs.size)
+    laws = addresses(LAWS)
+    with global_compiler_lock:
+        library = _load(codegen, name, _path(digest))
+        origin = "loaded"
+        if library is None:
+            module = codegen._create_empty_module(name)
+            stage = ir.Function(module, ir.FunctionType(ir.VoidType(), STAGE_ARGS), f"{name}_stage")
+            stage.linkage = "internal"
+            stage.attributes.add("noinline")
+            stage.attributes.add("nounwind")
+            Stage(stage, tr, en).emit()
+            fn = ir.Function(module, ir.FunctionType(ir.VoidType(), RUN_ARGS), f"{name}_run")
+            fn.attributes.add("nounwind")
+            emit_run(fn, stage, n, [int(x) for x in en.legs], n_res)
+            library = codegen.create_library(name)
+            library.enable_object_caching()
+            library.add_ir_module(module)
+            library.finalize()
+            _store(library, _path(digest))
+            origin = "compiled"
+        addr = library.get_pointer_to_function(f"{name}_run")
+    table = np.array([laws[k] for k in LAWS], dtype=np.int64)
+    out = EnvCode(library, _C_RUN(addr), table, 5 * nc + 5, 14 * n + 4 * n_res + 4, origin)
+    _LOADED[digest] = out
+    return out
 
 
 def _ptr(x: np.ndarray, dtype: Any = np.float64) -> int:
@@ -92,5 +213,5 @@ def run(
           int(grid.n_steps), int(grid.every), float(grid.vmax), _ptr(rec), _ptr(scal),
           _ptr(grf_rec), _ptr(work_rec), _ptr(sat, np.int64), rec.shape[1], _ptr(breaks),
           breaks.shape[0], _ptr(coeffs), int(bool(re.periodic)), _ptr(W), _ptr(par), _ptr(buf),
-          _ptr(S), _ptr(out, np.int64), _ptr(fft), nfft)  # fmt: skip
+          _ptr(S), _ptr(out, np.int64), _ptr(fft), nfft, _ptr(c.laws, np.int64))  # fmt: skip
     return int(out[0]), int(out[1]), int(out[2])
