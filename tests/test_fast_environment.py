@@ -362,3 +362,51 @@ def test_the_generated_kernels_laws_are_the_python_definitions() -> None:
             assert hint == kn.reference.py_func(breaks, coeffs, bool(periodic), t, W2, 0)
             rows = [kn.W_QD, kn.W_VD, kn.W_AD]
             assert W[rows] == pytest.approx(W2[rows], rel=1e-13, abs=1e-13)
+
+
+_TWICE = r"""
+import hashlib, json
+import numpy as np
+import biped_pin
+from biped_pin.environment import BodyWeightSupport, Environment, build_scenario
+from biped_pin.fast import _env_loop
+from biped_pin.fast import environment as fe
+
+bm = biped_pin.load_model(actuator=biped_pin.Actuator(100.0, 5e-6))
+scn = build_scenario(bm, "treadmill")
+ker, reason = fe.try_environment(scn, Environment(pelvis="treadmill",
+                                                  support=BodyWeightSupport(0.3)))
+rng = np.random.default_rng(3)
+states = [fe.random_state(scn, rng) for _ in range(8)]
+Q, V = np.array([s[0] for s in states]), np.array([s[1] for s in states])
+A, GRF, SP = fe.stage(ker, ker.law, None, np.zeros(8), Q, V)
+h = hashlib.sha256(A.tobytes() + GRF.tobytes() + SP.tobytes()).hexdigest()
+print(json.dumps({"origin": [c.origin for c in _env_loop._CODE.values()], "hash": h}))
+"""
+
+
+def test_a_second_process_loads_the_generated_code(tmp_path: Any) -> None:
+    """The generated machine code is kept in the cache folder: a second process with the same
+    sources loads it (no LLVM compilation) and computes the same numbers bit for bit; a
+    damaged file is not loaded (its checksum fails) but compiled again."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), "BIPED_PIN_CACHE_DIR": "off"}
+    runs = []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", _TWICE], env=env, capture_output=True,
+                             text=True, check=True)  # fmt: skip
+        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    assert runs[0]["origin"] == ["compiled"] and runs[1]["origin"] == ["loaded"]
+    assert runs[0]["hash"] == runs[1]["hash"]
+    (stored,) = tmp_path.glob("biped_pin-*/env-*.bin")
+    blob = bytearray(stored.read_bytes())
+    blob[-100] ^= 0xFF
+    stored.write_bytes(bytes(blob))
+    out = subprocess.run([sys.executable, "-c", _TWICE], env=env, capture_output=True, text=True,
+                         check=True)  # fmt: skip
+    third = json.loads(out.stdout.strip().splitlines()[-1])
+    assert third == {**runs[0], "origin": ["compiled"]}

@@ -100,7 +100,8 @@ def reflex(velocity, gain, threshold, direction):  # pragma: no cover - compiled
     return stretch_reflex(velocity, gain, threshold, direction)
 
 
-SCHEDULE = hasattr(_env_law, "feedforward")
+_FEEDFORWARD: Any = getattr(_env_law, "feedforward", None)
+SCHEDULE = _FEEDFORWARD is not None
 """Whether :mod:`biped_pin.fast._env_law` defines the feedforward schedule's law
 (``feedforward``, added by issue 14's softer heel strike in parallel with this module)."""
 
@@ -111,7 +112,7 @@ if SCHEDULE:
         """``_env_law.feedforward`` of leg joint i at t [s] on the schedule ``table`` (k, 2,
         nl) sampled every ``step`` [s]: (stance weight, inertial torque [N m]) into ``out``."""
         o = carray(out, (2,))
-        o[0], o[1] = _env_law.feedforward(carray(table, (k, 2, nl)), step, t, i)
+        o[0], o[1] = _FEEDFORWARD(carray(table, (k, 2, nl)), step, t, i)
 
 
 SIGNATURES: dict[str, Any] = {
