@@ -39,7 +39,6 @@ from llvmlite import ir
 
 from biped_pin.fast import _disk_cache
 from biped_pin.fast import kernel as kn
-from biped_pin.fast._cache import new_cache
 from biped_pin.fast._env_codegen import LAWS, N_RES, STAGE_ARGS, Stage, params, scheduled, structure
 from biped_pin.fast._env_laws import addresses
 from biped_pin.fast._env_rk4 import RUN_ARGS, emit_run
@@ -75,8 +74,8 @@ class EnvCode:
     origin: str
 
 
-_CODE: dict[Any, EnvCode] = new_cache("environment code")
-_LOADED: dict[str, EnvCode] = {}  # by content, never emptied: one symbol per name in the JIT
+_CODE: dict[Any, EnvCode] = {}  # by structure; compiled code, not a verification: never emptied
+_LOADED: dict[str, EnvCode] = {}  # by content: one symbol per name in numba's JIT
 _STAMP: list[str] = []
 
 
@@ -198,6 +197,8 @@ def run(
     (int64). With ``grid.n_steps`` = 0 each state gives its one sample: the closed loop's
     stage at m states (the verification and the step check). Returns (rows written, failed
     step or -1, failed coordinate)."""
+    if int(grid.every) < 1:
+        raise ValueError(f"record stride grid.every = {grid.every}: must be >= 1")
     c = code(tr, en)
     n, nl = Q0.shape[1], en.legs.shape[0]
     breaks = np.ascontiguousarray(re.breaks, dtype=float)
