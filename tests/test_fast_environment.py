@@ -312,8 +312,9 @@ def _c(name: str) -> Any:
 def test_the_generated_kernels_laws_are_the_python_definitions() -> None:
     """Every law the generated code calls (through its compiled C wrapper) returns what the
     plain Python definition returns (``py_func``: numba's source, run by the interpreter) at
-    seeded inputs on every branch: the scalar laws, the contact forces, the reference's
-    piecewise quintic (inside, periodic wrap, held ends) and the kernels' sine/cosine."""
+    seeded inputs on every branch: the scalar laws, the contact forces, the feedforward
+    schedule, the reference's piecewise quintic (inside, periodic wrap, held ends) and the
+    kernels' sine/cosine."""
     from biped_pin.environment import contact as ct
     from biped_pin.environment import resistance as rs
 
@@ -351,6 +352,13 @@ def test_the_generated_kernels_laws_are_the_python_definitions() -> None:
     ct.contact_forces.py_func(h, vel, -1.1, k, *law, theirs)
     assert np.count_nonzero(theirs[:, 1]) > 10
     assert mine == pytest.approx(theirs, rel=1e-14, abs=1e-12)
+    from biped_pin.fast._env_law import feedforward
+
+    table = rng.uniform(-1.0, 1.0, (7, 2, 6))
+    for t in rng.uniform(-0.01, 0.08, 50):  # before, inside and after the table (step 0.01 s)
+        for i in range(6):
+            _c("schedule")(table.ctypes.data, 7, 6, 0.01, t, i, out.ctypes.data)
+            assert out[:2] == pytest.approx(feedforward.py_func(table, 0.01, t, i), rel=1e-14)
     breaks = np.cumsum(rng.uniform(0.1, 0.3, 6))
     coeffs = rng.uniform(-1.0, 1.0, (5, 6, 3))
     for periodic in (0, 1):

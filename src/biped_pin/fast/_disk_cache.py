@@ -55,6 +55,7 @@ KERNELS: dict[str, tuple[str, ...]] = {
             "passive",
             "friction",
             "reflex",
+            "schedule",
         )
     ),
 }

@@ -32,7 +32,7 @@ from llvmlite import ir
 
 from biped_pin.fast import _sagittal as sg
 from biped_pin.fast import kernel as kn
-from biped_pin.fast._env_laws import NAMES, SCHEDULE
+from biped_pin.fast._env_laws import NAMES
 from biped_pin.fast._ir_arith import DBL, I64, Arith, Val
 
 __all__ = ["LAWS", "N_RES", "STAGE_ARGS", "Stage", "params", "scheduled", "structure"]
@@ -61,7 +61,7 @@ STAGE_ARGS = [DBL, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, I64, _IPTR, _
                _PTR, I64, _PTR, I64, _IPTR]  # fmt: skip
 """The stage's arguments: t, q, v, tau0, acc, W, res, par, buf, rec, hint, breaks, nb, coeffs,
 periodic, fft, nfft, laws."""
-LAWS = NAMES + (("schedule",) if SCHEDULE else ())
+LAWS = NAMES
 """The law wrappers in the order of the address table the generated code reads."""
 
 
@@ -77,11 +77,10 @@ def structure(tree: Any, law: Any) -> tuple[Any, ...]:
 
 
 def scheduled(law: Any) -> bool:
-    """Whether ``law`` carries a feedforward schedule (``fft``, ``ffh`` of issue 14's softer
-    heel strike, read by ``_env_law.feedforward``): else the stance weight is 1 and there is
-    no inertial torque."""
-    table = getattr(law, "fft", None)
-    return table is not None and table.shape[0] > 0
+    """Whether ``law`` carries a feedforward schedule (``fft``, ``ffh``, read by
+    :func:`biped_pin.fast._env_law.feedforward`): else the stance weight is 1 and there is no
+    inertial torque."""
+    return bool(law.fft.shape[0] > 0)
 
 
 def _layout(nl: int, nc: int, npas: int, ns: int) -> dict[str, int]:
@@ -103,7 +102,7 @@ def params(law: Any) -> np.ndarray:
     parts = [law.kp, law.kv, law.lim, law.claw, law.cstiff, law.belt, law.ground, law.lift0,
              law.sk, law.zref, law.gk, law.gd, law.psign, law.poff, law.pscale, law.fvisc,
              law.fcoul, law.feps, law.ssign, law.sgain, law.sthr, law.stance,
-             getattr(law, "ffh", 1.0), float(law.kind)]  # fmt: skip
+             law.ffh, float(law.kind)]  # fmt: skip
     return np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
 
 
@@ -193,19 +192,16 @@ class Stage:
                 dv = a.add(dv, a.mul(self.p("kv", i * nl + k), de[k]))
             j = legs[i]
             tq = self.call("torque", kind, pe, dv, g[j])
-            if SCHEDULE:  # - stance w (J^T F) + inertial: _env_law.feedforward's order
-                out = self.bptr(5 * self.nc + 3)
-                with b.if_else(b.icmp_signed(">", self.nfft, ir.Constant(I64, 0))) as (on, off):
-                    with on:
-                        self.call("schedule", self.fft, self.nfft, nl, self.p("ffh"), self.t, i,
-                                  out)  # fmt: skip
-                    with off:  # no schedule: weight 1, no inertial torque
-                        a.store(1.0, out, 0)
-                        a.store(0.0, out, 1)
-                w_i, ff = a.load(out, 0), a.load(out, 1)
-                raw = a.add(a.sub(tq, a.mul(a.mul(stance, w_i), wg[j])), ff)
-            else:
-                raw = a.sub(tq, a.mul(stance, wg[j]))
+            # - stance w (J^T F) + inertial: _env_law.feedforward's weight and torque
+            out = self.bptr(5 * self.nc + 3)
+            with b.if_else(b.icmp_signed(">", self.nfft, ir.Constant(I64, 0))) as (on, off):
+                with on:
+                    self.call("schedule", self.fft, self.nfft, nl, self.p("ffh"), self.t, i, out)
+                with off:  # no schedule: weight 1, no inertial torque
+                    a.store(1.0, out, 0)
+                    a.store(0.0, out, 1)
+            w_i, ff = a.load(out, 0), a.load(out, 1)
+            raw = a.add(a.sub(tq, a.mul(a.mul(stance, w_i), wg[j])), ff)
             lim = self.p("lim", i)
             fabs = b.module.declare_intrinsic("llvm.fabs", [DBL])
             over = b.fcmp_ordered(">", b.call(fabs, [a.v(raw)]), lim)

@@ -207,7 +207,7 @@ def run(
     W = np.zeros((kn.NW, max(nl, 1)))
     buf, S = np.zeros(c.n_buf), np.zeros(c.n_scratch)
     out = np.zeros(3, dtype=np.int64)
-    fft = np.ascontiguousarray(getattr(en, "fft", np.zeros(1)), dtype=float)
+    fft = np.ascontiguousarray(en.fft if scheduled(en) else np.zeros(1), dtype=float)
     nfft = fft.shape[0] if scheduled(en) else 0
     assert rec.shape[0] == 7 and rec.shape[2] == n and scal.shape[1] == rec.shape[1]
     c.run(_ptr(T0), _ptr(Q0), _ptr(V0), _ptr(TAU0), Q0.shape[0], float(grid.dt),
