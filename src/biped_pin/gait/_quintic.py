@@ -1,6 +1,17 @@
 """The quintic machinery shared by :mod:`biped_pin.gait.trajectory` and
 :mod:`biped_pin.gait.spline`: the Hermite basis, argument checks and the evaluator of a piecewise
-quintic (``coeffs`` of shape ``(M, 6, n)``, ascending powers in local time)."""
+quintic (``coeffs`` of shape ``(M, 6, n)``, ascending powers in local time).
+
+The evaluator reads each piece from its nearer end: ``coeffs`` in ``t - breaks[i]`` on the first
+half, ``right`` (the same quintic in powers of ``t - breaks[i+1]``) on the second. In the power
+basis, the value at the far end ``sum_k c_k h^k`` carries a rounding error of about
+``eps sum_k |c_k| h^k`` (Horner's error bound: Higham, *Accuracy and Stability of Numerical
+Algorithms*, 2002, section 5.1), which is far above the value
+itself when a piece starts with huge derivatives (a 250 jump over 1 ms before a 9 s gap:
+``sum_k |c_k| h^k ~ 3e11``, a miss of 4e-5 at the knot). From the nearer end the error is
+``eps sum_k |r_k| |t - breaks[i+1]|^k``: zero at the knot, where the value is ``r_0``, the
+knot's own value when the pieces come from knot states (:func:`hermite_right`).
+"""
 
 from __future__ import annotations
 
@@ -22,9 +33,11 @@ __all__ = [
     "finite",
     "floats",
     "hermite_coeffs",
+    "hermite_right",
     "increasing",
     "overflow",
     "readonly",
+    "taylor_right",
     "weights",
 ]
 
@@ -99,6 +112,27 @@ def hermite_coeffs(T: FloatArray, *state: FloatArray) -> FloatArray:
     return np.asarray(b / T[:, None, None] ** np.arange(6)[None, :, None])
 
 
+_SIGNS = (-1.0) ** np.arange(6)
+
+
+def hermite_right(T: FloatArray, *state: FloatArray) -> FloatArray:
+    """The same pieces as :func:`hermite_coeffs` in powers of ``t - t1`` (M, 6, n): the
+    Hermite quintic of the time-reversed piece, so ``[0] = p1``, ``[1] = v1``, ``[2] = a1 / 2``."""
+    p0, v0, a0, p1, v1, a1 = state
+    return hermite_coeffs(T, p1, -v1, a1, p0, -v0, a0) * _SIGNS[None, :, None]
+
+
+def taylor_right(T: FloatArray, coeffs: FloatArray) -> FloatArray:
+    """``coeffs`` (M, 6, n) re-expanded about each piece's right end (durations ``T`` (M,)):
+    ``r_j = sum_{k >= j} C(k, j) c_k T^(k - j)``."""
+    k = np.arange(6)
+    binom = np.array([[math.comb(int(b), int(a)) for b in k] for a in k], dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        power = T[:, None, None] ** np.maximum(k[None, :] - k[:, None], 0)[None]
+        shift = np.where(k[None, :] >= k[:, None], binom, 0.0)[None] * power  # (M, j, k)
+        return np.asarray(np.einsum("mjk,mkn->mjn", shift, coeffs))
+
+
 def weights(u: float, derivatives: int) -> list[list[float]]:
     """Rows d = 0..derivatives of d^d/du^d [1, u, ..., u^5]."""
     u2 = u * u
@@ -120,19 +154,26 @@ class Evaluator:
     coeffs: FloatArray
     periodic: bool
     extrapolate: Extrapolate
-    _dc: FloatArray  # (6, M, 6, n): local-time coefficients of the d-th derivative
+    _dc: FloatArray  # (6, 2M, 6, n): coefficients of the d-th derivative, left then right
+    _rc: FloatArray  # (M, 6, n): the pieces in powers of t - breaks[i+1]
     _blist: list[float]
+    _half: list[float]  # half the length of each piece [s]
 
-    def _init_eval(self) -> None:
+    def _init_eval(self, right: FloatArray | None = None) -> None:
+        """Derivative tables; ``right``: the pieces about their right ends (None: from
+        ``coeffs`` by :func:`taylor_right`, as accurate as ``coeffs`` at the right ends)."""
         if self.extrapolate not in ("hold", "raise"):
             raise TrajectoryError(f"extrapolate={self.extrapolate!r}; use 'hold' or 'raise'")
-        dc = np.zeros((6, *self.coeffs.shape))
+        T = np.diff(self.breaks)
+        rc = taylor_right(T, self.coeffs) if right is None else right
+        both = np.concatenate([self.coeffs, rc])
+        dc = np.zeros((6, *both.shape))
         with np.errstate(over="ignore", invalid="ignore"):
             for d in range(6):
                 fac = np.array([math.perm(j + d, d) for j in range(6 - d)], dtype=float)
-                dc[d, :, : 6 - d] = self.coeffs[:, d:] * fac[None, :, None]
+                dc[d, :, : 6 - d] = both[:, d:] * fac[None, :, None]
             # |q^(d)| <= sum_k |c_dk| T^k on each piece: every value stays a finite float
-            powers = np.diff(self.breaks)[:, None] ** np.arange(6)
+            powers = np.tile(T, 2)[:, None] ** np.arange(6)
             bound = np.einsum("dmkn,mk->dmn", np.abs(dc), powers)
         if not np.all(bound < MAX_VALUE):
             big = float(np.abs(self.coeffs).max())
@@ -142,7 +183,9 @@ class Evaluator:
             )
         dc.flags.writeable = False
         object.__setattr__(self, "_dc", dc)
+        object.__setattr__(self, "_rc", readonly(rc, "right coefficients"))
         object.__setattr__(self, "_blist", [float(b) for b in self.breaks])
+        object.__setattr__(self, "_half", [float(h) for h in 0.5 * T])
 
     @property
     def t_end(self) -> float:
@@ -175,8 +218,12 @@ class Evaluator:
             return self._scalar(float(t), derivatives)
         ta = floats("evaluation time t", t)
         tw, held = self._map_time(ta.ravel())
-        i = np.clip(np.searchsorted(self.breaks, tw, side="right") - 1, 0, len(self._blist) - 2)
-        tau = (tw - self.breaks[i])[:, None]
+        m = len(self._blist) - 1
+        i = np.clip(np.searchsorted(self.breaks, tw, side="right") - 1, 0, m - 1)
+        tau = tw - self.breaks[i]
+        right = tau > 0.5 * (self.breaks[i + 1] - self.breaks[i])  # the nearer end's expansion
+        tau = np.where(right, tw - self.breaks[i + 1], tau)[:, None]
+        i = i + m * right
         out = []
         for d in range(derivatives + 1):
             c = self._dc[d][i]
@@ -213,7 +260,10 @@ class Evaluator:
             else:
                 held, t = True, (b[0] if t < b[0] else b[-1])
         i = min(max(bisect.bisect_right(b, t) - 1, 0), len(b) - 2)
-        res = np.array(weights(t - b[i], derivatives)) @ self.coeffs[i]
+        if t - b[i] > self._half[i]:
+            res = np.array(weights(t - b[i + 1], derivatives)) @ self._rc[i]
+        else:
+            res = np.array(weights(t - b[i], derivatives)) @ self.coeffs[i]
         if held:
             res[1:] = 0.0
         return tuple(res)

@@ -32,6 +32,7 @@ from biped_pin.gait._quintic import (
     finite,
     floats,
     hermite_coeffs,
+    hermite_right,
     increasing,
     overflow,
     readonly,
@@ -144,7 +145,7 @@ class QuinticSpline(Evaluator):
         try:
             with np.errstate(over="raise", divide="raise", invalid="raise"):
                 h = (t[-1] - t[0]) / (K - 1)  # time scale of the solve [s]
-                v, a, c = self._solve(t, p, h, vel, acc)
+                v, a, c, r = self._solve(t, p, h, vel, acc)
         except FloatingPointError as exc:
             raise overflow(t, exc) from exc
         for name, val in (
@@ -160,12 +161,13 @@ class QuinticSpline(Evaluator):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, readonly(getattr(self, name)))
         object.__setattr__(self, "t0", float(t[0]))
-        self._init_eval()
+        self._init_eval(r)
 
     def _solve(
         self, t: FloatArray, p: FloatArray, h: float, vel: FloatArray, acc: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Knot velocities, accelerations and the coefficients (free values by min jerk)."""
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Knot velocities, accelerations and the coefficients about the left and the right
+        ends of the pieces (free values by min jerk)."""
         K, kv = t.size, vel.shape[0]
         x0 = np.empty((2 * kv, p.shape[1]))
         x0[0::2] = vel * h
@@ -180,8 +182,9 @@ class QuinticSpline(Evaluator):
             x0 = _min_jerk(np.diff(t) / h, p, np.where(free, 0.0, x0), free, self.periodic)
         k = np.arange(K) % kv
         v, a = x0[0::2][k] / h, x0[1::2][k] / (h * h)
-        c = hermite_coeffs(np.diff(t), p[:-1], v[:-1], a[:-1], p[1:], v[1:], a[1:])
-        return v, a, c
+        state = (p[:-1], v[:-1], a[:-1], p[1:], v[1:], a[1:])
+        T = np.diff(t)
+        return v, a, hermite_coeffs(T, *state), hermite_right(T, *state)
 
     def _knot_values(self, name: str, given: Any, shape: tuple[int, ...]) -> FloatArray:
         if given is None:
@@ -211,4 +214,6 @@ class QuinticSpline(Evaluator):
 
     def to_piecewise(self) -> PiecewiseQuintic:
         """The same curve as a :class:`PiecewiseQuintic`."""
-        return PiecewiseQuintic(self.breaks, self.coeffs, self.periodic, self.extrapolate)
+        return PiecewiseQuintic(
+            self.breaks, self.coeffs, self.periodic, self.extrapolate, right_coeffs=self._rc
+        )

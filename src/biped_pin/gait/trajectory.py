@@ -2,8 +2,11 @@
 
 Every trajectory here is piecewise quintic in local time: on ``[breaks[i], breaks[i+1]]``
 ``q(t) = sum_k coeffs[i, k] * (t - breaks[i])**k``, ``coeffs`` of shape ``(M, 6, n)``
-(ascending powers, ``n`` joints). That layout is all a compiled kernel needs. Smooth splines
-through waypoints are :class:`biped_pin.gait.spline.QuinticSpline`.
+(ascending powers, ``n`` joints). That layout is all a compiled kernel needs. Python evaluation
+reads the second half of each piece from ``right_coeffs``, the same quintic in powers of
+``t - breaks[i+1]``, so that a curve built from knot states meets every knot to rounding
+(:mod:`biped_pin.gait._quintic`). Smooth splines through waypoints are
+:class:`biped_pin.gait.spline.QuinticSpline`.
 
 Outside ``[t0, t_end]`` periodic curves wrap modulo the period; others hold the end position
 with zero derivatives (``extrapolate="hold"``, default) or raise (``"raise"``).
@@ -26,10 +29,11 @@ from biped_pin.gait._quintic import (
     finite,
     floats,
     hermite_coeffs,
+    hermite_right,
     increasing,
     overflow,
     readonly,
-    weights,
+    taylor_right,
 )
 
 __all__ = ["PiecewiseQuintic", "QuinticSegment", "concatenate"]
@@ -37,12 +41,20 @@ __all__ = ["PiecewiseQuintic", "QuinticSegment", "concatenate"]
 
 @dataclass(frozen=True, eq=False)
 class PiecewiseQuintic(Evaluator):
-    """Piecewise quintic from ``breaks`` (M+1,) [s] and local-time ``coeffs`` (M, 6, n)."""
+    """Piecewise quintic from ``breaks`` (M+1,) [s] and local-time ``coeffs`` (M, 6, n).
+
+    ``right_coeffs`` (M, 6, n): the same pieces in powers of ``t - breaks[i+1]``, read on the
+    second half of each piece; None: derived from ``coeffs``. Give them (every curve of this
+    package does) when the pieces come from end states, so that the curve meets its last knot
+    to rounding however large the coefficients; they must describe the same quintics as
+    ``coeffs`` (checked to 1e-9 of each coefficient's rounding scale).
+    """
 
     breaks: FloatArray
     coeffs: FloatArray
     periodic: bool = False
     extrapolate: Extrapolate = "hold"
+    right_coeffs: FloatArray | None = field(default=None, kw_only=True, repr=False)
     t0: float = field(init=False)
 
     def __post_init__(self) -> None:
@@ -54,14 +66,20 @@ class PiecewiseQuintic(Evaluator):
         finite("breaks", b)
         finite("coeffs", c)
         increasing("breaks", b)
+        r = None if self.right_coeffs is None else readonly(self.right_coeffs, "right_coeffs")
+        if r is not None:
+            _check_right(b, c, r)
         object.__setattr__(self, "breaks", b)
         object.__setattr__(self, "coeffs", c)
         object.__setattr__(self, "t0", float(b[0]))
-        self._init_eval()
+        self._init_eval(r)
+        object.__setattr__(self, "right_coeffs", self._rc)
 
     def shifted(self, dt: float) -> PiecewiseQuintic:
         """The same curve delayed by ``dt`` [s]."""
-        return PiecewiseQuintic(self.breaks + dt, self.coeffs, self.periodic, self.extrapolate)
+        return PiecewiseQuintic(
+            self.breaks + dt, self.coeffs, self.periodic, self.extrapolate, right_coeffs=self._rc
+        )
 
     def repeated(self, cycles: int) -> PiecewiseQuintic:
         """This periodic curve unrolled over ``cycles`` (>= 1) periods, not periodic."""
@@ -73,7 +91,33 @@ class PiecewiseQuintic(Evaluator):
         b = np.concatenate(
             [self.breaks[:-1] + o for o in offs] + [[self.t0 + cycles * self.duration]]
         )
-        return PiecewiseQuintic(b, np.concatenate([self.coeffs] * cycles), False, self.extrapolate)
+        return PiecewiseQuintic(
+            b,
+            np.concatenate([self.coeffs] * cycles),
+            False,
+            self.extrapolate,
+            right_coeffs=np.concatenate([self._rc] * cycles),
+        )
+
+
+def _check_right(b: FloatArray, c: FloatArray, r: FloatArray) -> None:
+    """``r`` is ``c`` about the right ends: in normalised time s = (t - breaks[i]) / T_i the
+    coefficients ``(r_k - rc_k) T^k`` agree to 1e-9 of the piece's size ``sum_k |c_k| T^k``
+    (both sides round to about 1e-13 of it; rc = :func:`taylor_right` of ``c``)."""
+    if r.shape != c.shape:
+        raise TrajectoryError(f"right_coeffs has shape {r.shape}; expected {c.shape} (coeffs)")
+    finite("right_coeffs", r)
+    T = np.diff(b)
+    with np.errstate(over="ignore", invalid="ignore"):
+        powers = (T[:, None] ** np.arange(6))[:, :, None]
+        size = (np.abs(c) * powers).sum(axis=1, keepdims=True)
+        bad = ~(np.abs(taylor_right(T, c) - r) * powers <= 1e-9 * size)
+    if bad.any():
+        i, k, j = (int(x) for x in np.argwhere(bad)[0])
+        raise TrajectoryError(
+            f"right_coeffs[{i}, {k}, {j}] = {float(r[i, k, j])!r} is not coeffs[{i}] expanded "
+            f"about breaks[{i + 1}]; give the same quintic pieces or right_coeffs=None"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,19 +154,21 @@ class QuinticSegment(Evaluator):
             object.__setattr__(self, k, readonly(v))
         try:
             with np.errstate(over="raise", divide="raise", invalid="raise"):
-                c = hermite_coeffs(np.array([t1 - t0]), *(v[None] for v in vals))
+                T = np.array([t1 - t0])
+                c = hermite_coeffs(T, *(v[None] for v in vals))
+                r = hermite_right(T, *(v[None] for v in vals))
         except FloatingPointError as exc:
             raise overflow(np.array([t0, t1]), exc) from exc
         for k, val in (("t0", t0), ("t1", t1), ("periodic", False)):
             object.__setattr__(self, k, val)
         object.__setattr__(self, "breaks", readonly([t0, t1]))
         object.__setattr__(self, "coeffs", readonly(c))
-        self._init_eval()
+        self._init_eval(r)
 
 
 def _end_state(pc: Any) -> FloatArray:
     """Position, velocity, acceleration (3, n) at the end of a trajectory's last piece."""
-    return np.asarray(np.array(weights(pc._blist[-1] - pc._blist[-2], 2)) @ pc.coeffs[-1])
+    return np.asarray(pc._rc[-1, :3] * np.array([1.0, 1.0, 2.0])[:, None])
 
 
 def concatenate(
@@ -154,4 +200,10 @@ def concatenate(
                 "match the end states"
             )
     b = np.concatenate([pc.breaks[:-1] for pc in pieces] + [pieces[-1].breaks[-1:]])
-    return PiecewiseQuintic(b, np.concatenate([pc.coeffs for pc in pieces]), False, extrapolate)
+    return PiecewiseQuintic(
+        b,
+        np.concatenate([pc.coeffs for pc in pieces]),
+        False,
+        extrapolate,
+        right_coeffs=np.concatenate([pc._rc for pc in pieces]),
+    )
