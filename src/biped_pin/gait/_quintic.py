@@ -54,6 +54,9 @@ HERMITE = (
 )
 
 
+_HERMITE_T = np.array(HERMITE).T  # [k, r]: power k of basis function r
+
+
 def floats(name: str, a: Any) -> FloatArray:
     """``a`` as a float array, or TrajectoryError naming it (text, ragged lists, complex)."""
     try:
@@ -84,6 +87,8 @@ def overflow(times: FloatArray, exc: Exception) -> TrajectoryError:
 
 
 def finite(name: str, a: FloatArray) -> None:
+    if np.isfinite(a).all():
+        return
     bad = np.argwhere(~np.isfinite(a))
     if bad.size:
         idx = tuple(int(i) for i in bad[0])
@@ -108,11 +113,15 @@ def hermite_coeffs(T: FloatArray, *state: FloatArray) -> FloatArray:
     p0, v0, a0, p1, v1, a1 = state
     Tc = T[:, None]
     y = np.stack([p0, v0 * Tc, a0 * Tc**2, p1, v1 * Tc, a1 * Tc**2], axis=1)
-    b = np.einsum("rk,mrn->mkn", np.asarray(HERMITE), y)
+    b = _HERMITE_T @ y
     return np.asarray(b / T[:, None, None] ** np.arange(6)[None, :, None])
 
 
 _SIGNS = (-1.0) ** np.arange(6)
+_PERM = np.array([[math.perm(j, d) for j in range(6)] for d in range(6)], dtype=float)
+"""``[d, j]``: the d-th derivative of ``x^j`` is ``_PERM[d, j] x^(j - d)``."""
+_GAP = np.maximum(np.arange(6)[None, :] - np.arange(6)[:, None], 0)  # [d, j]: j - d (or 0)
+_BINOM = np.array([[math.comb(k, j) for k in range(6)] for j in range(6)], dtype=float)
 
 
 def hermite_right(T: FloatArray, *state: FloatArray) -> FloatArray:
@@ -125,12 +134,9 @@ def hermite_right(T: FloatArray, *state: FloatArray) -> FloatArray:
 def taylor_right(T: FloatArray, coeffs: FloatArray) -> FloatArray:
     """``coeffs`` (M, 6, n) re-expanded about each piece's right end (durations ``T`` (M,)):
     ``r_j = sum_{k >= j} C(k, j) c_k T^(k - j)``."""
-    k = np.arange(6)
-    binom = np.array([[math.comb(int(b), int(a)) for b in k] for a in k], dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):
-        power = T[:, None, None] ** np.maximum(k[None, :] - k[:, None], 0)[None]
-        shift = np.where(k[None, :] >= k[:, None], binom, 0.0)[None] * power  # (M, j, k)
-        return np.asarray(np.einsum("mjk,mkn->mjn", shift, coeffs))
+        shift = _BINOM[None] * (T[:, None] ** np.arange(6))[:, _GAP]  # (M, j, k)
+        return np.asarray(shift @ coeffs)
 
 
 def weights(u: float, derivatives: int) -> list[list[float]]:
@@ -154,38 +160,45 @@ class Evaluator:
     coeffs: FloatArray
     periodic: bool
     extrapolate: Extrapolate
-    _dc: FloatArray  # (6, 2M, 6, n): coefficients of the d-th derivative, left then right
     _rc: FloatArray  # (M, 6, n): the pieces in powers of t - breaks[i+1]
     _blist: list[float]
     _half: list[float]  # half the length of each piece [s]
 
     def _init_eval(self, right: FloatArray | None = None) -> None:
-        """Derivative tables; ``right``: the pieces about their right ends (None: from
+        """Checks and lookup lists; ``right``: the pieces about their right ends (None: from
         ``coeffs`` by :func:`taylor_right`, as accurate as ``coeffs`` at the right ends)."""
         if self.extrapolate not in ("hold", "raise"):
             raise TrajectoryError(f"extrapolate={self.extrapolate!r}; use 'hold' or 'raise'")
         T = np.diff(self.breaks)
         rc = taylor_right(T, self.coeffs) if right is None else right
-        both = np.concatenate([self.coeffs, rc])
-        dc = np.zeros((6, *both.shape))
         with np.errstate(over="ignore", invalid="ignore"):
-            for d in range(6):
-                fac = np.array([math.perm(j + d, d) for j in range(6 - d)], dtype=float)
-                dc[d, :, : 6 - d] = both[:, d:] * fac[None, :, None]
-            # |q^(d)| <= sum_k |c_dk| T^k on each piece: every value stays a finite float
-            powers = np.tile(T, 2)[:, None] ** np.arange(6)
-            bound = np.einsum("dmkn,mk->dmn", np.abs(dc), powers)
+            # |q^(d)| <= sum_k perm(k + d, d) |c_(k+d)| T^k on each piece, from either end:
+            # every value and derivative stays a finite float
+            weight = _PERM[None] * (T[:, None] ** np.arange(6))[:, _GAP]  # (M, d, j)
+            bound = weight @ np.abs(np.concatenate([self.coeffs, rc], axis=2))
         if not np.all(bound < MAX_VALUE):
             big = float(np.abs(self.coeffs).max())
             raise TrajectoryError(
                 f"the curve or its derivatives exceed {MAX_VALUE:g} (coefficients up to "
                 f"{big!r}): the values or the time scale are too large; rescale them"
             )
-        dc.flags.writeable = False
-        object.__setattr__(self, "_dc", dc)
         object.__setattr__(self, "_rc", readonly(rc, "right coefficients"))
-        object.__setattr__(self, "_blist", [float(b) for b in self.breaks])
-        object.__setattr__(self, "_half", [float(h) for h in 0.5 * T])
+        object.__setattr__(self, "_blist", self.breaks.tolist())
+        object.__setattr__(self, "_half", (0.5 * T).tolist())
+
+    def _tables(self) -> FloatArray:
+        """(6, 2M, 6, n): coefficients of the d-th derivative, left pieces then right ones
+        (built on the first vectorised call)."""
+        dc: FloatArray | None = self.__dict__.get("_dc")
+        if dc is None:
+            both = np.concatenate([self.coeffs, self._rc])
+            dc = np.zeros((6, *both.shape))
+            with np.errstate(over="ignore", invalid="ignore"):
+                for d in range(6):
+                    dc[d, :, : 6 - d] = both[:, d:] * _PERM[d, d:][None, :, None]
+            dc.flags.writeable = False
+            object.__setattr__(self, "_dc", dc)
+        return dc
 
     @property
     def t_end(self) -> float:
@@ -225,8 +238,9 @@ class Evaluator:
         tau = np.where(right, tw - self.breaks[i + 1], tau)[:, None]
         i = i + m * right
         out = []
+        tables = self._tables()
         for d in range(derivatives + 1):
-            c = self._dc[d][i]
+            c = tables[d][i]
             acc = c[:, 5 - d]
             for k in range(4 - d, -1, -1):
                 acc = acc * tau + c[:, k]

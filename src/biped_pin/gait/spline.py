@@ -7,7 +7,9 @@ whose acceleration is free, snap continuous (C4) at a knot whose velocity is fre
 natural conditions jerk = 0 / snap = 0 at a free end. With every interior value free this is
 the classical C4 quintic interpolating spline (the same function as
 ``scipy.interpolate.make_interp_spline(k=5)`` with the same end derivatives). The system is
-block-tridiagonal (cyclic when periodic) and is solved by sparse LU.
+block-tridiagonal (cyclic when periodic) and is solved by block elimination in numpy
+(:mod:`biped_pin.gait._block_solve`; a cycle is ordered 0, K-1, 1, K-2, ... to stay
+block-tridiagonal).
 
 MATLAB ``quinticpolytraj`` sets every velocity and acceleration that is not given to zero, at
 every waypoint, so the curve stops at each waypoint. ``mode="smooth"`` (default) frees the
@@ -24,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from biped_pin.errors import TrajectoryError
+from biped_pin.gait._block_solve import cyclic_pairs, solve_block_tridiagonal
 from biped_pin.gait._quintic import (
     HERMITE,
     Evaluator,
@@ -55,35 +58,51 @@ def _min_jerk(
     """Fill the free rows of x0 = [v_0, a_0, v_1, a_1, ...] (per joint) by minimum jerk.
 
     ``T``: segment durations (scaled to mean 1), ``p``: knot positions (K, n). Known entries
-    of ``x0`` are kept; each distinct free pattern is one sparse symmetric solve.
+    of ``x0`` are kept. Per joint, the Hessian H of the jerk energy in the free values is
+    solved as ``P H P + (I - P)`` (P: the free values) with right-hand side ``-P r``: the
+    known rows read ``x = 0``, the free ones are ``H_ff x_f = -r_f``. Two knots per block
+    (cyclic order when periodic) make it block-tridiagonal; all joints are one batched solve.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.linalg import splu
-
     K, M, nvar = p.shape[0], T.size, x0.shape[0]
-    kv = np.arange(K) % (K - 1) if periodic else np.arange(K)
-    vi = np.stack([2 * kv[:-1], 2 * kv[:-1] + 1, 2 * kv[1:], 2 * kv[1:] + 1], axis=1)  # (M, 4)
+    kv = nvar // 2
+    kn = np.arange(K) % (K - 1) if periodic else np.arange(K)
+    vi = np.stack([2 * kn[:-1], 2 * kn[:-1] + 1, 2 * kn[1:], 2 * kn[1:] + 1], axis=1)  # (M, 4)
     D = np.stack([np.ones(M), T, T**2, np.ones(M), T, T**2], axis=1)
     Q = _jerk_gram()[None] * D[:, :, None] * D[:, None, :] / T[:, None, None] ** 5
     QVV, QVP = Q[:, [1, 2, 4, 5]][:, :, [1, 2, 4, 5]], Q[:, [1, 2, 4, 5]][:, :, [0, 3]]
-    rows, cols = np.repeat(vi, 4, axis=1).ravel(), np.tile(vi, 4).ravel()
-    H = coo_matrix((QVV.ravel(), (rows, cols)), shape=(nvar, nvar)).tocsr()
     pl = np.stack([p[:-1], p[1:]], axis=1)  # (M, 2, n)
+    r = np.zeros(x0.shape)
+    np.add.at(r, vi, QVP @ pl + QVV @ x0[vi])
+    # variable -> place in the blocks of 4 (2 knots: v, a, v, a)
+    rank = np.empty(kv, dtype=np.intp)
+    rank[cyclic_pairs(kv, periodic)] = np.arange(kv)
+    place = ((4 * (rank // 2) + 2 * (rank % 2))[:, None] + np.arange(2)).ravel()
+    nb = (kv + 1) // 2
+    R, C = np.broadcast_arrays(place[vi][:, :, None], place[vi][:, None, :])  # (M, 4, 4)
+    H = np.zeros((3, nb, 4, 4))  # blocks (b, b-1), (b, b), (b, b+1)
+    np.add.at(H, (C // 4 - R // 4 + 1, R // 4, R % 4, C % 4), QVV)
+    js = np.flatnonzero(free.any(axis=0))
+    f = np.zeros((js.size, 4 * nb))
+    f[:, place] = free[:, js].T
+    f = f.reshape(js.size, nb, 4)
+    pad = np.zeros((js.size, 1, 4))
+    fr, fc = f[..., :, None], f[..., None, :]
+    below, above = np.concatenate([pad, f[:, :-1]], 1), np.concatenate([f[:, 1:], pad], 1)
+    rhs = np.zeros((js.size, 4 * nb))
+    rhs[:, place] = -np.where(free, r, 0.0)[:, js].T
+    try:
+        sol = solve_block_tridiagonal(
+            H[0] * fr * below[..., None, :],
+            H[1] * fr * fc + np.eye(4) * (1.0 - fc),
+            H[2] * fr * above[..., None, :],
+            rhs.reshape(js.size, nb, 4),
+        )
+    except np.linalg.LinAlgError as exc:
+        raise TrajectoryError(
+            "free knot values are underdetermined; give at least one end velocity or acceleration"
+        ) from exc
     x = x0.copy()
-    for mask in np.unique(free.T, axis=0):
-        js = np.flatnonzero((mask == free.T).all(axis=1))
-        f = np.flatnonzero(mask)
-        if f.size:
-            r = np.zeros((nvar, js.size))
-            np.add.at(r, vi, QVP @ pl[:, :, js] + QVV @ x0[:, js][vi])
-            try:
-                lu = splu(H[f][:, f].tocsc())
-            except RuntimeError as exc:
-                raise TrajectoryError(
-                    "free knot values are underdetermined; give at least one end velocity "
-                    "or acceleration"
-                ) from exc
-            x[np.ix_(f, js)] = lu.solve(-r[f])
+    x[:, js] = np.where(free[:, js], sol.reshape(js.size, -1)[:, place].T, x0[:, js])
     return x
 
 

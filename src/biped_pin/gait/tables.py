@@ -9,6 +9,7 @@ source gives them. Files and attribution: ``biped_pin/data/gait`` and its ``SOUR
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
 from dataclasses import dataclass
@@ -77,12 +78,21 @@ class GaitTable:
 
 
 def load_gait_table(source: str = "opensim") -> GaitTable:
-    """Read a shipped table (package data) by name; see :func:`gait_sources`."""
+    """Read a shipped table (package data) by name; see :func:`gait_sources`.
+
+    The files are read on every call; their parsing is cached by content (the same text and
+    spec give the same, immutable :class:`GaitTable`)."""
     specs = _specs()
     if not isinstance(source, str) or source not in specs:
         raise TrajectoryError(f"unknown gait source {source!r}; valid names: {list(specs)}")
     spec = specs[source]
     text = files("biped_pin").joinpath("data", "gait", spec["file"]).read_text("utf-8")
+    return _parse_table(source, text, json.dumps(spec, sort_keys=True))
+
+
+@functools.lru_cache(maxsize=32)
+def _parse_table(source: str, text: str, spec_json: str) -> GaitTable:
+    spec = json.loads(spec_json)
     rows = list(csv.DictReader(io.StringIO(text)))
     pct = np.array([float(r["gait_cycle_pct"]) for r in rows])
     if not np.array_equal(pct, np.arange(51) * STEP_PCT):
