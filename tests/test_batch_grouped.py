@@ -33,6 +33,10 @@ BASE: dict[str, Any] = {
 # Kv = 400 is outside RK4's region at 2 ms: the step check refuses it (StepSizeError)
 GAINS = {"controller.kp": [900.0, 1600.0], "controller.kv": [40.0, 80.0, 400.0]}
 REL = 1e-9
+ABS = 1e-12
+"""Floor in each column's unit: the batched rows take the reference from the Python evaluator,
+the one-at-a-time ones from the kernel, which differ by an ulp at some samples (1.1e-16 rad).
+Computed torque's tracking errors are ~1e-6 deg, where REL is below one ulp of the angles."""
 
 
 def _spec(axes: dict[str, Any], base: dict[str, Any] | None = None, **sweep: Any) -> Any:
@@ -40,7 +44,8 @@ def _spec(axes: dict[str, Any], base: dict[str, Any] | None = None, **sweep: Any
 
 
 def _close(a: Any, b: Any) -> None:
-    """Every column but wall_time: floats to REL relative (NaN where NaN), the rest exactly."""
+    """Every column but wall_time: floats to REL relative or ABS (NaN where NaN), the rest
+    exactly."""
     a, b = a.drop(columns="wall_time"), b.drop(columns="wall_time")
     assert list(a.columns) == list(b.columns)
     for col in a.columns:
@@ -49,7 +54,7 @@ def _close(a: Any, b: Any) -> None:
             xv, yv = x.to_numpy(float), y.to_numpy(float)
             assert np.array_equal(np.isnan(xv), np.isnan(yv)), col
             ok = ~np.isnan(xv)
-            np.testing.assert_allclose(xv[ok], yv[ok], rtol=REL, atol=0.0, err_msg=col)
+            np.testing.assert_allclose(xv[ok], yv[ok], rtol=REL, atol=ABS, err_msg=col)
         else:
             assert x.equals(y), col
 

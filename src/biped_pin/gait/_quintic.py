@@ -2,15 +2,17 @@
 :mod:`biped_pin.gait.spline`: the Hermite basis, argument checks and the evaluator of a piecewise
 quintic (``coeffs`` of shape ``(M, 6, n)``, ascending powers in local time).
 
-The evaluator reads each piece from its nearer end: ``coeffs`` in ``t - breaks[i]`` on the first
-half, ``right`` (the same quintic in powers of ``t - breaks[i+1]``) on the second. In the power
-basis, the value at the far end ``sum_k c_k h^k`` carries a rounding error of about
-``eps sum_k |c_k| h^k`` (Horner's error bound: Higham, *Accuracy and Stability of Numerical
-Algorithms*, 2002, section 5.1), which is far above the value
-itself when a piece starts with huge derivatives (a 250 jump over 1 ms before a 9 s gap:
-``sum_k |c_k| h^k ~ 3e11``, a miss of 4e-5 at the knot). From the nearer end the error is
-``eps sum_k |r_k| |t - breaks[i+1]|^k``: zero at the knot, where the value is ``r_0``, the
-knot's own value when the pieces come from knot states (:func:`hermite_right`).
+In the power basis the value at a piece's far end, ``sum_k c_k h^k``, carries a rounding
+error up to about ``20 eps sum_k |c_k| h^k`` (Horner's error bound, Higham, *Accuracy and
+Stability of Numerical Algorithms*, 2002, section 5.1, plus the coefficients' own rounding).
+That is far above the values when a piece starts with huge derivatives (a 250 jump over 1 ms
+before a 9 s gap: ``sum_k |c_k| h^k = 5.4e11``, a miss of 4.4e-5 at the knot). Such a piece
+(``sum_k |c_k| h^k > FAR_END * S``, S the largest knot value of that joint) is read on its
+second half from ``right`` (the same quintic in powers of ``t - breaks[i+1]``), whose error
+there is ``eps sum_k |r_k| |t - breaks[i+1]|^k``: zero at the knot, where the value is
+``r_0``, the knot's own value when the pieces come from knot states (:func:`hermite_right`).
+Every other piece is read from ``coeffs`` alone, as the compiled kernels do (same numbers);
+its far end is then within ``20 eps FAR_END S < 3e-13 S`` of the knot.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from biped_pin.errors import TrajectoryError
 
 __all__ = [
+    "FAR_END",
     "HERMITE",
     "MAX_VALUE",
     "Evaluator",
@@ -68,6 +71,9 @@ def floats(name: str, a: Any) -> FloatArray:
 
 
 MAX_VALUE = 1e300  # bound on |q^(d)(t)|: evaluation never overflows
+FAR_END = 64.0
+"""A piece whose ``sum_k |c_k| h^k`` exceeds ``FAR_END`` times its joint's largest knot value
+is read from its right end on its second half (module docstring)."""
 
 
 def readonly(a: ArrayLike, name: str = "value") -> FloatArray:
@@ -162,7 +168,8 @@ class Evaluator:
     extrapolate: Extrapolate
     _rc: FloatArray  # (M, 6, n): the pieces in powers of t - breaks[i+1]
     _blist: list[float]
-    _half: list[float]  # half the length of each piece [s]
+    _half: list[float]  # [s] where a piece's right expansion takes over (inf: never)
+    _half_a: FloatArray  # the same as an array
 
     def _init_eval(self, right: FloatArray | None = None) -> None:
         """Checks and lookup lists; ``right``: the pieces about their right ends (None: from
@@ -184,7 +191,13 @@ class Evaluator:
             )
         object.__setattr__(self, "_rc", readonly(rc, "right coefficients"))
         object.__setattr__(self, "_blist", self.breaks.tolist())
-        object.__setattr__(self, "_half", (0.5 * T).tolist())
+        with np.errstate(over="ignore", invalid="ignore"):
+            size = bound[:, 0]  # (M, 2n): sum_k |c_k| T^k from the left, then from the right
+            knot = np.maximum(np.abs(self.coeffs[:, 0]), np.abs(rc[:, 0])).max(axis=0)  # (n,)
+            far = (size[:, : knot.size] > FAR_END * knot).any(axis=1)
+        half = readonly(np.where(far, 0.5 * T, np.inf))
+        object.__setattr__(self, "_half_a", half)
+        object.__setattr__(self, "_half", half.tolist())
 
     def _tables(self) -> FloatArray:
         """(6, 2M, 6, n): coefficients of the d-th derivative, left pieces then right ones
@@ -234,7 +247,7 @@ class Evaluator:
         m = len(self._blist) - 1
         i = np.clip(np.searchsorted(self.breaks, tw, side="right") - 1, 0, m - 1)
         tau = tw - self.breaks[i]
-        right = tau > 0.5 * (self.breaks[i + 1] - self.breaks[i])  # the nearer end's expansion
+        right = tau > self._half_a[i]  # an ill-conditioned piece's second half
         tau = np.where(right, tw - self.breaks[i + 1], tau)[:, None]
         i = i + m * right
         out = []

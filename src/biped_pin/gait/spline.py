@@ -52,6 +52,12 @@ def _jerk_gram() -> FloatArray:
     return np.asarray(d3 @ hilb @ d3.T)
 
 
+_KNOTS_PER_BLOCK = 8
+"""Knots per block of the elimination (>= 2: a cycle's order keeps neighbours within two
+places). Fewer blocks mean fewer Python steps; 8 (16 x 16 blocks) was the fastest measured
+for 26 and for 10 000 knots."""
+
+
 def _min_jerk(
     T: FloatArray, p: FloatArray, x0: FloatArray, free: NDArray[np.bool_], periodic: bool
 ) -> FloatArray:
@@ -61,7 +67,7 @@ def _min_jerk(
     of ``x0`` are kept. Per joint, the Hessian H of the jerk energy in the free values is
     solved as ``P H P + (I - P)`` (P: the free values) with right-hand side ``-P r``: the
     known rows read ``x = 0``, the free ones are ``H_ff x_f = -r_f``. Two knots per block
-    (cyclic order when periodic) make it block-tridiagonal; all joints are one batched solve.
+    (cyclic order when periodic) keep it block-tridiagonal; all joints are one batched solve.
     """
     K, M, nvar = p.shape[0], T.size, x0.shape[0]
     kv = nvar // 2
@@ -73,29 +79,30 @@ def _min_jerk(
     pl = np.stack([p[:-1], p[1:]], axis=1)  # (M, 2, n)
     r = np.zeros(x0.shape)
     np.add.at(r, vi, QVP @ pl + QVV @ x0[vi])
-    # variable -> place in the blocks of 4 (2 knots: v, a, v, a)
+    # variable -> place in blocks of KNOTS_PER_BLOCK knots (v, a, v, a, ...)
+    B = _KNOTS_PER_BLOCK
+    S, nb = 2 * B, -(-kv // B)
     rank = np.empty(kv, dtype=np.intp)
     rank[cyclic_pairs(kv, periodic)] = np.arange(kv)
-    place = ((4 * (rank // 2) + 2 * (rank % 2))[:, None] + np.arange(2)).ravel()
-    nb = (kv + 1) // 2
+    place = ((S * (rank // B) + 2 * (rank % B))[:, None] + np.arange(2)).ravel()
     R, C = np.broadcast_arrays(place[vi][:, :, None], place[vi][:, None, :])  # (M, 4, 4)
-    H = np.zeros((3, nb, 4, 4))  # blocks (b, b-1), (b, b), (b, b+1)
-    np.add.at(H, (C // 4 - R // 4 + 1, R // 4, R % 4, C % 4), QVV)
+    H = np.zeros((3, nb, S, S))  # blocks (b, b-1), (b, b), (b, b+1)
+    np.add.at(H, (C // S - R // S + 1, R // S, R % S, C % S), QVV)
     js = np.flatnonzero(free.any(axis=0))
-    f = np.zeros((js.size, 4 * nb))
+    f = np.zeros((js.size, S * nb))
     f[:, place] = free[:, js].T
-    f = f.reshape(js.size, nb, 4)
-    pad = np.zeros((js.size, 1, 4))
+    f = f.reshape(js.size, nb, S)
+    pad = np.zeros((js.size, 1, S))
     fr, fc = f[..., :, None], f[..., None, :]
     below, above = np.concatenate([pad, f[:, :-1]], 1), np.concatenate([f[:, 1:], pad], 1)
-    rhs = np.zeros((js.size, 4 * nb))
+    rhs = np.zeros((js.size, S * nb))
     rhs[:, place] = -np.where(free, r, 0.0)[:, js].T
     try:
         sol = solve_block_tridiagonal(
             H[0] * fr * below[..., None, :],
-            H[1] * fr * fc + np.eye(4) * (1.0 - fc),
+            H[1] * fr * fc + np.eye(S) * (1.0 - fc),
             H[2] * fr * above[..., None, :],
-            rhs.reshape(js.size, nb, 4),
+            rhs.reshape(js.size, nb, S),
         )
     except np.linalg.LinAlgError as exc:
         raise TrajectoryError(

@@ -109,7 +109,7 @@ def _check_right(b: FloatArray, c: FloatArray, r: FloatArray) -> None:
     finite("right_coeffs", r)
     T = np.diff(b)
     with np.errstate(over="ignore", invalid="ignore"):
-        powers = (T[:, None] ** np.arange(6))[:, :, None]
+        powers = (T[:, None] ** np.arange(6))[:, :, None]  # (M, k, 1)
         size = (np.abs(c) * powers).sum(axis=1, keepdims=True)
         bad = ~(np.abs(taylor_right(T, c) - r) * powers <= 1e-9 * size)
     if bad.any():
