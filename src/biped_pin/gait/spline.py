@@ -66,8 +66,9 @@ def _min_jerk(
     ``T``: segment durations (scaled to mean 1), ``p``: knot positions (K, n). Known entries
     of ``x0`` are kept. Per joint, the Hessian H of the jerk energy in the free values is
     solved as ``P H P + (I - P)`` (P: the free values) with right-hand side ``-P r``: the
-    known rows read ``x = 0``, the free ones are ``H_ff x_f = -r_f``. Two knots per block
-    (cyclic order when periodic) keep it block-tridiagonal; all joints are one batched solve.
+    known rows read ``x = 0``, the free ones are ``H_ff x_f = -r_f``. Blocks of
+    ``_KNOTS_PER_BLOCK`` knots (cyclic order when periodic) keep it block-tridiagonal; all
+    joints are one batched solve.
     """
     K, M, nvar = p.shape[0], T.size, x0.shape[0]
     kv = nvar // 2
