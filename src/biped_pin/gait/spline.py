@@ -7,7 +7,9 @@ whose acceleration is free, snap continuous (C4) at a knot whose velocity is fre
 natural conditions jerk = 0 / snap = 0 at a free end. With every interior value free this is
 the classical C4 quintic interpolating spline (the same function as
 ``scipy.interpolate.make_interp_spline(k=5)`` with the same end derivatives). The system is
-block-tridiagonal (cyclic when periodic) and is solved by sparse LU.
+block-tridiagonal (cyclic when periodic) and is solved by block elimination in numpy
+(:mod:`biped_pin.gait._block_solve`; a cycle is ordered 0, K-1, 1, K-2, ... to stay
+block-tridiagonal).
 
 MATLAB ``quinticpolytraj`` sets every velocity and acceleration that is not given to zero, at
 every waypoint, so the curve stops at each waypoint. ``mode="smooth"`` (default) frees the
@@ -24,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from biped_pin.errors import TrajectoryError
+from biped_pin.gait._block_solve import cyclic_pairs, solve_block_tridiagonal
 from biped_pin.gait._quintic import (
     HERMITE,
     Evaluator,
@@ -32,6 +35,7 @@ from biped_pin.gait._quintic import (
     finite,
     floats,
     hermite_coeffs,
+    hermite_right,
     increasing,
     overflow,
     readonly,
@@ -48,41 +52,65 @@ def _jerk_gram() -> FloatArray:
     return np.asarray(d3 @ hilb @ d3.T)
 
 
+_KNOTS_PER_BLOCK = 8
+"""Knots per block of the elimination (>= 2: a cycle's order keeps neighbours within two
+places). Fewer blocks mean fewer Python steps; 8 (16 x 16 blocks) was the fastest measured
+for 26 and for 10 000 knots."""
+
+
 def _min_jerk(
     T: FloatArray, p: FloatArray, x0: FloatArray, free: NDArray[np.bool_], periodic: bool
 ) -> FloatArray:
     """Fill the free rows of x0 = [v_0, a_0, v_1, a_1, ...] (per joint) by minimum jerk.
 
     ``T``: segment durations (scaled to mean 1), ``p``: knot positions (K, n). Known entries
-    of ``x0`` are kept; each distinct free pattern is one sparse symmetric solve.
+    of ``x0`` are kept. Per joint, the Hessian H of the jerk energy in the free values is
+    solved as ``P H P + (I - P)`` (P: the free values) with right-hand side ``-P r``: the
+    known rows read ``x = 0``, the free ones are ``H_ff x_f = -r_f``. Blocks of
+    ``_KNOTS_PER_BLOCK`` knots (cyclic order when periodic) keep it block-tridiagonal; all
+    joints are one batched solve.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.linalg import splu
-
     K, M, nvar = p.shape[0], T.size, x0.shape[0]
-    kv = np.arange(K) % (K - 1) if periodic else np.arange(K)
-    vi = np.stack([2 * kv[:-1], 2 * kv[:-1] + 1, 2 * kv[1:], 2 * kv[1:] + 1], axis=1)  # (M, 4)
+    kv = nvar // 2
+    kn = np.arange(K) % (K - 1) if periodic else np.arange(K)
+    vi = np.stack([2 * kn[:-1], 2 * kn[:-1] + 1, 2 * kn[1:], 2 * kn[1:] + 1], axis=1)  # (M, 4)
     D = np.stack([np.ones(M), T, T**2, np.ones(M), T, T**2], axis=1)
     Q = _jerk_gram()[None] * D[:, :, None] * D[:, None, :] / T[:, None, None] ** 5
     QVV, QVP = Q[:, [1, 2, 4, 5]][:, :, [1, 2, 4, 5]], Q[:, [1, 2, 4, 5]][:, :, [0, 3]]
-    rows, cols = np.repeat(vi, 4, axis=1).ravel(), np.tile(vi, 4).ravel()
-    H = coo_matrix((QVV.ravel(), (rows, cols)), shape=(nvar, nvar)).tocsr()
     pl = np.stack([p[:-1], p[1:]], axis=1)  # (M, 2, n)
+    r = np.zeros(x0.shape)
+    np.add.at(r, vi, QVP @ pl + QVV @ x0[vi])
+    # variable -> place in blocks of KNOTS_PER_BLOCK knots (v, a, v, a, ...)
+    B = _KNOTS_PER_BLOCK
+    S, nb = 2 * B, -(-kv // B)
+    rank = np.empty(kv, dtype=np.intp)
+    rank[cyclic_pairs(kv, periodic)] = np.arange(kv)
+    place = ((S * (rank // B) + 2 * (rank % B))[:, None] + np.arange(2)).ravel()
+    R, C = np.broadcast_arrays(place[vi][:, :, None], place[vi][:, None, :])  # (M, 4, 4)
+    H = np.zeros((3, nb, S, S))  # blocks (b, b-1), (b, b), (b, b+1)
+    np.add.at(H, (C // S - R // S + 1, R // S, R % S, C % S), QVV)
+    js = np.flatnonzero(free.any(axis=0))
+    f = np.zeros((js.size, S * nb))
+    f[:, place] = free[:, js].T
+    f = f.reshape(js.size, nb, S)
+    pad = np.zeros((js.size, 1, S))
+    fr, fc = f[..., :, None], f[..., None, :]
+    below, above = np.concatenate([pad, f[:, :-1]], 1), np.concatenate([f[:, 1:], pad], 1)
+    rhs = np.zeros((js.size, S * nb))
+    rhs[:, place] = -np.where(free, r, 0.0)[:, js].T
+    try:
+        sol = solve_block_tridiagonal(
+            H[0] * fr * below[..., None, :],
+            H[1] * fr * fc + np.eye(S) * (1.0 - fc),
+            H[2] * fr * above[..., None, :],
+            rhs.reshape(js.size, nb, S),
+        )
+    except np.linalg.LinAlgError as exc:
+        raise TrajectoryError(
+            "free knot values are underdetermined; give at least one end velocity or acceleration"
+        ) from exc
     x = x0.copy()
-    for mask in np.unique(free.T, axis=0):
-        js = np.flatnonzero((mask == free.T).all(axis=1))
-        f = np.flatnonzero(mask)
-        if f.size:
-            r = np.zeros((nvar, js.size))
-            np.add.at(r, vi, QVP @ pl[:, :, js] + QVV @ x0[:, js][vi])
-            try:
-                lu = splu(H[f][:, f].tocsc())
-            except RuntimeError as exc:
-                raise TrajectoryError(
-                    "free knot values are underdetermined; give at least one end velocity "
-                    "or acceleration"
-                ) from exc
-            x[np.ix_(f, js)] = lu.solve(-r[f])
+    x[:, js] = np.where(free[:, js], sol.reshape(js.size, -1)[:, place].T, x0[:, js])
     return x
 
 
@@ -144,7 +172,7 @@ class QuinticSpline(Evaluator):
         try:
             with np.errstate(over="raise", divide="raise", invalid="raise"):
                 h = (t[-1] - t[0]) / (K - 1)  # time scale of the solve [s]
-                v, a, c = self._solve(t, p, h, vel, acc)
+                v, a, c, r = self._solve(t, p, h, vel, acc)
         except FloatingPointError as exc:
             raise overflow(t, exc) from exc
         for name, val in (
@@ -160,12 +188,13 @@ class QuinticSpline(Evaluator):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, readonly(getattr(self, name)))
         object.__setattr__(self, "t0", float(t[0]))
-        self._init_eval()
+        self._init_eval(r)
 
     def _solve(
         self, t: FloatArray, p: FloatArray, h: float, vel: FloatArray, acc: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Knot velocities, accelerations and the coefficients (free values by min jerk)."""
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Knot velocities, accelerations and the coefficients about the left and the right
+        ends of the pieces (free values by min jerk)."""
         K, kv = t.size, vel.shape[0]
         x0 = np.empty((2 * kv, p.shape[1]))
         x0[0::2] = vel * h
@@ -180,8 +209,9 @@ class QuinticSpline(Evaluator):
             x0 = _min_jerk(np.diff(t) / h, p, np.where(free, 0.0, x0), free, self.periodic)
         k = np.arange(K) % kv
         v, a = x0[0::2][k] / h, x0[1::2][k] / (h * h)
-        c = hermite_coeffs(np.diff(t), p[:-1], v[:-1], a[:-1], p[1:], v[1:], a[1:])
-        return v, a, c
+        state = (p[:-1], v[:-1], a[:-1], p[1:], v[1:], a[1:])
+        T = np.diff(t)
+        return v, a, hermite_coeffs(T, *state), hermite_right(T, *state)
 
     def _knot_values(self, name: str, given: Any, shape: tuple[int, ...]) -> FloatArray:
         if given is None:
@@ -211,4 +241,6 @@ class QuinticSpline(Evaluator):
 
     def to_piecewise(self) -> PiecewiseQuintic:
         """The same curve as a :class:`PiecewiseQuintic`."""
-        return PiecewiseQuintic(self.breaks, self.coeffs, self.periodic, self.extrapolate)
+        return PiecewiseQuintic(
+            self.breaks, self.coeffs, self.periodic, self.extrapolate, right_coeffs=self._rc
+        )
