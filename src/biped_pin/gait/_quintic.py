@@ -1,6 +1,19 @@
 """The quintic machinery shared by :mod:`biped_pin.gait.trajectory` and
 :mod:`biped_pin.gait.spline`: the Hermite basis, argument checks and the evaluator of a piecewise
-quintic (``coeffs`` of shape ``(M, 6, n)``, ascending powers in local time)."""
+quintic (``coeffs`` of shape ``(M, 6, n)``, ascending powers in local time).
+
+In the power basis the value at a piece's far end, ``sum_k c_k h^k``, carries a rounding
+error up to about ``20 eps sum_k |c_k| h^k`` (Horner's error bound, Higham, *Accuracy and
+Stability of Numerical Algorithms*, 2002, section 5.1, plus the coefficients' own rounding).
+That is far above the values when a piece starts with huge derivatives (a 250 jump over 1 ms
+before a 9 s gap: ``sum_k |c_k| h^k = 5.4e11``, a miss of 4.4e-5 at the knot). Such a piece
+(``sum_k |c_k| h^k > FAR_END * S``, S the largest knot value of that joint) is read on its
+second half from ``right`` (the same quintic in powers of ``t - breaks[i+1]``), whose error
+there is ``eps sum_k |r_k| |t - breaks[i+1]|^k``: zero at the knot, where the value is
+``r_0``, the knot's own value when the pieces come from knot states (:func:`hermite_right`).
+Every other piece is read from ``coeffs`` alone, as the compiled kernels do (same numbers);
+its far end is then within ``20 eps FAR_END S < 3e-13 S`` of the knot.
+"""
 
 from __future__ import annotations
 
@@ -14,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from biped_pin.errors import TrajectoryError
 
 __all__ = [
+    "FAR_END",
     "HERMITE",
     "MAX_VALUE",
     "Evaluator",
@@ -22,9 +36,11 @@ __all__ = [
     "finite",
     "floats",
     "hermite_coeffs",
+    "hermite_right",
     "increasing",
     "overflow",
     "readonly",
+    "taylor_right",
     "weights",
 ]
 
@@ -41,6 +57,9 @@ HERMITE = (
 )
 
 
+_HERMITE_T = np.array(HERMITE).T  # [k, r]: power k of basis function r
+
+
 def floats(name: str, a: Any) -> FloatArray:
     """``a`` as a float array, or TrajectoryError naming it (text, ragged lists, complex)."""
     try:
@@ -52,6 +71,9 @@ def floats(name: str, a: Any) -> FloatArray:
 
 
 MAX_VALUE = 1e300  # bound on |q^(d)(t)|: evaluation never overflows
+FAR_END = 64.0
+"""A piece whose ``sum_k |c_k| h^k`` exceeds ``FAR_END`` times its joint's largest knot value
+is read from its right end on its second half (module docstring)."""
 
 
 def readonly(a: ArrayLike, name: str = "value") -> FloatArray:
@@ -71,6 +93,8 @@ def overflow(times: FloatArray, exc: Exception) -> TrajectoryError:
 
 
 def finite(name: str, a: FloatArray) -> None:
+    if np.isfinite(a).all():
+        return
     bad = np.argwhere(~np.isfinite(a))
     if bad.size:
         idx = tuple(int(i) for i in bad[0])
@@ -95,8 +119,30 @@ def hermite_coeffs(T: FloatArray, *state: FloatArray) -> FloatArray:
     p0, v0, a0, p1, v1, a1 = state
     Tc = T[:, None]
     y = np.stack([p0, v0 * Tc, a0 * Tc**2, p1, v1 * Tc, a1 * Tc**2], axis=1)
-    b = np.einsum("rk,mrn->mkn", np.asarray(HERMITE), y)
+    b = _HERMITE_T @ y
     return np.asarray(b / T[:, None, None] ** np.arange(6)[None, :, None])
+
+
+_SIGNS = (-1.0) ** np.arange(6)
+_PERM = np.array([[math.perm(j, d) for j in range(6)] for d in range(6)], dtype=float)
+"""``[d, j]``: the d-th derivative of ``x^j`` is ``_PERM[d, j] x^(j - d)``."""
+_GAP = np.maximum(np.arange(6)[None, :] - np.arange(6)[:, None], 0)  # [d, j]: j - d (or 0)
+_BINOM = np.array([[math.comb(k, j) for k in range(6)] for j in range(6)], dtype=float)
+
+
+def hermite_right(T: FloatArray, *state: FloatArray) -> FloatArray:
+    """The same pieces as :func:`hermite_coeffs` in powers of ``t - t1`` (M, 6, n): the
+    Hermite quintic of the time-reversed piece, so ``[0] = p1``, ``[1] = v1``, ``[2] = a1 / 2``."""
+    p0, v0, a0, p1, v1, a1 = state
+    return hermite_coeffs(T, p1, -v1, a1, p0, -v0, a0) * _SIGNS[None, :, None]
+
+
+def taylor_right(T: FloatArray, coeffs: FloatArray) -> FloatArray:
+    """``coeffs`` (M, 6, n) re-expanded about each piece's right end (durations ``T`` (M,)):
+    ``r_j = sum_{k >= j} C(k, j) c_k T^(k - j)``."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        shift = _BINOM[None] * (T[:, None] ** np.arange(6))[:, _GAP]  # (M, j, k)
+        return np.asarray(shift @ coeffs)
 
 
 def weights(u: float, derivatives: int) -> list[list[float]]:
@@ -120,29 +166,52 @@ class Evaluator:
     coeffs: FloatArray
     periodic: bool
     extrapolate: Extrapolate
-    _dc: FloatArray  # (6, M, 6, n): local-time coefficients of the d-th derivative
+    _rc: FloatArray  # (M, 6, n): the pieces in powers of t - breaks[i+1]
     _blist: list[float]
+    _half: list[float]  # [s] where a piece's right expansion takes over (inf: never)
+    _half_a: FloatArray  # the same as an array
 
-    def _init_eval(self) -> None:
+    def _init_eval(self, right: FloatArray | None = None) -> None:
+        """Checks and lookup lists; ``right``: the pieces about their right ends (None: from
+        ``coeffs`` by :func:`taylor_right`, as accurate as ``coeffs`` at the right ends)."""
         if self.extrapolate not in ("hold", "raise"):
             raise TrajectoryError(f"extrapolate={self.extrapolate!r}; use 'hold' or 'raise'")
-        dc = np.zeros((6, *self.coeffs.shape))
+        T = np.diff(self.breaks)
+        rc = taylor_right(T, self.coeffs) if right is None else right
         with np.errstate(over="ignore", invalid="ignore"):
-            for d in range(6):
-                fac = np.array([math.perm(j + d, d) for j in range(6 - d)], dtype=float)
-                dc[d, :, : 6 - d] = self.coeffs[:, d:] * fac[None, :, None]
-            # |q^(d)| <= sum_k |c_dk| T^k on each piece: every value stays a finite float
-            powers = np.diff(self.breaks)[:, None] ** np.arange(6)
-            bound = np.einsum("dmkn,mk->dmn", np.abs(dc), powers)
+            # |q^(d)| <= sum_k perm(k + d, d) |c_(k+d)| T^k on each piece, from either end:
+            # every value and derivative stays a finite float
+            weight = _PERM[None] * (T[:, None] ** np.arange(6))[:, _GAP]  # (M, d, j)
+            bound = weight @ np.abs(np.concatenate([self.coeffs, rc], axis=2))
         if not np.all(bound < MAX_VALUE):
             big = float(np.abs(self.coeffs).max())
             raise TrajectoryError(
                 f"the curve or its derivatives exceed {MAX_VALUE:g} (coefficients up to "
                 f"{big!r}): the values or the time scale are too large; rescale them"
             )
-        dc.flags.writeable = False
-        object.__setattr__(self, "_dc", dc)
-        object.__setattr__(self, "_blist", [float(b) for b in self.breaks])
+        object.__setattr__(self, "_rc", readonly(rc, "right coefficients"))
+        object.__setattr__(self, "_blist", self.breaks.tolist())
+        with np.errstate(over="ignore", invalid="ignore"):
+            size = bound[:, 0]  # (M, 2n): sum_k |c_k| T^k from the left, then from the right
+            knot = np.maximum(np.abs(self.coeffs[:, 0]), np.abs(rc[:, 0])).max(axis=0)  # (n,)
+            far = (size[:, : knot.size] > FAR_END * knot).any(axis=1)
+        half = readonly(np.where(far, 0.5 * T, np.inf))
+        object.__setattr__(self, "_half_a", half)
+        object.__setattr__(self, "_half", half.tolist())
+
+    def _tables(self) -> FloatArray:
+        """(6, 2M, 6, n): coefficients of the d-th derivative, left pieces then right ones
+        (built on the first vectorised call)."""
+        dc: FloatArray | None = self.__dict__.get("_dc")
+        if dc is None:
+            both = np.concatenate([self.coeffs, self._rc])
+            dc = np.zeros((6, *both.shape))
+            with np.errstate(over="ignore", invalid="ignore"):
+                for d in range(6):
+                    dc[d, :, : 6 - d] = both[:, d:] * _PERM[d, d:][None, :, None]
+            dc.flags.writeable = False
+            object.__setattr__(self, "_dc", dc)
+        return dc
 
     @property
     def t_end(self) -> float:
@@ -175,11 +244,16 @@ class Evaluator:
             return self._scalar(float(t), derivatives)
         ta = floats("evaluation time t", t)
         tw, held = self._map_time(ta.ravel())
-        i = np.clip(np.searchsorted(self.breaks, tw, side="right") - 1, 0, len(self._blist) - 2)
-        tau = (tw - self.breaks[i])[:, None]
+        m = len(self._blist) - 1
+        i = np.clip(np.searchsorted(self.breaks, tw, side="right") - 1, 0, m - 1)
+        tau = tw - self.breaks[i]
+        right = tau > self._half_a[i]  # an ill-conditioned piece's second half
+        tau = np.where(right, tw - self.breaks[i + 1], tau)[:, None]
+        i = i + m * right
         out = []
+        tables = self._tables()
         for d in range(derivatives + 1):
-            c = self._dc[d][i]
+            c = tables[d][i]
             acc = c[:, 5 - d]
             for k in range(4 - d, -1, -1):
                 acc = acc * tau + c[:, k]
@@ -213,7 +287,10 @@ class Evaluator:
             else:
                 held, t = True, (b[0] if t < b[0] else b[-1])
         i = min(max(bisect.bisect_right(b, t) - 1, 0), len(b) - 2)
-        res = np.array(weights(t - b[i], derivatives)) @ self.coeffs[i]
+        if t - b[i] > self._half[i]:
+            res = np.array(weights(t - b[i + 1], derivatives)) @ self._rc[i]
+        else:
+            res = np.array(weights(t - b[i], derivatives)) @ self.coeffs[i]
         if held:
             res[1:] = 0.0
         return tuple(res)
