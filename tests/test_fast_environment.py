@@ -24,9 +24,9 @@ from biped_pin.environment import (
     environment_forces,
     hold_pose,
 )
-from biped_pin.fast import _env_loop, _sagittal, single, structs
 from biped_pin.fast import environment as fe
 from biped_pin.fast import kernel as kn
+from biped_pin.fast import single, structs
 from biped_pin.gait.reference import SetPoint
 from biped_pin.model.joint_map import SIDES
 
@@ -110,45 +110,38 @@ def test_accelerations_equal_pinocchio_with_the_environment(
 
 
 @pytest.mark.parametrize("mode", ["fixed", "treadmill", "planar"])
-def test_gravity_and_energies_equal_pinocchio(bm: Any, mode: str) -> None:
+def test_energies_equal_pinocchio(bm: Any, mode: str) -> None:
+    """The kernel's kinetic energy = 1/2 v'Mv (Pinocchio's CRBA, armature included) and its
+    potential = Pinocchio's at random states."""
     scn = build_scenario(bm, mode)
-    tree, _, reason = fe.sagittal_tree(scn.model)
-    assert tree is not None, reason
+    ker, reason = fe.try_environment(scn, Environment(contact=None))
+    assert ker is not None, reason
     m, d = scn.model, scn.data
     rng = np.random.default_rng(11)
-    n = m.nv
-    ws = _env_loop.workspace(n, 0)
-    X, pose, vel, bias, _, _, acc, _, _, _, _, _ = ws
-    g = np.empty(n)
-    for _ in range(20):
-        q, v = rng.uniform(-2.0, 2.0, (2, n))
-        _sagittal.forward(tree, q, v, X, pose, vel, bias)
-        _sagittal.gravity(tree, pose, g, acc, tree.gravity[1], tree.gravity[2])
-        assert np.max(np.abs(g - pin.computeGeneralizedGravity(m, d, q))) < 1e-10
-        kin, pot = _sagittal.energies(tree, pose, vel, v)
-        M = pin.crba(m, d, q)
+    Q, V = rng.uniform(-2.0, 2.0, (2, 20, m.nv))
+    kin, pot, _ = fe.terms(ker, Q, V)
+    for k in range(20):
+        M = pin.crba(m, d, Q[k])
         M = np.triu(M) + np.triu(M, 1).T
-        assert abs(kin - 0.5 * v @ M @ v) < 1e-10
-        assert abs(pot - pin.computePotentialEnergy(m, d, q)) < 1e-10
+        assert abs(kin[k] - 0.5 * V[k] @ M @ V[k]) < 1e-10
+        assert abs(pot[k] - pin.computePotentialEnergy(m, d, Q[k])) < 1e-10
 
 
 @pytest.mark.parametrize("mode", ["fixed", "treadmill", "planar"])
 def test_the_controllers_gravity_is_the_legs_only_models(bm: Any, mode: str) -> None:
     """PD + gravity's g in a scenario is the fixed-base legs' g_legs(q_legs) (the Pinocchio
     path binds the law to bm): equal to pin.computeGeneralizedGravity(bm.model) on the leg
-    rows at any pelvis height, position and tilt."""
+    rows at any pelvis height, position and tilt (in ``fixed`` the scenario's whole g)."""
     scn = build_scenario(bm, mode)
     ker, reason = fe.try_environment(scn, Environment(contact=None))
     assert ker is not None, reason
     rng = np.random.default_rng(5)
-    ws = _env_loop.workspace(scn.nv, 0)
-    g = np.empty(scn.nv)
-    for _ in range(20):
-        q = rng.uniform(-1.0, 1.0, scn.nv)
-        _env_loop.legs_gravity(ker.tree, ker.law, q, g, ws)
-        legs = scn.leg_indices
-        truth = pin.computeGeneralizedGravity(bm.model, bm.model.createData(), q[legs])
-        assert np.max(np.abs(g[legs] - truth)) < 1e-10
+    Q = rng.uniform(-1.0, 1.0, (20, scn.nv))
+    _, _, g = fe.terms(ker, Q, np.zeros_like(Q))
+    data = bm.model.createData()
+    for k in range(20):
+        truth = pin.computeGeneralizedGravity(bm.model, data, Q[k, scn.leg_indices])
+        assert np.max(np.abs(g[k] - truth)) < 1e-10
 
 
 def test_a_non_sagittal_joint_is_refused() -> None:
@@ -299,3 +292,129 @@ def test_the_numba_stamp_covers_the_environment_laws(monkeypatch: pytest.MonkeyP
     monkeypatch.setattr(_disk_cache, "_LAWS", ())
     without = _disk_cache.kernel_stamp()
     assert len({with_laws, only_contact, without}) == 3
+
+
+def _c(name: str) -> Any:
+    """The C function of the generated kernel's law wrapper ``name`` (ctypes)."""
+    import ctypes
+
+    from biped_pin.fast import _env_laws
+
+    sig = _env_laws.SIGNATURES[name]
+
+    def ct(t: Any) -> Any:
+        return {"float64": ctypes.c_double, "int64": ctypes.c_int64}.get(str(t), ctypes.c_void_p)
+
+    res = None if str(sig.return_type) == "none" else ct(sig.return_type)
+    return ctypes.CFUNCTYPE(res, *map(ct, sig.args))(_env_laws.addresses((name,))[name])
+
+
+def test_the_generated_kernels_laws_are_the_python_definitions() -> None:
+    """Every law the generated code calls (through its compiled C wrapper) returns what the
+    plain Python definition returns (``py_func``: numba's source, run by the interpreter) at
+    seeded inputs on every branch: the scalar laws, the contact forces, the feedforward
+    schedule, the reference's piecewise quintic (inside, periodic wrap, held ends) and the
+    kernels' sine/cosine."""
+    from biped_pin.environment import contact as ct
+    from biped_pin.environment import resistance as rs
+
+    rng = np.random.default_rng(1605)
+    out = np.zeros(3)
+    for _ in range(200):
+        x = rng.uniform(-2.0, 2.0, 4)
+        for kind in (kn.PD_GRAVITY, kn.PD):
+            assert _c("torque")(kind, *x[:3]) == pytest.approx(kn.pd_law.py_func(kind, *x[:3]),
+                                                               rel=1e-14, abs=1e-14)  # fmt: skip
+        lim = abs(x[3]) if x[3] > -1.5 else np.inf
+        assert _c("clip")(x[0], lim) == kn.clip.py_func(x[0], lim)
+        assert _c("friction")(x[0], 0.8, 1.5, 0.05) == pytest.approx(
+            rs.joint_friction.py_func(x[0], 0.8, 1.5, 0.05), rel=1e-14
+        )  # libm's tanh
+        for d in (-1, 0, 1):
+            assert _c("reflex")(x[0], 3.0, 0.4, d) == pytest.approx(
+                rs.stretch_reflex.py_func(x[0], 3.0, 0.4, d), rel=1e-14
+            )
+        depth = 0.01 * x[1]
+        assert _c("elastic")(depth, 2e6, 1.5) == pytest.approx(
+            ct.hertz_energy.py_func(depth, 2e6, 1.5), rel=1e-14
+        )
+        _c("passive")(*x[:3], out.ctypes.data)
+        assert out == pytest.approx(rs.riener_edrich.py_func(*x[:3]), rel=1e-14)
+        for big in (1.0, 1e6):  # the polynomial path and libm's beyond FAST_LIMIT
+            _c("sincos")(x[0] * big, out.ctypes.data)
+            assert out[:2] == pytest.approx([np.sin(x[0] * big), np.cos(x[0] * big)], abs=1e-15)
+    nc = 40
+    h, vel = rng.uniform(-0.02, 0.01, nc), rng.uniform(-1.0, 1.0, (nc, 2))
+    k, law = rng.uniform(1e5, 1e6, nc), np.array([1.5, 2.0, 0.9, 0.8, 0.1, 0.05])
+    mine, theirs = np.zeros((nc, 2)), np.zeros((nc, 2))
+    _c("contact")(h.ctypes.data, vel.ctypes.data, nc, -1.1, k.ctypes.data, law.ctypes.data,
+                  mine.ctypes.data)  # fmt: skip
+    ct.contact_forces.py_func(h, vel, -1.1, k, *law, theirs)
+    assert np.count_nonzero(theirs[:, 1]) > 10
+    assert mine == pytest.approx(theirs, rel=1e-14, abs=1e-12)
+    from biped_pin.fast._env_law import feedforward
+
+    table = rng.uniform(-1.0, 1.0, (7, 2, 6))
+    for t in rng.uniform(-0.01, 0.08, 50):  # before, inside and after the table (step 0.01 s)
+        for i in range(6):
+            _c("schedule")(table.ctypes.data, 7, 6, 0.01, t, i, out.ctypes.data)
+            assert out[:2] == pytest.approx(feedforward.py_func(table, 0.01, t, i), rel=1e-14)
+    breaks = np.cumsum(rng.uniform(0.1, 0.3, 6))
+    coeffs = rng.uniform(-1.0, 1.0, (5, 6, 3))
+    for periodic in (0, 1):
+        hint = 0
+        for t in rng.uniform(breaks[0] - 0.5, breaks[-1] + 0.5, 60):
+            W, W2 = np.zeros((kn.NW, 3)), np.zeros((kn.NW, 3))
+            hint = _c("reference")(breaks.ctypes.data, 6, coeffs.ctypes.data, 3, periodic, t,
+                                   W.ctypes.data, 3, hint)  # fmt: skip
+            assert hint == kn.reference.py_func(breaks, coeffs, bool(periodic), t, W2, 0)
+            rows = [kn.W_QD, kn.W_VD, kn.W_AD]
+            assert W[rows] == pytest.approx(W2[rows], rel=1e-13, abs=1e-13)
+
+
+_TWICE = r"""
+import hashlib, json
+import numpy as np
+import biped_pin
+from biped_pin.environment import BodyWeightSupport, Environment, build_scenario
+from biped_pin.fast import _env_loop
+from biped_pin.fast import environment as fe
+
+bm = biped_pin.load_model(actuator=biped_pin.Actuator(100.0, 5e-6))
+scn = build_scenario(bm, "treadmill")
+ker, reason = fe.try_environment(scn, Environment(pelvis="treadmill",
+                                                  support=BodyWeightSupport(0.3)))
+rng = np.random.default_rng(3)
+states = [fe.random_state(scn, rng) for _ in range(8)]
+Q, V = np.array([s[0] for s in states]), np.array([s[1] for s in states])
+A, GRF, SP = fe.stage(ker, ker.law, None, np.zeros(8), Q, V)
+h = hashlib.sha256(A.tobytes() + GRF.tobytes() + SP.tobytes()).hexdigest()
+print(json.dumps({"origin": [c.origin for c in _env_loop._CODE.values()], "hash": h}))
+"""
+
+
+def test_a_second_process_loads_the_generated_code(tmp_path: Any) -> None:
+    """The generated machine code is kept in the cache folder: a second process with the same
+    sources loads it (no LLVM compilation) and computes the same numbers bit for bit; a
+    damaged file is not loaded (its checksum fails) but compiled again."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), "BIPED_PIN_CACHE_DIR": "off"}
+    runs = []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", _TWICE], env=env, capture_output=True,
+                             text=True, check=True)  # fmt: skip
+        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    assert runs[0]["origin"] == ["compiled"] and runs[1]["origin"] == ["loaded"]
+    assert runs[0]["hash"] == runs[1]["hash"]
+    (stored,) = tmp_path.glob("biped_pin-*/env-*.bin")
+    blob = bytearray(stored.read_bytes())
+    blob[-100] ^= 0xFF
+    stored.write_bytes(bytes(blob))
+    out = subprocess.run([sys.executable, "-c", _TWICE], env=env, capture_output=True, text=True,
+                         check=True)  # fmt: skip
+    third = json.loads(out.stdout.strip().splitlines()[-1])
+    assert third == {**runs[0], "origin": ["compiled"]}
