@@ -316,15 +316,16 @@ def adapt_to_belt(
     cq[-1] = cq[0]
     cycle = QuinticSpline(c - ref.cycle_start, cq, cv, ca, periodic=True, mode="matlab")
     largest = ", ".join(f"{r} {c:.2f}" for r, c in change.items() if c > 0.0) or "none"
+    early = f" from {pre_strike:.2g} of the cycle before heel strike" if pre_strike > 0 else ""
     lifted = (
-        f"; in double support the trailing metatarsal head raised by {double_support:.2g} of "
-        f"its gap to the leading heel (up to {lift_mm:.1f} mm)"
+        f"; in double support the trailing leg changed so its metatarsal head rises by "
+        f"{double_support:.2g} of its gap to the leading heel (up to {lift_mm:.1f} mm)"
         if lift_mm > 0.0 else ""
     )  # fmt: skip
     note = (
-        f"gait reference adapted to the belt ({belt:.3g} m/s): in stance each leg turned about "
-        f"the hip so the foot moves with the belt (knee and foot angle kept){lifted}; largest "
-        f"change [deg]: {largest}"
+        f"gait reference adapted to the belt ({belt:.3g} m/s): in stance{early} each leg turned "
+        f"about the hip so the foot moves with the belt (knee and foot angle kept){lifted}; "
+        f"largest change [deg]: {largest}"
     )
     adapted = dataclasses.replace(ref, trajectory=spline, cycle=cycle, adaptation=note)
     return BeltAdaptation(adapted, belt, float(stance_end), float(blend), float(pivot_band),
