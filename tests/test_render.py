@@ -58,7 +58,11 @@ def test_one_walk_gives_savefigs_png_and_its_svg_in_pixels(gait_run, biped) -> N
         ref_png, ref_svg = _reference(spec, gait_run, biped)
         png, raw = png_and_svg(spec.draw(gait_run, biped, None), dpi=DPI, salt=spec.stem)
         svg = raw.decode()
-        assert png == ref_png, spec.stem  # the same Agg drawing, byte for byte
+        # the same Agg drawing, pixel for pixel, at the same resolution (Pillow decodes both)
+        ours_image, ref_image = _decoded(png), _decoded(ref_png)
+        assert ours_image[0].shape == ref_image[0].shape, spec.stem
+        assert np.array_equal(ours_image[0], ref_image[0]), spec.stem
+        assert ours_image[1] == ref_image[1] and ref_image[1]["Software"], spec.stem
         # the same elements in the same order, the same texts
         assert re.findall(r"<(\w+)", svg) == re.findall(r"<(\w+)", ref_svg), spec.stem
         text = r"<text[^>]*>([^<]*)<"
@@ -85,6 +89,35 @@ def test_one_walk_gives_savefigs_png_and_its_svg_in_pixels(gait_run, biped) -> N
     dashed = next(s for s in specs if s.stem.startswith("fig7"))
     assert "stroke-dasharray" in png_and_svg(dashed.draw(gait_run, biped, None), dpi=DPI,
                                              salt="x")[1].decode()  # fmt: skip
+
+
+def test_a_transparent_figure_keeps_its_alpha() -> None:
+    """A figure with see-through pixels is written as RGBA, the pixels savefig writes."""
+    from matplotlib.figure import Figure
+
+    def draw() -> Any:
+        fig = Figure(figsize=(2.0, 1.5), facecolor="none")
+        ax = fig.subplots()
+        ax.plot([0.0, 1.0], [0.0, 1.0], alpha=0.5)
+        fig.subplots_adjust(left=0.2, right=0.95, bottom=0.2, top=0.9)
+        return fig
+
+    ref = io.BytesIO()
+    draw().savefig(ref, format="png", dpi=DPI)
+    png, _ = png_and_svg(draw(), dpi=DPI, salt="alpha")
+    ours, theirs = _decoded(png), _decoded(ref.getvalue())
+    assert png[25] == 6  # colour type RGBA in the header
+    assert (theirs[0][..., 3] < 255).any()  # the test has see-through pixels
+    assert np.array_equal(ours[0], theirs[0]) and ours[1] == theirs[1]
+
+
+def _decoded(png: bytes) -> tuple[np.ndarray, dict[str, Any]]:
+    """RGBA pixels, and the resolution [1/in] and text chunks, of a PNG as Pillow reads it."""
+    from PIL import Image
+
+    image = Image.open(io.BytesIO(png))
+    dpi = tuple(round(float(v), 3) for v in image.info["dpi"])
+    return np.asarray(image.convert("RGBA")), {"dpi": dpi, "Software": image.info["Software"]}
 
 
 def _png_pixels(png: bytes) -> np.ndarray:

@@ -8,12 +8,22 @@ SVG renderer. The SVG therefore has the PNG's layout exactly; its coordinates ar
 pixels (``viewBox``), its ``width``/``height`` the figure's size in points as in matplotlib's
 own SVG, and line widths, dash patterns and font sizes, which matplotlib gives in points,
 are scaled to those pixels (``dpi / 72``). Text stays text (``svg.fonttype = "none"``).
+
+The PNG holds the Agg drawing's pixels exactly, as ``savefig(format="png")`` would, but is
+encoded here (:func:`_png`): RGB when every pixel is opaque (a run's figures always are),
+rows unfiltered, one zlib stream at ``png_level``. Pillow's encoder, which matplotlib uses,
+filters every row of the RGBA image and took 22 ms a figure here, this one 8 ms (the files
+are about 10 % smaller).
 """
 
 from __future__ import annotations
 
 import io
+import struct
+import zlib
 from typing import Any
+
+import numpy as np
 
 __all__ = ["png_and_svg", "warm_up"]
 
@@ -128,12 +138,11 @@ def _both(agg_method: Any, name: str, tee: Any) -> Any:
 
 
 def png_and_svg(fig: Any, *, dpi: float, salt: str, png_level: int = 1) -> tuple[bytes, bytes]:
-    """PNG (``dpi`` [1/in], zlib level ``png_level``) and SVG bytes of ``fig`` from one walk
-    of its artists. ``salt``: the SVG's id salt (``svg.hashsalt``: the same figure gives the
+    """PNG (``dpi`` [1/in], zlib level ``png_level``: :func:`_png`) and SVG bytes of ``fig``
+    from one walk of its artists. ``salt``: the SVG's id salt (``svg.hashsalt``: the same figure gives the
     same bytes). The figure must have no layout engine (its margins fixed, as every figure
     of a run: :func:`biped_pin.outputs.time_figure.fixed_margins`)."""
     import matplotlib as mpl
-    from matplotlib.image import imsave
 
     tee_cls, svg_cls = _renderers()
     fig.set_dpi(dpi)
@@ -145,9 +154,7 @@ def png_and_svg(fig: Any, *, dpi: float, salt: str, png_level: int = 1) -> tuple
         renderer = tee_cls(width, height, dpi, svg)
         fig.draw(renderer)
         svg.finalize()
-    png = io.BytesIO()
-    imsave(png, renderer.buffer_rgba(), format="png", origin="upper", dpi=dpi,
-           pil_kwargs={"compress_level": png_level})  # fmt: skip
+    png = _png(np.asarray(renderer.buffer_rgba()), dpi=dpi, level=png_level)
     page = text.getvalue()
     from matplotlib.backends.backend_svg import _short_float_fmt as fmt
 
@@ -155,7 +162,39 @@ def png_and_svg(fig: Any, *, dpi: float, salt: str, png_level: int = 1) -> tuple
     if size not in page[:1000]:  # pragma: no cover - matplotlib changed its header
         raise RuntimeError("unexpected SVG header from matplotlib")
     page = page.replace(size, f'width="{fmt(w_pt)}pt" height="{fmt(h_pt)}pt"', 1)
-    return png.getvalue(), page.encode("utf-8")
+    return png, page.encode("utf-8")
+
+
+def _chunk(tag: bytes, data: bytes) -> bytes:
+    crc = zlib.crc32(tag + data) & 0xFFFFFFFF
+    return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", crc)
+
+
+def _png(rgba: np.ndarray, *, dpi: float, level: int) -> bytes:
+    """A PNG file of an ``(height, width, 4)`` uint8 image (rows top first): 8-bit RGB
+    (colour type 2) when every alpha is 255, else RGBA (6); filter 0 on every row, the rows
+    deflated at zlib ``level``; the resolution ``dpi`` [1/in] in a pHYs chunk [1/m] and
+    matplotlib's Software text chunk, as matplotlib writes them (PNG specification, ISO/IEC
+    15948, sections 11.2.2, 11.3.5.3, 11.3.4.3)."""
+    import matplotlib
+
+    height, width, _ = rgba.shape
+    opaque = bool((rgba[..., 3] == 255).all())
+    pixels = rgba[..., :3] if opaque else rgba
+    rows = np.zeros((height, 1 + pixels.shape[1] * pixels.shape[2]), np.uint8)  # 0: no filter
+    rows[:, 1:] = pixels.reshape(height, -1)
+    header = struct.pack(">IIBBBBB", width, height, 8, 2 if opaque else 6, 0, 0, 0)
+    per_metre = round(dpi / 0.0254)
+    software = b"Software\0Matplotlib version" + matplotlib.__version__.encode("latin-1")
+    software += b", https://matplotlib.org/"
+    return b"".join((
+        b"\x89PNG\r\n\x1a\n",
+        _chunk(b"IHDR", header),
+        _chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
+        _chunk(b"tEXt", software),
+        _chunk(b"IDAT", zlib.compress(rows.tobytes(), level)),
+        _chunk(b"IEND", b""),
+    ))  # fmt: skip
 
 
 def warm_up(dpi: float) -> None:
