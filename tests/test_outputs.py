@@ -159,6 +159,29 @@ def test_figures_state_conventions_and_units(gait_run) -> None:
     np.testing.assert_allclose(sec.get_ylim(), np.array(fig.axes[0].get_ylim()) / 75.0)
 
 
+def test_time_figures_keep_each_y_label_beside_its_own_axes(gait_run) -> None:
+    """Every y label of the time figures, sign note included, lies within the height of its
+    axes and inside the figure, as matplotlib measures the drawn text (the torques' label,
+    one line of 47 characters, spilled 0.6 in past its axes into the other panel's)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    drawn = [figures.plot_tracking(gait_run, "right"), figures.plot_torques(gait_run, mass=75.0),
+             figures.plot_lyapunov(gait_run)]  # fmt: skip
+    for fig in drawn:
+        fig.set_dpi(120)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        for ax in fig.axes:
+            for label in (ax.yaxis.label,):
+                if not label.get_text():
+                    continue
+                box, frame = label.get_window_extent(renderer), ax.get_window_extent(renderer)
+                assert box.y0 >= frame.y0 - 1 and box.y1 <= frame.y1 + 1, label.get_text()
+                assert box.x0 >= 0 and box.x1 <= fig.bbox.x1, label.get_text()
+    assert "extensor +" in drawn[1].axes[0].get_ylabel()  # the sign note is kept
+
+
 def test_report_states_subject_controller_actuator_and_signs(gait_run, biped) -> None:
     from biped_pin.viz.report import report_html
 

@@ -152,7 +152,7 @@ def torque_plot(result: SimulationResult, *, mass: float | None = None) -> TimeP
         panels,
         transitions(result),
         size=(8.0, 5.5),
-        margins=(0.75, 0.75 if mass else 0.2, 0.5, 0.3, 0.15),
+        margins=(1.05, 0.75 if mass else 0.2, 0.5, 0.3, 0.15),  # 3 lines of y label
         title_size=10,
     )
 
@@ -176,4 +176,5 @@ def lyapunov_plot(result: SimulationResult) -> TimePlot:
             Panel("V", "J", energy, legend="upper right"),
             Panel("dV/dt", "W", tuple(rate), legend="lower right"),
         ),
+        margins=(0.95, 0.2, 0.5, 0.3, 0.15),  # room for five-digit tick labels [W]
     )

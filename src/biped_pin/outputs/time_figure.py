@@ -49,18 +49,49 @@ def fixed_margins(
     )
 
 
+_LABEL_PT = 9.0  # y labels [pt]
+_EM_WIDTH = 0.62  # widest average character of a label, in em (DejaVu Sans: 0.55-0.6)
+
+
+def _panel_height(plot: TimePlot) -> float:
+    """The height [in] of each panel of ``plot`` (its size less its margins and gaps)."""
+    _, _, bottom, top, hspace = plot.margins
+    n = len(plot.panels)
+    return (plot.size[1] - bottom - top - (n - 1) * hspace) / n
+
+
+def _note_lines(note: str, height: float, size: float) -> list[str]:
+    """A panel's sign note, in parentheses, as lines that fit along a y axis ``height`` [in]
+    tall at ``size`` [pt]: broken after its commas only, so that each clause ("extensor +")
+    stays whole (one line of the moments' note spilled past its panel into the next)."""
+    if not note:
+        return []
+    width = max(1, int(height * 72.0 / (_EM_WIDTH * size)))  # characters a line
+    lines: list[str] = []
+    for clause in f"({note})".split(", "):
+        if lines and len(lines[-1]) + 2 + len(clause) <= width:
+            lines[-1] += f", {clause}"
+        else:
+            if lines:
+                lines[-1] += ","
+            lines.append(clause)
+    return lines
+
+
 def draw_time_plot(plot: TimePlot) -> Any:
     """A matplotlib Figure of a :class:`~biped_pin.outputs.figure_data.TimePlot`: one axis per panel
     (shared time axis), ``label [unit]`` (and the panel's sign note) on each y axis, the
-    transitions shaded grey, [unit/kg] on the right axis of a panel with ``per_kg``."""
+    transitions shaded grey, [unit/kg] on the right axis of a panel with ``per_kg``; the sign
+    note is broken into lines that fit beside its panel."""
     fig = _figure(*plot.size)
     axes = fig.subplots(len(plot.panels), 1, sharex=True, squeeze=False)[:, 0]
     for ax, panel in zip(axes, plot.panels, strict=True):
         for s in panel.series:
             ax.plot(plot.t, s.y, "--" if s.dashed else "-", color=s.colour, lw=s.width,
                     alpha=s.alpha, label=s.label)  # fmt: skip
-        note = f"\n({panel.note})" if panel.note else ""
-        ax.set_ylabel(f"{panel.label} [{panel.unit}]{note}", fontsize=9)
+        label = f"{panel.label} [{panel.unit}]"
+        lines = [label, *_note_lines(panel.note, _panel_height(plot), _LABEL_PT)]
+        ax.set_ylabel("\n".join(lines), fontsize=_LABEL_PT)
         if panel.per_kg:
             m = panel.per_kg
             per_kg = ax.secondary_yaxis(

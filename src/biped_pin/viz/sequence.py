@@ -166,7 +166,8 @@ def plot_sequence(
     )
     ax.set_ylabel(f"up {_axis_name(axes[2])} [m]")
     what = "desired" if desired else "simulated"
-    ax.set_title(title or f"Movement sequence ({what}), t = {a:.2f} .. {b:.2f} s")
+    # y given: no automatic title placement (it measures the axes' extent on each drawing)
+    ax.set_title(title or f"Movement sequence ({what}), t = {a:.2f} .. {b:.2f} s", y=1.0)
     _legend(ax)
     fixed_margins(fig, left=0.75, right=0.15, bottom=0.5, top=0.3)
     return fig
@@ -193,7 +194,7 @@ def plot_frame_strip(
     for k, (ax, pose) in enumerate(zip(axes, poses, strict=True)):
         _draw_pose(ax, pose, 0.0, 1.0)
         pct = 100.0 * (times[k] - a) / (b - a) if b > a else 0.0
-        ax.set_title(f"t = {times[k]:.2f} s\n{pct:.0f} %", fontsize=8)
+        ax.set_title(f"t = {times[k]:.2f} s\n{pct:.0f} %", fontsize=8, y=1.0)  # placed once
         ax.set_aspect("equal")
         ax.tick_params(labelsize=7)
     axes[0].set_ylabel(f"up {_axis_name(axes_[2])} [m]")
