@@ -11,8 +11,9 @@ warm-up: of 3 x ``--repeats`` rounds for the single runs, of ``--repeats`` round
 1000-run batches; the ratios of the issue's targets are computed from these medians, in this
 run. Target 4 fits wall time against duration and batch size and measures peak memory.
 Target 5 times ``biped-pin simulate --out DIR`` (every output) as a user runs it: fresh
-processes after a warm-up, and (5b) the first run after an install but the compilation: empty
-matplotlib and check caches (``--end-to-end``: this target alone). Target 6 times the first
+processes after a warm-up, where that wall time goes (rows "5. phase", medians of as many
+instrumented runs: ``tools/_bench_end_to_end.py``), and (5b) the first run after an install
+but the compilation: empty matplotlib and check caches (``--end-to-end``: this target alone). Target 6 times the first
 ``biped-pin simulate --no-report --no-figures`` with an empty numba cache folder and the
 second one with the cache it wrote, and (6c) adds a run with every output and an empty
 matplotlib cache to that compilation: the first run end to end (``--first-run``: this target
@@ -468,6 +469,10 @@ def _print_end_to_end(repeats: int) -> None:
     print(f"| 5  `biped-pin simulate --out DIR` end to end, warm, every output [s] (median of "
           f"{repeats}; least {best:.2f} s, CPU {cpu:.2f} s) | {wall:.2f} | <= 1 | "
           f"{'PASS' if wall <= 1.0 else 'FAIL'} |")  # fmt: skip
+    from _bench_end_to_end import phases
+
+    for name, p_wall, p_cpu in phases(repeats):  # where the wall time goes
+        print(f"| 5. phase: {name} (median of {repeats}; CPU {p_cpu:.3f} s) | {p_wall:.3f} | | |")
     first, first_cpu = _end_to_end_first(3)
     print(f"| 5b first run after an install but numba's compilation (6a): empty matplotlib "
           f"and check caches [s] (median of 3; CPU {first_cpu:.2f} s; + 6a = the first run) "
