@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import base64
 import re
 import subprocess
@@ -166,6 +168,36 @@ def test_offline_html_holds_scene_and_animation(run: SimulationResult, biped) ->
         pos = next(tr for tr in entry["clip"]["tracks"] if tr["name"] == ".position")
         key = next(k for k in pos["keys"] if abs(k["time"] - 0.6 * 25) < 1e-9)
         assert np.allclose(key["value"], gdata.oMg[gid].translation, atol=1e-12)
+
+
+def test_the_scene_holds_meshcats_own_bytes(run: SimulationResult, biped, monkeypatch) -> None:
+    """The C msgpack encoder (where installed) writes every command of a run's scene (meshes,
+    numpy Ext, transforms, the animation) as the bytes of meshcat's own u-msgpack encoder."""
+    pytest.importorskip("msgpack")
+    import umsgpack
+
+    from biped_pin.viz import _offline
+    from biped_pin.viz.animation import AnimationOptions, build_scene_html
+
+    sent: list[Any] = []
+    packb = _offline._packer(umsgpack)
+
+    def record(data: Any) -> bytes:
+        sent.append(data)
+        return packb(data)
+
+    monkeypatch.setattr(_offline, "_packer", lambda _u: record)
+    page, _ = build_scene_html(run, biped, AnimationOptions(fps=25))
+    kinds = {c["type"] for c in sent}
+    assert {"set_object", "set_transform", "set_animation", "set_property"} <= kinds, kinds
+    assert packb is not umsgpack.packb  # the C encoder is the one tested
+    theirs = set()
+    for data in sent:
+        theirs.add(base64.b64encode(umsgpack.packb(data)).decode("ascii"))
+        assert packb(data) == umsgpack.packb(data), data["type"]
+    block = page.split("var commands = [", 1)[1].split("];", 1)[0]
+    on_page = re.findall(r'"([A-Za-z0-9+/=]+)"', block)
+    assert on_page and set(on_page) <= theirs  # the page holds u-msgpack's bytes
 
 
 def test_offline_window_refuses_blocking_calls() -> None:

@@ -38,6 +38,7 @@ class OfflineWindow:
     def __init__(self, title: str = "biped_pin") -> None:
         tree = require("meshcat.servers.tree")
         self._umsgpack = require("umsgpack", package="u-msgpack-python")
+        self._pack = _packer(self._umsgpack)
         self._tree_mod = tree
         self.tree: Any = tree.SceneTree()
         self.title = title
@@ -47,7 +48,7 @@ class OfflineWindow:
         """Record one meshcat command (``SetObject``, ``SetTransform``, ...)."""
         data = command.lower()
         kind = str(data["type"])
-        packed = self._umsgpack.packb(data)
+        packed = self._pack(data)
         path = [p for p in str(data.get("path", "")).split("/") if p]
         node = self._tree_mod.find_node(self.tree, path)
         self.n_commands += 1
@@ -104,6 +105,30 @@ class OfflineWindow:
 
     def close(self) -> None:
         """Nothing to close (no sockets, no process)."""
+
+
+def _packer(umsgpack: Any) -> Any:
+    """``packb`` giving meshcat's bytes: msgpack's C encoder where installed (the same bytes
+    as meshcat's pure-Python u-msgpack for these commands: maps, arrays, str, bin, int,
+    float64 and meshcat's numpy Ext; 2 ms instead of 41 ms for a run's animation), else
+    u-msgpack itself; a command msgpack refuses is packed by u-msgpack."""
+    try:
+        import msgpack
+    except ImportError:
+        return umsgpack.packb
+
+    def ext(obj: Any) -> Any:
+        if isinstance(obj, umsgpack.Ext):
+            return msgpack.ExtType(obj.type, obj.data)
+        raise TypeError(type(obj).__name__)
+
+    def packb(data: Any) -> bytes:
+        try:
+            return bytes(msgpack.packb(data, default=ext, use_bin_type=True))
+        except (TypeError, ValueError, OverflowError):
+            return bytes(umsgpack.packb(data))
+
+    return packb
 
 
 def offline_visualizer(title: str = "biped_pin") -> Any:
