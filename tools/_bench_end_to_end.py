@@ -10,6 +10,7 @@ own imports, order and processes are unchanged; the stamps cost microseconds.
 
 from __future__ import annotations
 
+import itertools
 import statistics
 import subprocess
 import sys
@@ -156,7 +157,7 @@ def _one(cmd: list[str]) -> list[tuple[float, float]]:
     marks = ["> build_model", "> start_output_workers", "< start_output_workers", "> simulate",
              "< simulate", "> results", "< results", "< write_outputs"]  # fmt: skip
     rows = [(w[marks[0]], c[marks[0]])]
-    rows += [span(a, b) for a, b in zip(marks, marks[1:], strict=False)]
+    rows += [span(a, b) for a, b in itertools.pairwise(marks)]
     rows.append((total - w["< write_outputs"], c["< main"] - c["< write_outputs"]))
     rows.append((total, c["< main"]))
     preload = [(v, c[k]) for k, v in w.items() if k.startswith("host preload")]

@@ -11,9 +11,9 @@ warm-up: of 3 x ``--repeats`` rounds for the single runs, of ``--repeats`` round
 1000-run batches; the ratios of the issue's targets are computed from these medians, in this
 run. Target 4 fits wall time against duration and batch size and measures peak memory.
 Target 5 times ``biped-pin simulate --out DIR`` (every output) as a user runs it: fresh
-processes after a warm-up, where that wall time goes (rows "5. phase", medians of as many
-instrumented runs: ``tools/_bench_end_to_end.py``), and (5b) the first run after an install
-but the compilation: empty matplotlib and check caches (``--end-to-end``: this target alone). Target 6 times the first
+processes after a warm-up, where their time goes (rows "5. phase": ``tools/_bench_end_to_end.py``),
+and (5b) the first run after an install but the compilation: empty
+matplotlib and check caches (``--end-to-end``: this target alone). Target 6 times the first
 ``biped-pin simulate --no-report --no-figures`` with an empty numba cache folder and the
 second one with the cache it wrote, and (6c) adds a run with every output and an empty
 matplotlib cache to that compilation: the first run end to end (``--first-run``: this target

@@ -180,7 +180,8 @@ def write_outputs(
     figures from the data in the browser and shows the PNG of the others (Fig. 8); figures
     and the report's animation scene are built in worker processes where that pays
     (:mod:`biped_pin.outputs._parallel`; those of :func:`start_output_workers` if it was
-    called) while this process writes the data files. ``model``: the run's (default:
+    called) while this process writes the data files and the rest of the report
+    (:func:`biped_pin.viz.report.report_page`). ``model``: the run's (default:
     reloaded from the result; Fig. 8 and the report need it). The report is skipped when the
     visualisation extras are not installed.
     """
@@ -221,15 +222,14 @@ def write_outputs(
         return written
     from biped_pin.outputs.figures import write_rendered
 
+    page = report_mod.report_page(result, bm) if report else None  # while the workers draw
     rendered, scene = collect()
     if figures:
         written += write_rendered(rendered, out)
-    if report:
-        written.append(
-            report_mod.write_report(
-                result, out / "report.html", model=bm, rendered=rendered, scene=scene
-            )
-        )
+    if page is not None:
+        from biped_pin.viz.animation import write_text
+
+        written.append(write_text(out / "report.html", page(rendered, scene)))
     return written
 
 

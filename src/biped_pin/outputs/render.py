@@ -138,10 +138,10 @@ def _both(agg_method: Any, name: str, tee: Any) -> Any:
 
 
 def png_and_svg(fig: Any, *, dpi: float, salt: str, png_level: int = 1) -> tuple[bytes, bytes]:
-    """PNG (``dpi`` [1/in], zlib level ``png_level``: :func:`_png`) and SVG bytes of ``fig``
-    from one walk of its artists. ``salt``: the SVG's id salt (``svg.hashsalt``: the same figure gives the
-    same bytes). The figure must have no layout engine (its margins fixed, as every figure
-    of a run: :func:`biped_pin.outputs.time_figure.fixed_margins`)."""
+    """PNG (``dpi`` [1/in], zlib level ``png_level``: :func:`_png`) and SVG bytes of
+    ``fig`` from one walk of its artists. ``salt``: the SVG's id salt (``svg.hashsalt``: the
+    same figure gives the same bytes). The figure must have no layout engine (its margins
+    fixed, as every figure of a run: :func:`biped_pin.outputs.time_figure.fixed_margins`)."""
     import matplotlib as mpl
 
     tee_cls, svg_cls = _renderers()

@@ -26,6 +26,7 @@ from biped_pin.errors import ConfigError
 from biped_pin.model.loader import BipedModel
 from biped_pin.outputs._parallel import Task, start_tasks
 from biped_pin.outputs.actuator_summary import motor_text
+from biped_pin.outputs.figures import FigureSpec
 from biped_pin.outputs.statistics import recorded_subject
 from biped_pin.outputs.summary import CONVENTIONS, Summary
 from biped_pin.sim.result import SimulationResult
@@ -42,9 +43,11 @@ from biped_pin.viz.plotter import PlotRun, controls_html, plot_host, plot_script
 
 __all__ = [
     "REPORT_STYLE",
+    "Finish",
     "meta_table",
     "render_report_parts",
     "report_html",
+    "report_page",
     "run_settings",
     "start_report_parts",
     "summary_tables",
@@ -155,20 +158,23 @@ def _actuator(result: SimulationResult, model: BipedModel) -> str:
     )
 
 
-def _gait(result: SimulationResult) -> str:
+def _gait(result: SimulationResult, summary: Summary | None = None) -> str:
     g = result.info.gait
     if g is None:
         return "no gait cycles recorded (a set point or a custom reference)"
-    summary = result.summary()
+    summary = summary if summary is not None else result.summary()
     what = summary.window_text() if summary.cycles else "no complete gait cycle recorded"
     return f"{what}; transitions from rest at {g.t0:.3f} s and to rest by {g.t_end:.3f} s"
 
 
-def run_settings(result: SimulationResult, model: BipedModel) -> list[tuple[str, str]]:
+def run_settings(
+    result: SimulationResult, model: BipedModel, summary: Summary | None = None
+) -> list[tuple[str, str]]:
     """The run information as (name, text) rows: model, subject, gait (a user's gait file:
     path, SHA-256, columns, periods, fit RMS per role [deg]:
     :func:`biped_pin.gait.trial.gait_file_rows`), controller and gains, actuator,
-    integrator, signs, simulated time, status, wall time."""
+    integrator, signs, simulated time, status, wall time (``summary``: the result's, if
+    already computed)."""
     from biped_pin.gait.trial import gait_file_rows
 
     i = result.info
@@ -178,7 +184,7 @@ def run_settings(result: SimulationResult, model: BipedModel) -> list[tuple[str,
         ("model", f"{i.model_name} ({i.model_source})"),
         ("fingerprint", i.model_fingerprint),
         ("subject", _subject(result)),
-        ("gait", _gait(result)),
+        ("gait", _gait(result, summary)),
         *gait,
         (
             "controller",
@@ -193,11 +199,11 @@ def run_settings(result: SimulationResult, model: BipedModel) -> list[tuple[str,
     ]
 
 
-def meta_table(result: SimulationResult, model: BipedModel) -> str:
+def meta_table(result: SimulationResult, model: BipedModel, summary: Summary | None = None) -> str:
     """The run information table (:func:`run_settings`)."""
     rows = "".join(
         f"<tr><td>{k}</td><td>{html.escape(str(v))}</td></tr>"
-        for k, v in run_settings(result, model)
+        for k, v in run_settings(result, model, summary)
     )
     return f'<table class="meta">{rows}</table>'
 
@@ -290,6 +296,62 @@ def _plot_note(result: SimulationResult) -> str:
     )
 
 
+Finish = Callable[[Sequence[Any], tuple[str, AnimationInfo] | None], str]
+"""Completes a :func:`report_page`: (rendered figures, scene) -> the report's HTML."""
+
+
+def report_page(result: SimulationResult, model: BipedModel, *, animation: bool = True) -> Finish:
+    """The report with everything but the drawings built now (run information, summary
+    tables, the time plots' data); the returned function adds the figures' PNGs (Fig. 8) and
+    the animation ``scene`` (:func:`render_report_parts`) and returns the HTML. ``biped-pin
+    simulate`` builds it while the workers draw."""
+    from biped_pin.outputs.figures import figure_specs
+
+    check_model(result, model)
+    specs = figure_specs(result, model)
+    summary = result.summary()
+    head = [
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
+        f"<title>biped_pin run: {html.escape(model.name)}</title><style>{REPORT_STYLE}</style>",
+        "</head><body>",
+        f"<h1>biped_pin run report: {html.escape(model.name)}</h1>",
+        meta_table(result, model, summary),
+        "<h2>Actuator sizing summary</h2>",
+        *summary_tables(summary),
+        f'<p class="note">Signs and units: {html.escape(CONVENTIONS)}.</p>',
+    ]
+    body: list[str | FigureSpec] = [controls_html(_plot_note(result))]  # a spec: its PNG
+    plots = []
+    for spec in specs:
+        body += [
+            f"<h2>{html.escape(spec.title)}</h2>",
+            f'<p class="note">{html.escape(spec.caption)}</p>',
+        ]
+        if spec.plot is not None:
+            tp = spec.plot(result)
+            body += [f'<p class="ptitle">{html.escape(tp.title)}</p>', plot_host(spec.stem)]
+            plots.append((spec.stem, tp.title, [tp]))
+        else:
+            body.append(spec)
+    tail = [plot_script(plots_data([PlotRun(model.name, result)], plots)), "</body></html>"]
+
+    def finish(rendered: Sequence[Any], scene: tuple[str, AnimationInfo] | None) -> str:
+        images = {f.spec.stem: f for f in rendered}
+        parts = list(head)
+        if animation and scene is not None:
+            page, info = scene
+            parts += [
+                "<h2>Animation</h2>",
+                f"<p>{html.escape(info.describe())}; {legend_text(ghost=True)}. It loops; the "
+                "buttons below (and every plot) drive it.</p>",
+                f'<iframe id="animation" srcdoc="{html.escape(page, quote=True)}"></iframe>',
+            ]
+        parts += [p if isinstance(p, str) else _img(images[p.stem].png) for p in body]
+        return "\n".join(parts + tail)
+
+    return finish
+
+
 def report_html(
     result: SimulationResult,
     model: BipedModel,
@@ -311,41 +373,7 @@ def report_html(
         rendered, scene = render_report_parts(
             result, model, animation=animation, fps=fps, cycle=cycle
         )
-        images = {f.spec.stem: f for f in rendered}
-    parts = [
-        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
-        f"<title>biped_pin run: {html.escape(model.name)}</title><style>{REPORT_STYLE}</style>",
-        "</head><body>",
-        f"<h1>biped_pin run report: {html.escape(model.name)}</h1>",
-        meta_table(result, model),
-        "<h2>Actuator sizing summary</h2>",
-        *summary_tables(result.summary()),
-        f'<p class="note">Signs and units: {html.escape(CONVENTIONS)}.</p>',
-    ]
-    if animation and scene is not None:
-        page, info = scene
-        parts += [
-            "<h2>Animation</h2>",
-            f"<p>{html.escape(info.describe())}; {legend_text(ghost=True)}. It loops; the "
-            "buttons below (and every plot) drive it.</p>",
-            f'<iframe id="animation" srcdoc="{html.escape(page, quote=True)}"></iframe>',
-        ]
-    parts.append(controls_html(_plot_note(result)))
-    plots = []
-    for spec in specs:
-        parts += [
-            f"<h2>{html.escape(spec.title)}</h2>",
-            f'<p class="note">{html.escape(spec.caption)}</p>',
-        ]
-        if spec.plot is not None:
-            tp = spec.plot(result)
-            parts += [f'<p class="ptitle">{html.escape(tp.title)}</p>', plot_host(spec.stem)]
-            plots.append((spec.stem, tp.title, [tp]))
-        else:
-            parts.append(_img(images[spec.stem].png))
-    runs = [PlotRun(model.name, result)]
-    parts += [plot_script(plots_data(runs, plots)), "</body></html>"]
-    return "\n".join(parts)
+    return report_page(result, model, animation=animation)(rendered or (), scene)
 
 
 def write_report(
