@@ -109,6 +109,24 @@ def test_debug_shows_the_traceback(tmp_path) -> None:
     assert proc.returncode != 0 and "Traceback" in proc.stderr and "dt = -1.0" in proc.stderr
 
 
+def test_the_program_ends_with_its_output_and_exit_code(tmp_path) -> None:
+    """The program skips the interpreter's teardown (biped_pin._gc.end_process): everything it
+    printed to a pipe arrives, the files are complete, the exit status is the command's."""
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "biped_pin.cli", "simulate", "--quiet", "--no-figures",
+           "--no-report", "--cycles", "1", "--out", str(out)]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    last = proc.stdout.rstrip("\n").splitlines()[-1]
+    names = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
+    assert last == f"wrote {len(names)} files to {out}: {', '.join(names)}"
+    import json
+
+    assert json.loads((out / "summary.json").read_text())  # complete JSON
+    proc = subprocess.run([*cmd[:-1], str(out)], capture_output=True, text=True, check=False)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "error" in proc.stderr
+
+
 def test_check_passes_on_shipped_and_third_party_robots(capsys) -> None:
     for argv in (["check", "--samples", "10"], ["check", "--robot", "talos", "--samples", "5"]):
         assert main(argv) == 0

@@ -75,9 +75,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         _gc.for_command()
         try:
-            return _main(argv)
+            code = _main(argv)
         finally:
             _gc.before_exit()
+        _gc.end_process(code)  # no teardown of the interpreter: the program ends here
+        return code
     return _main(argv)
 
 
