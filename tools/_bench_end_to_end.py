@@ -88,13 +88,12 @@ class Hook(importlib.abc.MetaPathFinder):
 
 sys.meta_path.insert(0, Hook())
 stamp("> main")
+import atexit
+
+atexit.register(stamp, "< main")  # the program may end inside main() (biped_pin._gc)
 from biped_pin.cli import main
 
-try:  # as the console script: main() reads sys.argv
-    code = main()
-finally:
-    stamp("< main")
-sys.exit(code)
+sys.exit(main())  # as the console script: main() reads sys.argv
 """
 
 PHASES = (
