@@ -179,10 +179,11 @@ def _png(rgba: np.ndarray, *, dpi: float, level: int) -> bytes:
     import matplotlib
 
     height, width, _ = rgba.shape
-    opaque = bool((rgba[..., 3] == 255).all())
+    opaque = bool(rgba[..., 3].min() == 255)
     pixels = rgba[..., :3] if opaque else rgba
-    rows = np.zeros((height, 1 + pixels.shape[1] * pixels.shape[2]), np.uint8)  # 0: no filter
-    rows[:, 1:] = pixels.reshape(height, -1)
+    rows = np.empty((height, 1 + width * pixels.shape[2]), np.uint8)
+    rows[:, 0] = 0  # filter type 0 (none) before each row
+    np.copyto(rows[:, 1:].reshape(pixels.shape), pixels)
     header = struct.pack(">IIBBBBB", width, height, 8, 2 if opaque else 6, 0, 0, 0)
     per_metre = round(dpi / 0.0254)
     software = b"Software\0Matplotlib version" + matplotlib.__version__.encode("latin-1")
@@ -192,7 +193,7 @@ def _png(rgba: np.ndarray, *, dpi: float, level: int) -> bytes:
         _chunk(b"IHDR", header),
         _chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
         _chunk(b"tEXt", software),
-        _chunk(b"IDAT", zlib.compress(rows.tobytes(), level)),
+        _chunk(b"IDAT", zlib.compress(memoryview(rows), level)),
         _chunk(b"IEND", b""),
     ))  # fmt: skip
 
