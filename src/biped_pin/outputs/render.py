@@ -193,7 +193,7 @@ def _png(rgba: np.ndarray, *, dpi: float, level: int) -> bytes:
         _chunk(b"IHDR", header),
         _chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
         _chunk(b"tEXt", software),
-        _chunk(b"IDAT", zlib.compress(memoryview(rows), level)),
+        _chunk(b"IDAT", zlib.compress(rows.data, level)),
         _chunk(b"IEND", b""),
     ))  # fmt: skip
 
