@@ -3,7 +3,7 @@
 ``savefig`` twice (PNG, then SVG) walks the figure's artists twice, and the second walk at
 72 dpi measures every text again: about a third of a figure's rendering time here.
 :func:`png_and_svg` walks them once with a renderer that hands every drawing call to
-matplotlib's Agg renderer (the PNG, the same bytes as ``savefig(format="png")``) and to its
+matplotlib's Agg renderer (the PNG, the same pixels as ``savefig(format="png")``) and to its
 SVG renderer. The SVG therefore has the PNG's layout exactly; its coordinates are the PNG's
 pixels (``viewBox``), its ``width``/``height`` the figure's size in points as in matplotlib's
 own SVG, and line widths, dash patterns and font sizes, which matplotlib gives in points,
@@ -12,7 +12,7 @@ are scaled to those pixels (``dpi / 72``). Text stays text (``svg.fonttype = "no
 The PNG holds the Agg drawing's pixels exactly, as ``savefig(format="png")`` would, but is
 encoded here (:func:`_png`): RGB when every pixel is opaque (a run's figures always are),
 rows unfiltered, one zlib stream at ``png_level``. Pillow's encoder, which matplotlib uses,
-filters every row of the RGBA image and took 22 ms a figure here, this one 8 ms (the files
+filters every row of the RGBA image and took 22 ms a figure here, this one 10 ms (the files
 are about 10 % smaller).
 """
 
