@@ -32,6 +32,7 @@ def run_batch(mo, re, kind, Kp, Kv, lim, diag, Q0, V0, grid, m_out, s_out, traj)
         W = np.zeros((NW, 6))
         W[W_TREF, 0] = np.nan
         Mp = np.zeros((2, 6))
+        S = np.zeros((6, 18))  # the loop's scratch (biped_pin.fast.loop.scratch)
         m = m_out[b]
         s = s_out[b]
         m[:, :] = 0.0
@@ -43,7 +44,7 @@ def run_batch(mo, re, kind, Kp, Kv, lim, diag, Q0, V0, grid, m_out, s_out, traj)
             W[W_V, i] = V0[b, i]
         co = Law(kind, Kp[b], Kv[b], lim, diag[b])
         out = Outputs(ACCUMULATE, rec6, rec1, sat, m, s, traj, b)
-        row, fail, joint, _ = run(mo, re, co, True, grid, out, W, Mp, 0, n_steps, 0, 0)
+        row, fail, joint, _ = run(mo, re, co, True, grid, out, W, Mp, S, 0, n_steps, 0, 0)
         if fail >= 0:
             s[_ST] = 1.0
             s[_TF] = (fail + 1) * dt

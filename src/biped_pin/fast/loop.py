@@ -12,6 +12,7 @@ acceleration are those the Pinocchio path recomputes at that sample).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -42,12 +43,14 @@ from biped_pin.fast.trig import stage_sincos
 __all__ = [
     "ACCUMULATE",
     "M_FIELDS",
+    "NO_REFCOUNT",
     "RECORD",
     "S_FIELDS",
     "accumulate",
     "general",
     "record_outputs",
     "run",
+    "scratch",
 ]
 
 RECORD, ACCUMULATE = 0, 1
@@ -64,6 +67,12 @@ S_FIELDS: tuple[str, ...] = (
 )  # fmt: skip
 """Per-run scalars: 0 complete / 1 diverged, time [s], joint, last sample time [s], samples,
 largest V increase between samples [J], largest Vdot [W], V at the first and last sample [J]."""
+
+NO_REFCOUNT: dict[str, Any] = {"_nrt": False}
+"""numba's flag compiling :func:`run` without reference counting: it allocates nothing (its
+scratch comes from :func:`scratch`), and with counting every stage incremented and decremented
+the arrays of its structures atomically (about half of the loop's time, measured with
+``perf``), as in :mod:`biped_pin.fast._env_loop`."""
 
 _SE2, _PE, _PT, _ST2, _PV, _PP, _SP, _SPP, _SAT, _QF, _VF = range(11)
 _F0, _L0 = 11, 15  # first / last values of e^2, tau^2, p, max(p, 0)
@@ -140,8 +149,14 @@ def general(co: Law, hold: int) -> bool | None:
     return None if lean and not np.any(np.isfinite(co.lim)) else True
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
+def scratch() -> np.ndarray:
+    """The scratch of :func:`run` (6, 18): the four RK4 stage rows (q, v, a), the state and
+    the diagonal gains (made here: :func:`run` allocates nothing)."""
+    return np.zeros((6, 18))
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, **NO_REFCOUNT)
+def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
     """Steps k0 <= k < k1 of the grid ``grid`` (:class:`~biped_pin.fast.structs.Steps`) from
     the state in W[W_Q], W[W_V] (and the held torque W[W_TAU]); the sample of k1 ==
     grid.n_steps closes the run. ``mo``, ``re``, ``co``: :class:`~biped_pin.fast.structs.Legs`,
@@ -156,7 +171,7 @@ def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
     ``out`` (:class:`~biped_pin.fast.structs.Outputs`) RECORD: samples with k % every == 0
     (and the last) into rec6 (9, N, 6) / rec1 (5, N) from ``row``, saturated samples counted
     in ``sat``. ACCUMULATE: every sample into m (len(M_FIELDS), 6) / s (len(S_FIELDS),), and
-    with every > 0 q, v, tau into traj[b, row]. Returns (next row, failed step or -1, bad
+    with every > 0 q, v, tau into traj[b, row]. ``S``: the scratch of :func:`scratch`. Returns (next row, failed step or -1, bad
     joint or -1, hint); after a failed step k the non-finite or runaway state of time
     (k + 1) dt is in W.
     """
@@ -164,8 +179,8 @@ def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
     mode, rec6, rec1, sat, m, s, traj, b = out
     P, idx = mo.P, mo.idx
     diag = co.diag
-    X = np.empty((4, 18))
-    x = np.empty(12)
+    X = S[0:4]  # the stage rows: q (0..5), v (6..11), a (12..17)
+    x = S[4, 0:12]
     for i in range(6):
         x[i] = W[W_Q, i]
         x[6 + i] = W[W_V, i]
@@ -176,7 +191,7 @@ def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
     lean = cont and diag and co.kind != COMPUTED_TORQUE
     for i in range(6):
         lean = lean and not (abs(lim[i]) < math.inf)
-    kpd, kvd = np.empty(6), np.empty(6)
+    kpd, kvd = S[5, 0:6], S[5, 6:12]
     for i in range(6):
         kpd[i], kvd[i] = co.kp[i, i], co.kv[i, i]
     kh = k0 % hold if hold > 0 else 0

@@ -28,18 +28,20 @@ def first_stage() -> tuple[Steps, Outputs]:
     return steps(1.0, 0, 0, 1, np.inf), lp.record_outputs(rec6, rec1, sat)
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def jacobians(mo, re, co, general, grid, out, R, h, J):
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, **lp.NO_REFCOUNT)
+def jacobians(mo, re, co, general, grid, out, W, Mp, S, R, h, J):
     """Central-difference Jacobians of the closed loop x' = (v, a(x)) into J (T, 12, 12), at
     x = (q_des, v_des) of each reference row R[t] = (q_des, v_des, a_des) (T, 3, 6), with
     the step ``h`` [rad, rad/s] and the torque law and limits of ``co`` (``general``: of
     :func:`biped_pin.fast.loop.general`), as
     :func:`biped_pin.control.stability.closed_loop_eigenvalues` does with Python calls.
     ``grid``, ``out``: of :func:`first_stage`; ``re`` only types the call of the loop (the
-    reference of each row is R[t])."""
-    W = np.zeros((kn.NW, 6))
-    Mp = np.zeros((2, 6))
-    fp = np.empty(12)
+    reference of each row is R[t]); ``W``, ``Mp``: a :func:`biped_pin.fast.kernel.workspace`,
+    ``S`` (7, 18): the loop's :func:`biped_pin.fast.loop.scratch` and a row for the forward
+    differences (allocated by the caller: this function allocates nothing and is compiled
+    without reference counting, as the loop)."""
+    fp = S[6, 0:12]
+    L = S[0:6]
     k0 = grid.n_steps  # 0
     for t in range(R.shape[0]):
         for k in range(12):
@@ -52,7 +54,7 @@ def jacobians(mo, re, co, general, grid, out, R, h, J):
                     W[kn.W_Q, k] += sign * h
                 else:
                     W[kn.W_V, k - 6] += sign * h
-                lp.run(mo, re, co, general, grid, out, W, Mp, k0, k0, k0, k0)
+                lp.run(mo, re, co, general, grid, out, W, Mp, L, k0, k0, k0, k0)
                 for i in range(6):
                     if sign > 0.0:
                         fp[i], fp[6 + i] = W[kn.W_V, i], W[kn.W_A1, i]
@@ -71,7 +73,7 @@ def _at(
     W[kn.W_Q], W[kn.W_V] = q, v
     re = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, 6)), False)
     co = Law(kn.PD, np.zeros((6, 6)), np.zeros((6, 6)), np.full(6, np.inf), True)
-    lp.run(mo, re, co, lp.general(co, 0), *first_stage(), W, Mp, 0, 0, 0, 0)
+    lp.run(mo, re, co, lp.general(co, 0), *first_stage(), W, Mp, lp.scratch(), 0, 0, 0, 0)
     return W, Mp, mo
 
 

@@ -176,6 +176,7 @@ def run(
     rec1 = buf[54 * n_rec :].reshape(5, n_rec)
     sat = np.zeros(6, dtype=np.int64)
     W, Mp = kn.workspace()
+    S = lp.scratch()
     W[kn.W_Q], W[kn.W_V] = q0, v0
     grid = structs.steps(dt, n_steps, hold, every, vmax)
     out = lp.record_outputs(rec6, rec1, sat)
@@ -185,8 +186,8 @@ def run(
     wall = time.perf_counter()
     for k0 in range(0, n_steps, chunk):
         k1 = min(n_steps, k0 + chunk)
-        row, fail, joint, hint = lp.run(prep.mo, prep.re, prep.co, general, grid, out, W, Mp, k0,
-                                        k1, row, hint)  # fmt: skip
+        row, fail, joint, hint = lp.run(prep.mo, prep.re, prep.co, general, grid, out, W, Mp, S,
+                                        k0, k1, row, hint)  # fmt: skip
         if fail >= 0:
             failure = ((fail + 1) * dt, int(joint))
             break

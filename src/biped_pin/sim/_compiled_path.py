@@ -74,12 +74,15 @@ def _note_first_use(job: Job, kernel: str) -> None:
 def jacobians(prep: Any, states: np.ndarray) -> np.ndarray:
     """Closed-loop Jacobians (T, 12, 12) at the reference states (T, 3, 6) through the planar
     kernel (the step check's central differences, compiled)."""
-    from biped_pin.fast import points
+    from biped_pin.fast import kernel, points
 
     out = np.empty((len(states), 12, 12))
     R = np.ascontiguousarray(states, float)
     grid, rec = points.first_stage()
-    points.jacobians(prep.mo, prep.re, prep.co, prep.general, grid, rec, R, _JACOBIAN_STEP, out)
+    W, Mp = kernel.workspace()
+    S = np.zeros((7, 18))  # the loop's scratch and the forward differences
+    points.jacobians(prep.mo, prep.re, prep.co, prep.general, grid, rec, W, Mp, S, R,
+                     _JACOBIAN_STEP, out)  # fmt: skip
     return out
 
 
@@ -102,7 +105,9 @@ def windows(
     re = prep.re._replace(breaks=prep.re.breaks - float(ts))
     grid = structs.steps(h, steps, 0, every, np.inf)
     out = loop.record_outputs(rec6, rec1, sat)
-    _, fail, _, _ = loop.run(prep.mo, re, prep.co, prep.general, grid, out, W, Mp, 0, steps, 0, 0)
+    S = loop.scratch()
+    _, fail, _, _ = loop.run(prep.mo, re, prep.co, prep.general, grid, out, W, Mp, S, 0, steps, 0,
+                             0)  # fmt: skip
     end = (W[kernel.W_Q].copy(), W[kernel.W_V].copy())
     return (None if fail >= 0 else rec6[3].copy()), end
 
