@@ -171,9 +171,9 @@ def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
     ``out`` (:class:`~biped_pin.fast.structs.Outputs`) RECORD: samples with k % every == 0
     (and the last) into rec6 (9, N, 6) / rec1 (5, N) from ``row``, saturated samples counted
     in ``sat``. ACCUMULATE: every sample into m (len(M_FIELDS), 6) / s (len(S_FIELDS),), and
-    with every > 0 q, v, tau into traj[b, row]. ``S``: the scratch of :func:`scratch`. Returns (next row, failed step or -1, bad
-    joint or -1, hint); after a failed step k the non-finite or runaway state of time
-    (k + 1) dt is in W.
+    with every > 0 q, v, tau into traj[b, row]. ``S``: the scratch of :func:`scratch`.
+    Returns (next row, failed step or -1, bad joint or -1, hint); after a failed step k the
+    non-finite or runaway state of time (k + 1) dt is in W.
     """
     dt, n_steps, hold, every, vmax = grid
     mode, rec6, rec1, sat, m, s, traj, b = out
