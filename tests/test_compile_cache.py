@@ -78,7 +78,6 @@ def test_a_second_process_loads_every_kernel_without_compiling() -> None:
         "biped_pin.fast._tree_loop.run",
         "biped_pin.fast._lanes.run_lanes",
         "biped_pin.fast._batch_kernel.run_batch",
-        "biped_pin.fast.points.jacobians",
     ):
         assert second["used"][entry] >= 1, entry  # called, so loaded from the cache
     third = _run()
@@ -213,8 +212,15 @@ def test_the_common_run_compiles_only_the_lean_loop(tmp_path: Path) -> None:
                          env=env, check=True)  # fmt: skip
     got = json.loads(out.stdout.strip().splitlines()[-1])
     lean = [f for f in got["lean"] if f.startswith("biped_pin.fast")]
-    assert lean.count("biped_pin.fast.loop.run") == 1, lean
-    assert "biped_pin.fast.points.jacobians" in lean  # compiled here: the cache was empty
+    assert lean.count("biped_pin.fast.loop.run") == 1, lean  # compiled: the cache was empty
+    # nothing else of the kernel: the step check's Jacobians run in the loop itself (its
+    # JACOBIAN mode), the sample's recording and the RK4 region are the only other functions
+    own = {
+        "biped_pin.fast.loop.run",
+        "biped_pin.fast.loop._record",
+        "biped_pin.fast.region.ray_limits",
+    }
+    assert set(lean) == own, lean
     general = {"biped_pin.fast.kernel.leg", "biped_pin.fast.kernel.feedback"}
     assert not general & set(lean), lean
     zoh = [f for f in got["zoh"] if f.startswith("biped_pin.fast")]

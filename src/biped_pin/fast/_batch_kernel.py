@@ -27,6 +27,7 @@ def run_batch(mo, re, kind, Kp, Kv, lim, diag, Q0, V0, grid, m_out, s_out, traj)
     (B, len(S_FIELDS)); q, v, tau every ``grid.every`` steps into traj (B, N, 3, 6) when
     ``every > 0`` (rows after a divergence are NaN)."""
     rec6, rec1, sat = np.empty((9, 0, 6)), np.empty((5, 0)), np.zeros(6, dtype=np.int64)
+    R, J = np.empty((0, 3, 6)), np.empty((0, 12, 12))  # JACOBIAN only
     dt, n_steps, every = grid.dt, grid.n_steps, grid.every
     for b in prange(Kp.shape[0]):
         W = np.zeros((NW, 6))
@@ -43,7 +44,7 @@ def run_batch(mo, re, kind, Kp, Kv, lim, diag, Q0, V0, grid, m_out, s_out, traj)
             W[W_Q, i] = Q0[b, i]
             W[W_V, i] = V0[b, i]
         co = Law(kind, Kp[b], Kv[b], lim, diag[b])
-        out = Outputs(ACCUMULATE, rec6, rec1, sat, m, s, traj, b)
+        out = Outputs(ACCUMULATE, rec6, rec1, sat, m, s, traj, b, R, J, 0.0)
         row, fail, joint, _ = run(mo, re, co, True, grid, out, W, Mp, S, 0, n_steps, 0, 0)
         if fail >= 0:
             s[_ST] = 1.0

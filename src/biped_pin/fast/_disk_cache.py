@@ -41,7 +41,7 @@ _PACKAGE = "biped_pin.fast"
 _DIR = Path(__file__).resolve().parent
 
 KERNELS: dict[str, tuple[str, ...]] = {
-    "planar": ("loop.run", "points.jacobians", "region.ray_limits"),
+    "planar": ("loop.run", "region.ray_limits"),
     "tree": ("_tree_loop.run",),
     "environment": ("_env_loop.run",),
 }

@@ -42,18 +42,20 @@ from biped_pin.fast.trig import stage_sincos
 
 __all__ = [
     "ACCUMULATE",
+    "JACOBIAN",
     "M_FIELDS",
     "NO_REFCOUNT",
     "RECORD",
     "S_FIELDS",
     "accumulate",
     "general",
+    "jacobian_outputs",
     "record_outputs",
     "run",
     "scratch",
 ]
 
-RECORD, ACCUMULATE = 0, 1
+RECORD, ACCUMULATE, JACOBIAN = 0, 1, 2
 
 M_FIELDS: tuple[str, ...] = (
     "sum_e2", "peak_e", "peak_tau", "sum_tau2", "peak_v", "peak_p", "sum_p", "sum_pos_p",
@@ -171,12 +173,16 @@ def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
     ``out`` (:class:`~biped_pin.fast.structs.Outputs`) RECORD: samples with k % every == 0
     (and the last) into rec6 (9, N, 6) / rec1 (5, N) from ``row``, saturated samples counted
     in ``sat``. ACCUMULATE: every sample into m (len(M_FIELDS), 6) / s (len(S_FIELDS),), and
-    with every > 0 q, v, tau into traj[b, row]. ``S``: the scratch of :func:`scratch`.
+    with every > 0 q, v, tau into traj[b, row]. JACOBIAN (:func:`jacobian_outputs`): step k
+    is an evaluation of the first stage alone, at the reference row t = k // 24 with
+    coordinate (k // 2) % 12 moved by +h (k even) or -h (k odd), the central differences
+    into J[t] (the step check's linearisation: the run's own legs and law; dt = 0, k0 = 0,
+    k1 = n_steps = 24 T - 1). ``S``: the scratch of :func:`scratch`.
     Returns (next row, failed step or -1, bad joint or -1, hint); after a failed step k the
     non-finite or runaway state of time (k + 1) dt is in W.
     """
     dt, n_steps, hold, every, vmax = grid
-    mode, rec6, rec1, sat, m, s, traj, b = out
+    mode, rec6, rec1, sat, m, s, traj, b, R, J, h = out
     P, idx = mo.P, mo.idx
     diag = co.diag
     X = S[0:4]  # the stage rows: q (0..5), v (6..11), a (12..17)
@@ -203,6 +209,13 @@ def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
         t0 = k * dt
         for st in range(4):
             if st == 0:
+                if mode == JACOBIAN:  # evaluation k: the reference row and the moved state
+                    rt, kk = k // 24, (k // 2) % 12
+                    W[W_TREF, 0] = t0
+                    for i in range(6):
+                        W[W_QD, i], W[W_VD, i], W[W_AD, i] = R[rt, 0, i], R[rt, 1, i], R[rt, 2, i]
+                        x[i], x[6 + i] = R[rt, 0, i], R[rt, 1, i]
+                    x[kk] += h if k % 2 == 0 else -h
                 for i in range(12):
                     X[0, i] = x[i]
                 t = t0
@@ -224,6 +237,14 @@ def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
                     feedback(co, X, st, W)
                 for lg in range(2):  # one specialisation of leg (not one per literal leg)
                     leg(P, idx, lg, co, tick, st == 0, X, st, W, Mp)
+            if st == 0 and mode == JACOBIAN:  # f(x + h e_kk), then the central difference
+                rt, kk = k // 24, (k // 2) % 12
+                for i in range(12):
+                    if k % 2 == 0:
+                        J[rt, i, kk] = X[0, 6 + i]
+                    else:
+                        J[rt, i, kk] = (J[rt, i, kk] - X[0, 6 + i]) / (2.0 * h)
+                break
             if st == 0:
                 keep = ke == 0 or last
                 if mode == ACCUMULATE or keep:
@@ -247,6 +268,8 @@ def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
                     break
         if last:
             break
+        if mode == JACOBIAN:
+            continue
         for i in range(12):
             x[i] = x[i] + c * (X[0, 6 + i] + 2.0 * X[1, 6 + i] + 2.0 * X[2, 6 + i] + X[3, 6 + i])
         kh = kh + 1 if kh + 1 < hold else 0
@@ -267,4 +290,12 @@ def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
 def record_outputs(rec6: np.ndarray, rec1: np.ndarray, sat: np.ndarray) -> Outputs:
     """RECORD into rec6 (9, N, 6), rec1 (5, N), sat (6,) int64; placeholders for the rest."""
     m, s = np.empty((len(M_FIELDS), 6)), np.empty(len(S_FIELDS))
-    return Outputs(RECORD, rec6, rec1, sat, m, s, np.empty((0, 0, 3, 6)), 0)
+    R, J = np.empty((0, 3, 6)), np.empty((0, 12, 12))
+    return Outputs(RECORD, rec6, rec1, sat, m, s, np.empty((0, 0, 3, 6)), 0, R, J, 0.0)
+
+
+def jacobian_outputs(R: np.ndarray, J: np.ndarray, h: float) -> Outputs:
+    """JACOBIAN: central differences of step ``h`` [rad, rad/s] at the reference rows R (T, 3,
+    6) = (q_des, v_des, a_des) into J (T, 12, 12) (:func:`run`'s docstring)."""
+    out = record_outputs(np.empty((9, 0, 6)), np.empty((5, 0)), np.zeros(6, np.int64))
+    return out._replace(mode=JACOBIAN, R=R, J=J, h=float(h))

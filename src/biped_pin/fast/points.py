@@ -1,18 +1,20 @@
 """The planar loop at single states: the step check's Jacobians, the model check's terms.
 
-Each evaluation is one call of :func:`biped_pin.fast.loop.run` with no step (``n_steps = 0``):
-the first RK4 stage of the state in W[W_Q], W[W_V], whose acceleration, packed M, gravity and
-link cosines the loop leaves in W[W_A1], ``Mp``, W[W_G] and W[W_CS]. So the Jacobians of the
-step check and the closed form checked against Pinocchio are the run's own code (same legs,
-same law), and their first use compiles nothing beyond the loop the run needs anyway
-(:func:`jacobians`, a small compiled loop of calls, takes the run's specialisation of the
-loop; :func:`terms` and :func:`potential`, Python calls, the lean one with a zero-gain PD).
+Each evaluation is the first RK4 stage of :func:`biped_pin.fast.loop.run`: :func:`terms` and
+:func:`potential` call it with no step (``n_steps = 0``) at the state in W[W_Q], W[W_V], whose
+acceleration, packed M, gravity and link cosines the loop leaves in W[W_A1], ``Mp``, W[W_G]
+and W[W_CS]; :func:`jacobians` calls it once in its JACOBIAN mode (every perturbed state of
+the step check's central differences, one per step). So the Jacobians of the step check and
+the closed form checked against Pinocchio are the run's own code (same legs, same law), and
+their first use compiles nothing beyond the loop the run needs anyway (the run's
+specialisation of the loop; :func:`terms` and :func:`potential` the lean one with a
+zero-gain PD). A compiled caller of the loop would cost its own compilation (0.6-0.7 s: numba
+links the loop into it and LLVM optimises it again).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from biped_pin.fast import kernel as kn
 from biped_pin.fast import loop as lp
@@ -28,39 +30,21 @@ def first_stage() -> tuple[Steps, Outputs]:
     return steps(1.0, 0, 0, 1, np.inf), lp.record_outputs(rec6, rec1, sat)
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"}, **lp.NO_REFCOUNT)
-def jacobians(mo, re, co, general, grid, out, W, Mp, S, R, h, J):
+def jacobians(
+    mo: Legs, re: Curve, co: Law, general: bool | None, R: np.ndarray, h: float, J: np.ndarray
+) -> None:
     """Central-difference Jacobians of the closed loop x' = (v, a(x)) into J (T, 12, 12), at
     x = (q_des, v_des) of each reference row R[t] = (q_des, v_des, a_des) (T, 3, 6), with
     the step ``h`` [rad, rad/s] and the torque law and limits of ``co`` (``general``: of
     :func:`biped_pin.fast.loop.general`), as
-    :func:`biped_pin.control.stability.closed_loop_eigenvalues` does with Python calls.
-    ``grid``, ``out``: of :func:`first_stage`; ``re`` only types the call of the loop (the
-    reference of each row is R[t]); ``W``, ``Mp``: a :func:`biped_pin.fast.kernel.workspace`,
-    ``S`` (7, 18): the loop's :func:`biped_pin.fast.loop.scratch` and a row for the forward
-    differences (allocated by the caller: this function allocates nothing and is compiled
-    without reference counting, as the loop)."""
-    fp = S[6, 0:12]
-    L = S[0:6]
-    k0 = grid.n_steps  # 0
-    for t in range(R.shape[0]):
-        for k in range(12):
-            for sign in (1.0, -1.0):
-                W[kn.W_TREF, 0] = 0.0  # the loop's time 0 has the reference R[t]
-                for i in range(6):
-                    W[kn.W_QD, i], W[kn.W_VD, i], W[kn.W_AD, i] = R[t, 0, i], R[t, 1, i], R[t, 2, i]
-                    W[kn.W_Q, i], W[kn.W_V, i] = R[t, 0, i], R[t, 1, i]
-                if k < 6:
-                    W[kn.W_Q, k] += sign * h
-                else:
-                    W[kn.W_V, k - 6] += sign * h
-                lp.run(mo, re, co, general, grid, out, W, Mp, L, k0, k0, k0, k0)
-                for i in range(6):
-                    if sign > 0.0:
-                        fp[i], fp[6 + i] = W[kn.W_V, i], W[kn.W_A1, i]
-                    else:
-                        J[t, i, k] = (fp[i] - W[kn.W_V, i]) / (2.0 * h)
-                        J[t, 6 + i, k] = (fp[6 + i] - W[kn.W_A1, i]) / (2.0 * h)
+    :func:`biped_pin.control.stability.closed_loop_eigenvalues` does with Python calls: one
+    call of :func:`biped_pin.fast.loop.run` in its JACOBIAN mode (24 T first stages; ``re``
+    only types the call, the reference of each row is R[t])."""
+    n = 24 * R.shape[0]
+    W, Mp = kn.workspace()
+    grid = steps(0.0, n - 1, 0, 1, np.inf)
+    lp.run(mo, re, co, general, grid, lp.jacobian_outputs(R, J, h), W, Mp, lp.scratch(), 0,
+           n - 1, 0, 0)  # fmt: skip
 
 
 def _at(

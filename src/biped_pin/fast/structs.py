@@ -62,8 +62,10 @@ class Steps(NamedTuple):
 
 class Outputs(NamedTuple):
     """Where the planar loop puts samples (:mod:`biped_pin.fast.loop`): ``mode`` RECORD
-    (``rec6`` (9, N, 6), ``rec1`` (5, N), saturated-sample counts ``sat`` (6,)) or
-    ACCUMULATE (metrics ``m``, ``s`` and, with every > 0, q, v, tau into ``traj[b]``)."""
+    (``rec6`` (9, N, 6), ``rec1`` (5, N), saturated-sample counts ``sat`` (6,)), ACCUMULATE
+    (metrics ``m``, ``s`` and, with every > 0, q, v, tau into ``traj[b]``) or JACOBIAN (the
+    closed loop's central differences of step ``h`` [rad, rad/s] at the reference rows ``R``
+    (T, 3, 6) into ``J`` (T, 12, 12); empty arrays in the other modes)."""
 
     mode: int
     rec6: np.ndarray
@@ -73,6 +75,9 @@ class Outputs(NamedTuple):
     s: np.ndarray
     traj: np.ndarray
     b: int
+    R: np.ndarray
+    J: np.ndarray
+    h: float
 
 
 def law(kind: int, kp: np.ndarray, kv: np.ndarray, lim: np.ndarray) -> Law:

@@ -74,15 +74,11 @@ def _note_first_use(job: Job, kernel: str) -> None:
 def jacobians(prep: Any, states: np.ndarray) -> np.ndarray:
     """Closed-loop Jacobians (T, 12, 12) at the reference states (T, 3, 6) through the planar
     kernel (the step check's central differences, compiled)."""
-    from biped_pin.fast import kernel, points
+    from biped_pin.fast import points
 
     out = np.empty((len(states), 12, 12))
     R = np.ascontiguousarray(states, float)
-    grid, rec = points.first_stage()
-    W, Mp = kernel.workspace()
-    S = np.zeros((7, 18))  # the loop's scratch and the forward differences
-    points.jacobians(prep.mo, prep.re, prep.co, prep.general, grid, rec, W, Mp, S, R,
-                     _JACOBIAN_STEP, out)  # fmt: skip
+    points.jacobians(prep.mo, prep.re, prep.co, prep.general, R, _JACOBIAN_STEP, out)
     return out
 
 
