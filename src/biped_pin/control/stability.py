@@ -73,6 +73,9 @@ def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
     """
     lam = np.asarray(eigenvalues, dtype=complex).ravel()
     lam = np.where(lam.real > 0, 1j * lam.imag, lam)
+    # RK4's region is symmetric about the real axis (|R(conj z)| = |R(z)|, bit for bit in
+    # ray_limits): a conjugate pair is one ray, searched once
+    lam = np.where(lam.imag < 0, lam.conjugate(), lam)
     lam = lam[np.abs(lam) > 1e-9]
     if lam.size == 0:
         return float("inf")
@@ -137,11 +140,15 @@ def closed_loop_eigenvalues(
     if jacobians is None:
         J = closed_loop_jacobians(bm, law, reference, times, saturate=saturate, h=h)
     else:
-        times = np.asarray(times, dtype=float)
-        qd, vd, ad = (np.asarray(x, dtype=float).reshape(len(times), bm.nq)
-                      for x in reference(times))  # fmt: skip
-        J = jacobians(np.stack([qd, vd, ad], axis=1))
+        J = jacobians(_reference_states(reference, np.asarray(times, dtype=float), bm.nq))
     return np.linalg.eigvals(J)
+
+
+def _reference_states(reference: Any, times: np.ndarray, nq: int) -> np.ndarray:
+    """(q_des, v_des, a_des) at ``times`` [s] as (T, 3, nq), from one vectorised call of a
+    reference a compiled kernel reads (its type is known to take arrays)."""
+    qd, vd, ad = (np.asarray(x, dtype=float).reshape(len(times), nq) for x in reference(times))
+    return np.stack([qd, vd, ad], axis=1)
 
 
 @dataclass(frozen=True)
@@ -185,7 +192,13 @@ def check_rk4_step(
         integrate = pinocchio_windows(bm, law, reference, saturate)
     del controller
     times = np.linspace(0.0, max(t_end, 0.0), samples)
-    eig = closed_loop_eigenvalues(bm, law, reference, times, saturate=saturate, jacobians=jacobians)
+    if jacobians is None:
+        eig = closed_loop_eigenvalues(bm, law, reference, times, saturate=saturate)
+        forcing = None
+    else:  # a compiled kernel's reference: one vectorised evaluation serves both
+        states = _reference_states(reference, times, bm.nq)
+        eig = np.linalg.eigvals(jacobians(states))
+        forcing = np.abs(states[:, 2]).max(axis=1)
     dt_max = rk4_max_stable_step(eig)
     flat = eig.ravel()
     fastest = complex(flat[np.argmax(np.abs(flat))]) if flat.size else 0j
@@ -193,7 +206,7 @@ def check_rk4_step(
     if stable and dt <= 0.25 * dt_max:
         return StepCheck(dt=dt, dt_max=dt_max, fastest=fastest, stable=True)
     # the window starts where the reference accelerates most: the forcing drives the error
-    spans = _windows(reference, times, t_end, fastest)
+    spans = _windows(reference, times, t_end, fastest, forcing)
     error = _worst_error(bm, law, reference, dt, spans, integrate) if stable else float("inf")
     check = StepCheck(dt=dt, dt_max=dt_max, fastest=fastest, stable=stable, torque_error=error)
     if stable and error <= TORQUE_RTOL:
@@ -229,12 +242,18 @@ def _gain_advice(fastest: complex) -> str:
 
 
 def _windows(
-    reference: Any, times: np.ndarray, t_end: float, fastest: complex
+    reference: Any,
+    times: np.ndarray,
+    t_end: float,
+    fastest: complex,
+    forcing: np.ndarray | None = None,
 ) -> list[tuple[float, float, float]]:
     """(t0, window, settle) [s] of the step-doubling windows: the three sample times where the
-    reference accelerates most (the forcing drives the error), each settled for ten time
-    constants of the fastest pole."""
-    forcing = np.array([float(np.abs(reference(float(t))[2]).max()) for t in times])
+    reference accelerates most (the forcing drives the error; ``forcing``: max |a_des| per
+    time [rad/s^2] when already evaluated), each settled for ten time constants of the
+    fastest pole."""
+    if forcing is None:
+        forcing = np.array([float(np.abs(reference(float(t))[2]).max()) for t in times])
     spans = []
     for i in np.argsort(-forcing)[:3]:
         t0 = float(min(times[i], max(t_end - ACCURACY_WINDOW, 0.0)))

@@ -8,6 +8,7 @@ Shared by the integration paths of :func:`biped_pin.simulate`: the Pinocchio pat
 from __future__ import annotations
 
 import dataclasses
+import functools
 import sys
 import time
 from dataclasses import dataclass
@@ -17,6 +18,7 @@ import numpy as np
 
 from biped_pin.control.laws import BoundController
 from biped_pin.errors import DivergenceError
+from biped_pin.model.actuator import Actuator
 from biped_pin.model.loader import BipedModel
 from biped_pin.sim.result import GaitTiming, RunInfo, SimulationResult
 
@@ -123,9 +125,16 @@ def run_info(
         model_map=model_record(model),
         gait=GaitTiming.of(reference),
         subject=None if model.subject is None else model.subject.to_dict(),
-        actuator={r: a.to_dict() for r, a in model.actuators.items()} or None,
+        actuator={r: dict(_actuator_items(a)) for r, a in model.actuators.items()} or None,
         notes=(adapted,) if (adapted := getattr(reference, "adaptation", "")) else (),
     )
+
+
+@functools.lru_cache(maxsize=256)
+def _actuator_items(actuator: Actuator) -> tuple[tuple[str, float], ...]:
+    """``actuator.to_dict()`` as items, kept per actuator value (a frozen dataclass of numbers:
+    equal actuators give equal records; ``dataclasses.asdict`` cost 40-70 us per run)."""
+    return tuple(actuator.to_dict().items())
 
 
 def _absolute(source: str) -> str:
