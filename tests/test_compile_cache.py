@@ -218,7 +218,7 @@ def test_the_common_run_compiles_only_the_lean_loop(tmp_path: Path) -> None:
     own = {
         "biped_pin.fast.loop.run",
         "biped_pin.fast.loop._record",
-        "biped_pin.fast.region.ray_limits",
+        "biped_pin.fast.region._scan",
     }
     assert set(lean) == own, lean
     general = {"biped_pin.fast.kernel.leg", "biped_pin.fast.kernel.feedback"}

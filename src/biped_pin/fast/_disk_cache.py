@@ -41,7 +41,7 @@ _PACKAGE = "biped_pin.fast"
 _DIR = Path(__file__).resolve().parent
 
 KERNELS: dict[str, tuple[str, ...]] = {
-    "planar": ("loop.run", "region.ray_limits"),
+    "planar": ("loop.run", "region._scan"),
     "tree": ("_tree_loop.run",),
     "environment": ("_env_loop.run",),
 }

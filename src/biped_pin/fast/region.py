@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from biped_pin.fast.loop import NO_REFCOUNT
+
 __all__ = ["ray_limits"]
 
 _TOL = 1.0 + 1e-12
@@ -30,11 +32,18 @@ def _gain(s, ur, ui):
     return pr * pr + pi * pi  # |R|^2
 
 
-@njit(cache=True)
-def ray_limits(ur, ui):
-    """First |z| [-] along each ray u = ur + i ui where RK4 stops being stable (3.0 if never
-    within |z| <= 3)."""
+def ray_limits(ur: np.ndarray, ui: np.ndarray) -> np.ndarray:
+    """First |z| [-] along each ray u = ur + i ui (float64 arrays) where RK4 stops being
+    stable (3.0 if never within |z| <= 3)."""
     out = np.empty(ur.shape[0])
+    _scan(np.ascontiguousarray(ur, float), np.ascontiguousarray(ui, float), out)
+    return out
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def _scan(ur, ui, out):
+    """:func:`ray_limits` into ``out``; allocates nothing (compiled without numba's reference
+    counting and array allocation: less to compile)."""
     tol2 = _TOL * _TOL
     for r in range(ur.shape[0]):
         lo, hi = _S_MAX, _S_MAX
@@ -51,4 +60,3 @@ def ray_limits(ur, ui):
                 else:
                     hi = mid
         out[r] = lo
-    return out
