@@ -217,3 +217,34 @@ def test_step_check_says_the_same_on_the_compiled_and_the_pinocchio_path(human, 
         warned.append(str(rec[0].message))
         assert res.info.kernel == ("compiled" if kernel == "auto" else "pinocchio")
     assert warned[0] == warned[1]
+
+
+def _first_unstable_radius(u: complex) -> float:
+    """The smallest s > 0 with |R(s u)| = 1, R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24: the real
+    roots of the degree-8 polynomial |R(s u)|^2 - 1 (numpy.roots; independent of the ray
+    search, which scans and bisects)."""
+    a = np.array([1.0, 1.0, 1.0 / 2.0, 1.0 / 6.0, 1.0 / 24.0]) * u ** np.arange(5)
+    b = np.zeros(9)  # coefficients of s^m of |R|^2 = sum_jk a_j conj(a_k) s^(j + k)
+    for j in range(5):
+        for k in range(5):
+            b[j + k] += (a[j] * np.conj(a[k])).real
+    b[0] -= 1.0  # the constant term cancels: s = 0 is a root, divided out below
+    roots = np.roots(b[:0:-1])  # highest power first, s^1 .. s^8 -> degree 7
+    real = roots[(np.abs(roots.imag) < 1e-9) & (roots.real > 1e-9)].real
+    return float(real.min())
+
+
+@pytest.mark.parametrize("lam", [-3.0 + 4.0j, -1.0 + 20.0j, -50.0 + 0.5j, -0.01 + 7.0j])
+def test_a_conjugate_pair_limits_the_step_as_either_of_its_eigenvalues(lam: complex) -> None:
+    """RK4's region is symmetric about the real axis: an eigenvalue, its conjugate and the
+    pair give the same largest stable step (the search takes each pair once), the root of
+    |R(dt lam)| = 1 found independently (polynomial roots), to 1e-9."""
+    from biped_pin.control.stability import rk4_max_stable_step
+
+    truth = _first_unstable_radius(lam / abs(lam)) / abs(lam)
+    one = rk4_max_stable_step([lam])
+    assert one == rk4_max_stable_step([np.conj(lam)]) == rk4_max_stable_step([lam, np.conj(lam)])
+    assert one == pytest.approx(truth, rel=1e-9)
+    # a pair among faster real and slower modes: the limit is the fastest's ray
+    mixed = rk4_max_stable_step([lam, np.conj(lam), 0.6 * lam, -0.3 * abs(lam)])
+    assert mixed == pytest.approx(min(truth, 2.785293563405282 / (0.3 * abs(lam))), rel=1e-9)
