@@ -12,6 +12,7 @@ acceleration are those the Pinocchio path recomputes at that sample).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -41,16 +42,20 @@ from biped_pin.fast.trig import stage_sincos
 
 __all__ = [
     "ACCUMULATE",
+    "JACOBIAN",
     "M_FIELDS",
+    "NO_REFCOUNT",
     "RECORD",
     "S_FIELDS",
     "accumulate",
     "general",
+    "jacobian_outputs",
     "record_outputs",
     "run",
+    "scratch",
 ]
 
-RECORD, ACCUMULATE = 0, 1
+RECORD, ACCUMULATE, JACOBIAN = 0, 1, 2
 
 M_FIELDS: tuple[str, ...] = (
     "sum_e2", "peak_e", "peak_tau", "sum_tau2", "peak_v", "peak_p", "sum_p", "sum_pos_p",
@@ -64,6 +69,12 @@ S_FIELDS: tuple[str, ...] = (
 )  # fmt: skip
 """Per-run scalars: 0 complete / 1 diverged, time [s], joint, last sample time [s], samples,
 largest V increase between samples [J], largest Vdot [W], V at the first and last sample [J]."""
+
+NO_REFCOUNT: dict[str, Any] = {"_nrt": False}
+"""numba's flag compiling :func:`run` without reference counting: it allocates nothing (its
+scratch comes from :func:`scratch`), and with counting every stage incremented and decremented
+the arrays of its structures atomically (about half of the loop's time, measured with
+``perf``), as in :mod:`biped_pin.fast._env_loop`."""
 
 _SE2, _PE, _PT, _ST2, _PV, _PP, _SP, _SPP, _SAT, _QF, _VF = range(11)
 _F0, _L0 = 11, 15  # first / last values of e^2, tau^2, p, max(p, 0)
@@ -140,8 +151,14 @@ def general(co: Law, hold: int) -> bool | None:
     return None if lean and not np.any(np.isfinite(co.lim)) else True
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
-def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
+def scratch() -> np.ndarray:
+    """The scratch of :func:`run` (6, 18): the four RK4 stage rows (q, v, a), the state and
+    the diagonal gains (made here: :func:`run` allocates nothing)."""
+    return np.zeros((6, 18))
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"}, **NO_REFCOUNT)
+def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
     """Steps k0 <= k < k1 of the grid ``grid`` (:class:`~biped_pin.fast.structs.Steps`) from
     the state in W[W_Q], W[W_V] (and the held torque W[W_TAU]); the sample of k1 ==
     grid.n_steps closes the run. ``mo``, ``re``, ``co``: :class:`~biped_pin.fast.structs.Legs`,
@@ -156,16 +173,20 @@ def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
     ``out`` (:class:`~biped_pin.fast.structs.Outputs`) RECORD: samples with k % every == 0
     (and the last) into rec6 (9, N, 6) / rec1 (5, N) from ``row``, saturated samples counted
     in ``sat``. ACCUMULATE: every sample into m (len(M_FIELDS), 6) / s (len(S_FIELDS),), and
-    with every > 0 q, v, tau into traj[b, row]. Returns (next row, failed step or -1, bad
-    joint or -1, hint); after a failed step k the non-finite or runaway state of time
-    (k + 1) dt is in W.
+    with every > 0 q, v, tau into traj[b, row]. JACOBIAN (:func:`jacobian_outputs`): step k
+    is an evaluation of the first stage alone, at the reference row t = k // 24 with
+    coordinate (k // 2) % 12 moved by +h (k even) or -h (k odd), the central differences
+    into J[t] (the step check's linearisation: the run's own legs and law; dt = 0, k0 = 0,
+    k1 = n_steps = 24 T - 1). ``S``: the scratch of :func:`scratch`.
+    Returns (next row, failed step or -1, bad joint or -1, hint); after a failed step k the
+    non-finite or runaway state of time (k + 1) dt is in W.
     """
     dt, n_steps, hold, every, vmax = grid
-    mode, rec6, rec1, sat, m, s, traj, b = out
+    mode, rec6, rec1, sat, m, s, traj, b, R, J, h = out
     P, idx = mo.P, mo.idx
     diag = co.diag
-    X = np.empty((4, 18))
-    x = np.empty(12)
+    X = S[0:4]  # the stage rows: q (0..5), v (6..11), a (12..17)
+    x = S[4, 0:12]
     for i in range(6):
         x[i] = W[W_Q, i]
         x[6 + i] = W[W_V, i]
@@ -176,7 +197,7 @@ def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
     lean = cont and diag and co.kind != COMPUTED_TORQUE
     for i in range(6):
         lean = lean and not (abs(lim[i]) < math.inf)
-    kpd, kvd = np.empty(6), np.empty(6)
+    kpd, kvd = S[5, 0:6], S[5, 6:12]
     for i in range(6):
         kpd[i], kvd[i] = co.kp[i, i], co.kv[i, i]
     kh = k0 % hold if hold > 0 else 0
@@ -188,6 +209,13 @@ def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
         t0 = k * dt
         for st in range(4):
             if st == 0:
+                if mode == JACOBIAN:  # evaluation k: the reference row and the moved state
+                    rt, kk = k // 24, (k // 2) % 12
+                    W[W_TREF, 0] = t0
+                    for i in range(6):
+                        W[W_QD, i], W[W_VD, i], W[W_AD, i] = R[rt, 0, i], R[rt, 1, i], R[rt, 2, i]
+                        x[i], x[6 + i] = R[rt, 0, i], R[rt, 1, i]
+                    x[kk] += h if k % 2 == 0 else -h
                 for i in range(12):
                     X[0, i] = x[i]
                 t = t0
@@ -209,6 +237,14 @@ def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
                     feedback(co, X, st, W)
                 for lg in range(2):  # one specialisation of leg (not one per literal leg)
                     leg(P, idx, lg, co, tick, st == 0, X, st, W, Mp)
+            if st == 0 and mode == JACOBIAN:  # f(x + h e_kk), then the central difference
+                rt, kk = k // 24, (k // 2) % 12
+                for i in range(12):
+                    if k % 2 == 0:
+                        J[rt, i, kk] = X[0, 6 + i]
+                    else:
+                        J[rt, i, kk] = (J[rt, i, kk] - X[0, 6 + i]) / (2.0 * h)
+                break
             if st == 0:
                 keep = ke == 0 or last
                 if mode == ACCUMULATE or keep:
@@ -232,6 +268,8 @@ def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
                     break
         if last:
             break
+        if mode == JACOBIAN:
+            continue
         for i in range(12):
             x[i] = x[i] + c * (X[0, 6 + i] + 2.0 * X[1, 6 + i] + 2.0 * X[2, 6 + i] + X[3, 6 + i])
         kh = kh + 1 if kh + 1 < hold else 0
@@ -252,4 +290,12 @@ def run(mo, re, co, general, grid, out, W, Mp, k0, k1, row, hint):
 def record_outputs(rec6: np.ndarray, rec1: np.ndarray, sat: np.ndarray) -> Outputs:
     """RECORD into rec6 (9, N, 6), rec1 (5, N), sat (6,) int64; placeholders for the rest."""
     m, s = np.empty((len(M_FIELDS), 6)), np.empty(len(S_FIELDS))
-    return Outputs(RECORD, rec6, rec1, sat, m, s, np.empty((0, 0, 3, 6)), 0)
+    R, J = np.empty((0, 3, 6)), np.empty((0, 12, 12))
+    return Outputs(RECORD, rec6, rec1, sat, m, s, np.empty((0, 0, 3, 6)), 0, R, J, 0.0)
+
+
+def jacobian_outputs(R: np.ndarray, J: np.ndarray, h: float) -> Outputs:
+    """JACOBIAN: central differences of step ``h`` [rad, rad/s] at the reference rows R (T, 3,
+    6) = (q_des, v_des, a_des) into J (T, 12, 12) (:func:`run`'s docstring)."""
+    out = record_outputs(np.empty((9, 0, 6)), np.empty((5, 0)), np.zeros(6, np.int64))
+    return out._replace(mode=JACOBIAN, R=R, J=J, h=float(h))

@@ -78,8 +78,7 @@ def jacobians(prep: Any, states: np.ndarray) -> np.ndarray:
 
     out = np.empty((len(states), 12, 12))
     R = np.ascontiguousarray(states, float)
-    grid, rec = points.first_stage()
-    points.jacobians(prep.mo, prep.re, prep.co, prep.general, grid, rec, R, _JACOBIAN_STEP, out)
+    points.jacobians(prep.mo, prep.re, prep.co, prep.general, R, _JACOBIAN_STEP, out)
     return out
 
 
@@ -102,7 +101,9 @@ def windows(
     re = prep.re._replace(breaks=prep.re.breaks - float(ts))
     grid = structs.steps(h, steps, 0, every, np.inf)
     out = loop.record_outputs(rec6, rec1, sat)
-    _, fail, _, _ = loop.run(prep.mo, re, prep.co, prep.general, grid, out, W, Mp, 0, steps, 0, 0)
+    S = loop.scratch()
+    _, fail, _, _ = loop.run(prep.mo, re, prep.co, prep.general, grid, out, W, Mp, S, 0, steps, 0,
+                             0)  # fmt: skip
     end = (W[kernel.W_Q].copy(), W[kernel.W_V].copy())
     return (None if fail >= 0 else rec6[3].copy()), end
 
