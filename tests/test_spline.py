@@ -265,12 +265,9 @@ def test_default_reference_and_simulate_help_do_not_import_scipy_sparse(tmp_path
         "print(sorted(m for m in sys.modules if m.startswith('scipy.sparse')))\n"
     )
     helptext = (
-        "import runpy, sys\n"
-        "sys.argv = ['biped-pin', 'simulate', '--help']\n"
-        "try:\n"
-        "    runpy.run_module('biped_pin.cli', run_name='__main__')\n"
-        "except SystemExit:\n"
-        "    pass\n"
+        "import sys\n"
+        "from biped_pin.cli import main\n"
+        "assert main(['simulate', '--help']) == 0\n"
         "print(sorted(m for m in sys.modules if m.startswith('scipy.sparse')))\n"
     )
     lines = []

@@ -12,8 +12,8 @@ allocations (memory stays bounded: cyclic garbage is still collected, in larger 
 collection at exit has nothing to scan; :func:`end_process` then ends the process once the exit
 handlers have run and the output is flushed, without the interpreter's teardown (freeing the
 objects of a thousand modules one by one: 20-50 ms of wall time after ``biped-pin simulate``,
-measured). Only the program calls them (``biped-pin``, ``python -m biped_pin.cli``), never a
-library call or a test calling ``main([...])``.
+measured). Only the program calls them (:func:`biped_pin.cli.console`: ``biped-pin``,
+``python -m biped_pin.cli``), never a library call or a test calling ``main([...])``.
 """
 
 from __future__ import annotations

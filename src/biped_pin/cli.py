@@ -15,7 +15,7 @@ from typing import Any, NoReturn
 from biped_pin.dynamics.commands import MAX_CHECK_SAMPLES
 from biped_pin.errors import BipedError
 
-__all__ = ["MAX_CHECK_SAMPLES", "build_parser", "main"]
+__all__ = ["MAX_CHECK_SAMPLES", "build_parser", "console", "main"]
 
 # each command is a register(subparsers) of its package: the core ones, then the others
 _CORE = ("biped_pin.sim.commands", "biped_pin.gait.commands", "biped_pin.dynamics.commands")
@@ -69,18 +69,25 @@ def _parser_for(argv: Sequence[str]) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit code."""
-    if argv is None:  # the program itself, which exits after this: biped_pin._gc
-        from biped_pin import _gc
-
-        _gc.for_command()
-        try:
-            code = _main(argv)
-        finally:
-            _gc.before_exit()
-        _gc.end_process(code)  # no teardown of the interpreter: the program ends here
-        return code
+    """Run one command line (``argv``; None: ``sys.argv[1:]``) and return its exit code: 0,
+    2 on bad input (one line on stderr), 130 when interrupted. The calling process goes on
+    (tests, scripts); the ``biped-pin`` program is :func:`console`."""
     return _main(argv)
+
+
+def console() -> None:
+    """The ``biped-pin`` program (console script, ``python -m biped_pin.cli``): :func:`main`
+    with the program's collector settings and without the interpreter's teardown at the end
+    (:mod:`biped_pin._gc`: exit handlers run and streams flushed, then the process ends)."""
+    from biped_pin import _gc
+
+    _gc.for_command()
+    try:
+        code = _main(None)
+    finally:
+        _gc.before_exit()
+    _gc.end_process(code)  # returns only when another thread runs or a stream is closed
+    sys.exit(code)
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -114,4 +121,4 @@ def _main(argv: Sequence[str] | None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console()
