@@ -635,6 +635,40 @@ def test_dask_local_ctrl_c_is_one_line_and_exit_130(ctx: Ctx) -> None:
     assert lines == ["biped-pin sweep: interrupted"], rest[-3000:]
 
 
+def test_dask_local_keeps_its_own_error_logs_off_stderr(capfd: pytest.CaptureFixture[str]) -> None:
+    """What a loaded host made a worker print once while an interrupted sweep closed its
+    cluster (the scheduler dropped a busy worker mid-heartbeat): distributed's ERROR line and
+    traceback. Logged here the way distributed.worker logs it, in a worker process and in
+    the driver (scheduler, nannies): neither reaches the process's stderr (fd 2, which the
+    worker processes inherit), whatever the host's load."""
+    pytest.importorskip("distributed")
+    import logging
+
+    from biped_pin.batch.backends import DaskBackend
+
+    def heartbeat_fails() -> str:
+        import logging
+
+        try:
+            raise OSError("Stream is closed")  # CommClosedError is an OSError
+        except OSError:
+            logging.getLogger("distributed.worker").exception(
+                "Failed to communicate with scheduler during heartbeat."
+            )
+        return "logged"
+
+    capfd.readouterr()
+    backend = DaskBackend(workers=1)
+    try:
+        assert set(backend.client.run(heartbeat_fails).values()) == {"logged"}
+        heartbeat_fails()  # in the driver, where the scheduler and the nannies log
+        logging.getLogger("distributed.scheduler").error("Couldn't gather keys")
+    finally:
+        backend.close()
+    err = capfd.readouterr().err
+    assert "heartbeat" not in err and "gather" not in err and "Traceback" not in err, err
+
+
 def test_a_bad_scheduler_leaves_no_files_behind(ctx: Ctx) -> None:
     out = ctx.tmp / "never"
     assert _run_cli(["sweep", str(_spec(ctx)), "--out", str(out), "--scheduler", "x y"]) == 2

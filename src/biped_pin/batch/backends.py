@@ -195,6 +195,16 @@ def _quiet_on_ctrl_c(start: Any) -> Any:
     return wrapped
 
 
+_LOCAL_LOG_LEVEL = logging.CRITICAL
+"""Level of Dask's own log lines (scheduler, nannies, workers) of a local cluster. Every
+outcome a sweep needs reaches the driver without them: a run's error as its failed row, a
+lost worker as ``KilledWorker``, a bug as the exception re-raised here. What Dask logs at ERROR
+is its own comm events, which it handles itself: a worker's heartbeat that meets a closed
+comm ("Failed to communicate with scheduler during heartbeat", with a traceback) when the
+scheduler drops a worker that is still busy while the cluster closes, which a loaded host
+makes likely; printed, it turned the one line of an interrupted sweep into many."""
+
+
 class DaskBackend:
     """Dask distributed: a ``LocalCluster`` on 127.0.0.1, or an existing scheduler."""
 
@@ -218,7 +228,7 @@ class DaskBackend:
                 processes=True,
                 host="127.0.0.1",
                 dashboard_address="127.0.0.1:0",  # loopback, any free port: no clash warning
-                silence_logs=logging.ERROR,
+                silence_logs=_LOCAL_LOG_LEVEL,
             )
             address = self._cluster.scheduler_address
         else:
