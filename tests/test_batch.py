@@ -44,11 +44,26 @@ def _spec(axes: dict[str, Any], **sweep: Any) -> dict[str, Any]:
 
 
 def _same(a: Any, b: Any) -> None:
-    """Tables equal in every column but the wall time (exact floats)."""
+    """Tables equal in every column but the wall time (exact floats); a difference names the
+    column and, for each run that differs, its status, error type and error on both sides
+    (a run lost to a worker shows as WorkerLost there)."""
     a, b = a.drop(columns="wall_time"), b.drop(columns="wall_time")
     assert list(a.columns) == list(b.columns)
+    assert list(a["run_index"]) == list(b["run_index"]), (
+        list(a["run_index"]),
+        list(b["run_index"]),
+    )
     for col in a.columns:
-        assert a[col].equals(b[col]), col
+        if not a[col].equals(b[col]):
+            differ = [i for i in range(len(a)) if repr(a[col].iloc[i]) != repr(b[col].iloc[i])]
+            why = {
+                int(a["run_index"].iloc[i]): [
+                    (t["status"].iloc[i], t["error_type"].iloc[i], t["error"].iloc[i])
+                    for t in (a, b)
+                ]
+                for i in differ
+            }
+            raise AssertionError(f"column {col!r} differs in runs {why}")
 
 
 # -- expansion -----------------------------------------------------------------------------
@@ -262,7 +277,7 @@ def test_process_pool_gives_the_same_table(
     monkeypatch.setattr(sweep, "execute", execute)
     df = run_sweep(_spec(GAINS), tmp_path / "pool", backend="process", workers=2)
     _same(df, serial_table)
-    assert here == [0]
+    assert here == [0], (here, df.attrs["paths"])
 
 
 def test_a_pool_process_killed_mid_sweep_loses_no_row(
