@@ -26,7 +26,16 @@ recorded on a treadmill; Colombo et al. 2000, J Rehabil Res Dev 37:693).
   strike (its second-order Taylor extension times a quintic smoothstep: C2 joins), so the
   angles equal the normative ones in the rest of swing, and the foot nears the belt already
   moving at its speed. delta fades in and out with the reference's rest transitions the same
-  way.
+  way;
+- options for double support (off by default; :data:`DOUBLE_SUPPORT_WALK`): the stance law
+  from ``pre_strike`` of the cycle before heel strike (the heel lands moving with the belt
+  when it lands early), and the trailing leg's lift: its metatarsal head raised by
+  ``double_support`` times its gap to the leading heel (the reference's two feet disagree by
+  about 14 mm at heel strike, so the load jumps between the legs when they cross), from the
+  leading heel strike to where they cross, faded in over ``lead_in`` before the strike; its
+  horizontal position kept (so its velocity along the belt), the joint change J0^T lambda
+  (J0 its Jacobian at the adapted angles: the smallest to first order), v and a by central
+  differences.
 
 The result is a :class:`~biped_pin.gait.normative.GaitReference` whose trajectory is a C2
 quintic Hermite curve through the exact adapted (q, v, a) at the normative curve's breaks and
@@ -41,18 +50,26 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from biped_pin._checks import non_negative
 from biped_pin.choices import ENVIRONMENT_REFERENCES
-from biped_pin.errors import ConfigError, ModelError
+from biped_pin.errors import ConfigError
+from biped_pin.gait._double_support import double_support_lift, lift
+from biped_pin.gait._leg_chain import Leg, ankle, leg_chain, rot, smooth
 from biped_pin.gait.normative import GaitReference
 from biped_pin.gait.spline import QuinticSpline
 from biped_pin.model.joint_map import JOINT_KINDS, SIDES
 from biped_pin.model.loader import BipedModel
 
-__all__ = ["BELT_STANCE_END", "REFERENCES", "BeltAdaptation", "adapt_to_belt"]
+__all__ = [
+    "BELT_LEAD_IN",
+    "BELT_STANCE_END",
+    "DOUBLE_SUPPORT_WALK",
+    "REFERENCES",
+    "BeltAdaptation",
+    "adapt_to_belt",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -63,15 +80,29 @@ Analysis*: 60-62 % of the cycle at normal speed)."""
 REFERENCES = ENVIRONMENT_REFERENCES
 """Gait references of an environment run (:data:`biped_pin.choices.ENVIRONMENT_REFERENCES`)."""
 
+DOUBLE_SUPPORT_WALK = MappingProxyType({"pre_strike": 0.02, "blend": 0.15, "double_support": 0.5})
+"""The measured choice of the double-support options for walking with the softer heel strike
+(docs/environment.md, "The feet in double support"; not the default): the stance law from 2 %
+of the cycle before heel strike (the heel meets the belt up to 3.3 % early), the swing fade
+over 15 %, the trailing foot lifted by half of its gap to the leading heel. Loading F_z
+1.53 -> 1.26 W, band fractions kept, the hip's terminal-swing peak 145 -> 281 N m."""
+
+BELT_LEAD_IN = 0.2
+"""Default fade-in of the double-support lift before the other leg's heel strike [fraction
+of the cycle]: over terminal stance (30-50 %), so the body is lowered slowly (measured:
+0.05 raises the push-off hump to 1.7 W)."""
+
 _KNOTS_PER_CYCLE = 400
 
 
 @dataclass(frozen=True)
 class BeltAdaptation:
     """What :func:`adapt_to_belt` built: the adapted ``reference``, the ``belt_speed`` [m/s],
-    ``stance_end`` and ``blend`` [fraction of the cycle], ``pivot_band`` [rad], and the size of
+    ``stance_end`` and ``blend`` [fraction of the cycle], ``pivot_band`` [rad], the size of
     the adaptation: ``max_change_deg`` per role (largest |adapted - normative| angle [deg];
-    the knee's is 0)."""
+    the knee's is 0 without the double-support lift), ``pre_strike`` [fraction],
+    ``double_support`` [share of the gap], ``lead_in`` [fraction] and ``max_lift_mm``, the
+    largest lift of a trailing metatarsal head [mm]."""
 
     reference: GaitReference
     belt_speed: float
@@ -79,93 +110,22 @@ class BeltAdaptation:
     blend: float
     pivot_band: float
     max_change_deg: MappingProxyType[str, float]
+    pre_strike: float = 0.0
+    double_support: float = 0.0
+    lead_in: float = 0.0
+    max_lift_mm: float = 0.0
 
 
-def _smooth(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Quintic smoothstep S(x) = 10x^3 - 15x^4 + 6x^5 on [0, 1] (clipped) and S', S''."""
-    u = np.clip(x, 0.0, 1.0)
-    inside = (x > 0.0) & (x < 1.0)
-    s = 10 * u**3 - 15 * u**4 + 6 * u**5
-    d1 = np.where(inside, 30 * u**2 * (1 - u) ** 2, 0.0)
-    d2 = np.where(inside, 60 * u * (1 - u) * (1 - 2 * u), 0.0)
-    return s, d1, d2
-
-
-def _rot(phi: FloatArray, r: FloatArray) -> FloatArray:
-    """R(phi) r for rotations about +x of (y, z) vectors: phi (N,), r (N, 2) or (2,)."""
-    c, s = np.cos(phi), np.sin(phi)
-    r = np.broadcast_to(r, (*np.shape(phi), 2))
-    return np.stack([c * r[..., 0] - s * r[..., 1], s * r[..., 0] + c * r[..., 1]], -1)
-
-
-def _perp(r: FloatArray) -> FloatArray:
-    """Omega r = (-r_z, r_y): d/dphi R(phi) r."""
-    return np.stack([-r[..., 1], r[..., 0]], -1)
-
-
-@dataclass(frozen=True)
-class _Leg:
-    """The sagittal chain of one leg at q = 0: hip-to-knee ``d1``, knee-to-ankle ``d2``, ankle
-    to heel and to metatarsal head [m] (y, z), the flat-foot angle ``phi_flat`` [rad] and the
-    q indices of hip, knee, ankle."""
-
-    d1: FloatArray
-    d2: FloatArray
-    heel: FloatArray
-    mtp: FloatArray
-    phi_flat: float
-    idx: tuple[int, int, int]
-
-
-def _leg(bm: BipedModel, side: str) -> _Leg:
-    model = bm.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, np.zeros(model.nq))
-    pts = []
-    for j in JOINT_KINDS:
-        jid = bm.roles[f"{side}_{j}"].joint_id
-        if model.joints[jid].shortname() != "JointModelRX" or not np.allclose(
-            data.oMi[jid].rotation, np.eye(3)
-        ):
-            raise ModelError(
-                f"the belt reference needs sagittal legs (revolute joints about the world x "
-                f"axis); {side}_{j} of {bm.name!r} is {model.joints[jid].shortname()}"
-            )
-        pts.append(data.oMi[jid].translation[1:].copy())
-    feet = []
-    for kind in ("heel", "mtp"):
-        name = f"{side}_{kind}"
-        if not model.existFrame(name):
-            raise ModelError(f"the belt reference needs the sole frame {name!r} on {bm.name!r}")
-        feet.append(data.oMf[model.getFrameId(name)].translation[1:] - pts[2])
-    sole = feet[1] - feet[0]
-    idx = (bm.index(f"{side}_hip"), bm.index(f"{side}_knee"), bm.index(f"{side}_ankle"))
-    return _Leg(pts[1] - pts[0], pts[2] - pts[1], feet[0], feet[1],
-                -math.atan2(sole[1], sole[0]), idx)  # fmt: skip
-
-
-def _ankle(leg: _Leg, q: FloatArray, v: FloatArray, a: FloatArray) -> tuple[FloatArray, ...]:
-    """Ankle from the hip (N, 2) [m] and its two time derivatives; q, v, a (N, 2) of hip,
-    knee [rad, rad/s, rad/s^2]."""
-    r1, r2 = _rot(q[:, 0], leg.d1), _rot(q[:, 0] + q[:, 1], leg.d2)
-    w1, w2 = v[:, :1], v[:, :1] + v[:, 1:]
-    e1, e2 = a[:, :1], a[:, :1] + a[:, 1:]
-    p = r1 + r2
-    dp = _perp(r1) * w1 + _perp(r2) * w2
-    ddp = _perp(r1) * e1 - r1 * w1**2 + _perp(r2) * e2 - r2 * w2**2
-    return p, dp, ddp
-
-
-def _rhs(leg: _Leg, belt: float, band: float, q: FloatArray, v: FloatArray, a: FloatArray,
+def _rhs(leg: Leg, belt: float, band: float, q: FloatArray, v: FloatArray, a: FloatArray,
          delta: FloatArray) -> tuple[FloatArray, FloatArray]:  # fmt: skip
     """delta' and delta'' [rad/s, rad/s^2] of the stance law at normative leg states q, v, a
     (N, 3) of hip, knee, ankle with the hip turned by ``delta`` (N,) [rad]."""
     phi, dphi, ddphi = q.sum(1), v.sum(1), a.sum(1)
-    sig, ds, _ = _smooth((band - (phi - leg.phi_flat)) / (2 * band))
+    sig, ds, _ = smooth((band - (phi - leg.phi_flat)) / (2 * band))
     dsig = ds * (-dphi / (2 * band))
-    r = _rot(phi, leg.heel + sig[:, None] * (leg.mtp - leg.heel))
-    dr_z = dphi * r[:, 0] + _rot(phi, leg.mtp - leg.heel)[:, 1] * dsig
-    p, dp, ddp = (_rot(delta, x) for x in _ankle(leg, q[:, :2], v[:, :2], a[:, :2]))
+    r = rot(phi, leg.heel + sig[:, None] * (leg.mtp - leg.heel))
+    dr_z = dphi * r[:, 0] + rot(phi, leg.mtp - leg.heel)[:, 1] * dsig
+    p, dp, ddp = (rot(delta, x) for x in ankle(leg, q[:, :2], v[:, :2], a[:, :2]))
     num = dp[:, 0] - dphi * r[:, 1] + belt
     d1 = num / p[:, 1]
     dnum = ddp[:, 0] - d1 * dp[:, 1] - ddphi * r[:, 1] - dphi * dr_z
@@ -173,14 +133,15 @@ def _rhs(leg: _Leg, belt: float, band: float, q: FloatArray, v: FloatArray, a: F
     return d1, (dnum - d1 * dden) / p[:, 1]
 
 
-def _stance_shift(ref: GaitReference, leg: _Leg, side: str, belt: float, end: float,
-                  band: float) -> tuple[FloatArray, FloatArray]:  # fmt: skip
-    """Leg phases u_k of stance, k / 400 of a cycle, and (3, K) delta [rad], delta',
-    delta'' there: RK4 on the grid, the start chosen so that delta's mean over stance is 0."""
+def _stance_shift(ref: GaitReference, leg: Leg, side: str, belt: float, end: float,
+                  band: float, pre: float) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """Leg phases u_k of the stance law (-``pre`` to ``end``), k / 400 of a cycle, and (3, K)
+    delta [rad], delta', delta'' there: RK4 on the grid, the start chosen so that delta's
+    mean over it is 0."""
     period = ref.period
     shift = 0.0 if side == "right" else ref.phase_shift
-    n = math.ceil(end * _KNOTS_PER_CYCLE)
-    u = np.linspace(0.0, end, 2 * n + 1)  # grid and midpoints
+    n = math.ceil((end + pre) * _KNOTS_PER_CYCLE)
+    u = np.linspace(-pre, end, 2 * n + 1)  # grid and midpoints
     t = ref.cycle_start + np.mod(u + shift, 1.0) * period
     q, v, a = (x[:, list(leg.idx)] for x in ref(t))
     h = (u[2] - u[0]) * period
@@ -222,19 +183,22 @@ def _leg_shift(u: FloatArray, stance: tuple[FloatArray, FloatArray], end: float,
     """Delta, Delta', Delta'' (3, N) at leg phases u (N,) in [0, 1)."""
     grid, d = stance
     out = np.zeros((3, u.size))
-    ins = u <= end
+    pre = -float(grid[0])
+    # phases of the stance law on its grid (clipped: u - 1 may round below -pre)
+    us = np.clip(np.where(u >= 1.0 - pre, u - 1.0, u), grid[0], grid[-1])
+    ins = (u <= end) | (u >= 1.0 - pre)
     # stance: the knot values are exact at the grid's phases; elsewhere quintic Hermite
     if np.any(ins):
         sp = QuinticSpline(grid * period, d[0], d[1], d[2], mode="matlab")
-        out[:, ins] = np.stack(sp(u[ins] * period, 2))[:, :, 0]
-    for lo, anchor, rising in ((end, d[:, -1], False), (1.0 - blend, d[:, 0], True)):
-        sel = (u > lo) & (u < lo + blend) if not rising else (u >= lo)
+        out[:, ins] = np.stack(sp(us[ins] * period, 2))[:, :, 0]
+    for lo, anchor, rising in ((end, d[:, -1], False), (1.0 - pre - blend, d[:, 0], True)):
+        sel = (u > lo) & (u < lo + blend) if not rising else (u >= lo) & (u < 1.0 - pre)
         if not np.any(sel):
             continue
-        tau = (u[sel] - (lo if not rising else 1.0)) * period
+        tau = (u[sel] - (lo if not rising else 1.0 - pre)) * period
         # Taylor terms of order 1 and 2, fading over half the blend: g = 1 - S(|tau| / tg)
         tg = 0.5 * blend * period
-        g0, g1, g2 = _smooth(np.abs(tau) / tg)
+        g0, g1, g2 = smooth(np.abs(tau) / tg)
         g = (1.0 - g0, -g1 * np.sign(tau) / tg, -g2 / tg**2)
         poly = (anchor[1] * tau + 0.5 * anchor[2] * tau**2, anchor[1] + anchor[2] * tau, anchor[2])
         taylor = np.stack([
@@ -242,7 +206,7 @@ def _leg_shift(u: FloatArray, stance: tuple[FloatArray, FloatArray], end: float,
             g[1] * poly[0] + g[0] * poly[1],
             g[2] * poly[0] + 2 * g[1] * poly[1] + g[0] * poly[2],
         ])  # fmt: skip
-        s, s1, s2 = _smooth((u[sel] - lo) / blend)
+        s, s1, s2 = smooth((u[sel] - lo) / blend)
         k = 1.0 / (blend * period)
         w = (s, s1 * k, s2 * k**2) if rising else (1 - s, -s1 * k, -s2 * k**2)
         out[0, sel] = w[0] * taylor[0]
@@ -255,8 +219,8 @@ def _fade(ref: GaitReference, t: FloatArray) -> FloatArray:
     """The rest transitions' fade (3, N): 0 at rest, 1 over the cycles, quintic smoothstep."""
     ttr = ref.transition_time
     k = 1.0 / ttr
-    up = _smooth((t - ref.t0) / ttr)
-    down = _smooth((ref.t_end - t) / ttr)
+    up = smooth((t - ref.t0) / ttr)
+    down = smooth((ref.t_end - t) / ttr)
     k2 = k * k
     return np.stack([
         up[0] * down[0],
@@ -273,27 +237,43 @@ def adapt_to_belt(
     stance_end: float = BELT_STANCE_END,
     blend: float = 0.1,
     pivot_band: float = math.radians(3.0),
+    pre_strike: float = 0.0,
+    double_support: float = 0.0,
+    lead_in: float = BELT_LEAD_IN,
 ) -> BeltAdaptation:
     """The gait reference ``ref`` of model ``bm`` adapted to a belt at ``belt_speed`` [m/s]
     (module docstring). ``stance_end``: toe-off [fraction of the cycle]; ``blend``: the
-    swing fade after toe-off and before heel strike [fraction]; ``pivot_band`` [rad]: the
-    foot tilt over which the pivot rolls from heel to metatarsal head."""
+    swing fade after toe-off and before the stance law [fraction]; ``pivot_band`` [rad]: the
+    foot tilt over which the pivot rolls from heel to metatarsal head; ``pre_strike``: the
+    stance law's start before heel strike [fraction]; ``double_support``: the share of the
+    double-support gap the trailing leg's lift closes (0: none, 1: both feet at one
+    height); ``lead_in``: the lift's fade-in before the other leg's heel strike
+    [fraction]. ``pre_strike`` and ``double_support`` are 0 by default (the adaptation
+    alone); :data:`DOUBLE_SUPPORT_WALK` holds the measured walking choice."""
     if type(ref) is not GaitReference or ref.left_cycle is not None:
         raise ConfigError(
             "the belt reference adapts a symmetric gait reference (gait_reference of a "
             "table, the left leg the right one delayed); give one, or reference = 'normative'"
         )
     belt = non_negative("belt speed [m/s]", belt_speed)
-    if not (0.3 <= stance_end <= 0.8 and 0.0 < blend <= 0.5 * (1.0 - stance_end)):
+    if not (0.3 <= stance_end <= 0.8 and 0.0 <= pre_strike <= 0.1
+            and 0.0 < blend <= 0.5 * (1.0 - stance_end - pre_strike)):  # fmt: skip
         raise ConfigError(
-            f"stance_end = {stance_end!r}, blend = {blend!r}: need 0.3 <= stance_end <= 0.8 and "
-            "0 < blend <= (1 - stance_end) / 2 (fractions of the cycle)"
+            f"stance_end = {stance_end!r}, pre_strike = {pre_strike!r}, blend = {blend!r}: need "
+            "0.3 <= stance_end <= 0.8, 0 <= pre_strike <= 0.1 and 0 < blend <= (1 - "
+            "stance_end - pre_strike) / 2 (fractions of the cycle)"
+        )
+    if not (0.0 <= double_support <= 1.0 and 0.0 < lead_in <= 0.4):
+        raise ConfigError(
+            f"double_support = {double_support!r}, lead_in = {lead_in!r}: give a share in "
+            "[0, 1] and a lead-in in (0, 0.4] (fraction of the cycle)"
         )
     if not 0.0 < pivot_band < 0.5:
         raise ConfigError(f"pivot_band = {pivot_band!r} rad: give a tilt in (0, 0.5)")
     T = ref.period
-    legs = {side: _leg(bm, side) for side in SIDES}
-    stance = {s: _stance_shift(ref, legs[s], s, belt, stance_end, pivot_band) for s in SIDES}
+    legs = {side: leg_chain(bm, side) for side in SIDES}
+    stance = {s: _stance_shift(ref, legs[s], s, belt, stance_end, pivot_band, pre_strike)
+              for s in SIDES}  # fmt: skip
     dense = ref.t0 + np.arange(0, round(ref.duration / T * _KNOTS_PER_CYCLE) + 1) * (
         T / _KNOTS_PER_CYCLE
     )
@@ -314,6 +294,13 @@ def adapt_to_belt(
         for k, x in enumerate((q, v, a)):
             x[:, hip] += d[k]
             x[:, ankle] -= d[k]
+    lift_mm = 0.0
+    if double_support > 0.0:
+        lifts = double_support_lift(ref, legs, t, q, v, a, fade, double_support, lead_in)
+        belt_spline = QuinticSpline(t, q, v, a, mode="matlab").to_piecewise()
+        for side, leg in legs.items():
+            lift(leg, t, q, v, a, lifts[side], belt_spline)
+        lift_mm = 1e3 * max(float(np.abs(h[0]).max()) for h in lifts.values())
     spline = QuinticSpline(t, q, v, a, mode="matlab").to_piecewise()
     normative = ref(t)[0]
     change = {
@@ -329,11 +316,18 @@ def adapt_to_belt(
     cq[-1] = cq[0]
     cycle = QuinticSpline(c - ref.cycle_start, cq, cv, ca, periodic=True, mode="matlab")
     largest = ", ".join(f"{r} {c:.2f}" for r, c in change.items() if c > 0.0) or "none"
+    early = f" from {pre_strike:.2g} of the cycle before heel strike" if pre_strike > 0 else ""
+    lifted = (
+        f"; in double support the trailing leg changed so its metatarsal head rises by "
+        f"{double_support:.2g} of its gap to the leading heel (up to {lift_mm:.1f} mm)"
+        if lift_mm > 0.0 else ""
+    )  # fmt: skip
     note = (
-        f"gait reference adapted to the belt ({belt:.3g} m/s): in stance each leg turned about "
-        f"the hip so the foot moves with the belt (knee and foot angle kept); largest change "
-        f"[deg]: {largest}"
+        f"gait reference adapted to the belt ({belt:.3g} m/s): in stance{early} each leg turned "
+        f"about the hip so the foot moves with the belt (knee and foot angle kept){lifted}; "
+        f"largest change [deg]: {largest}"
     )
     adapted = dataclasses.replace(ref, trajectory=spline, cycle=cycle, adaptation=note)
     return BeltAdaptation(adapted, belt, float(stance_end), float(blend), float(pivot_band),
-                          MappingProxyType(change))  # fmt: skip
+                          MappingProxyType(change), float(pre_strike), float(double_support),
+                          float(lead_in), lift_mm)  # fmt: skip
