@@ -1,7 +1,7 @@
 """Target 5's phase breakdown: where the wall time of ``biped-pin simulate --out DIR`` goes.
 
 Each run is a fresh ``python -c _DRIVER`` process that runs the command as the console script
-does (``biped_pin.cli.main``) after installing an import hook: when one of the modules below
+does (``biped_pin.cli.console``) after installing an import hook: when one of the modules below
 is imported, its functions are wrapped to print a time stamp (wall clock shared by every
 process, and this process's CPU time) on entry and exit. The forked renderer processes
 inherit the wrapped functions, so their imports and each task are stamped too. The command's
@@ -90,10 +90,10 @@ sys.meta_path.insert(0, Hook())
 stamp("> main")
 import atexit
 
-atexit.register(stamp, "< main")  # the program may end inside main() (biped_pin._gc)
-from biped_pin.cli import main
+atexit.register(stamp, "< main")  # the program ends inside console() (biped_pin._gc)
+from biped_pin.cli import console
 
-sys.exit(main())  # as the console script: main() reads sys.argv
+console()  # as the console script: it reads sys.argv
 """
 
 PHASES = (
