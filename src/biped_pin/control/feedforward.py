@@ -49,7 +49,6 @@ __all__ = [
     "FeedforwardTable",
     "feedforward_table",
     "inertial_torque",
-    "stance_gain",
     "swing_weight",
 ]
 
@@ -81,23 +80,16 @@ def inertial_torque(
     return np.asarray(tau - pin.computeGeneralizedGravity(bm.model, data, q), dtype=float)
 
 
-def stance_gain(tau: float, lag: float) -> float:
-    """w = 1 - exp(-tau / lag) [-], the unit-step response of a first-order lag of time
-    constant ``lag`` [s] ``tau`` [s] after the step (0 before it); 1 for ``lag`` = 0."""
-    if lag <= 0.0:
-        return 1.0
-    return 0.0 if tau < 0.0 else 1.0 - math.exp(-tau / lag)
-
-
-def _smoothstep(u: float) -> float:
-    u = min(max(u, 0.0), 1.0)
+def _smoothstep(u: Any) -> Any:
+    u = np.clip(u, 0.0, 1.0)
     return u * u * u * (10.0 + u * (6.0 * u - 15.0))
 
 
-def swing_weight(phase: float, toe_off: float) -> float:
-    """Weight [-] of the inertial feedforward at ``phase`` of the leg's cycle (0: its heel
-    strike, [0, 1)): 0 in stance, a quintic smoothstep up over :data:`INERTIAL_RISE` after
-    ``toe_off``, 1 in swing, down to 0 over the last :data:`STANCE_ONSET` of the cycle."""
+def swing_weight(phase: Any, toe_off: float) -> Any:
+    """Weight [-] of the inertial feedforward at ``phase`` (a number or an array) of the leg's
+    cycle (0: its heel strike, [0, 1)): 0 in stance, a quintic smoothstep up over
+    :data:`INERTIAL_RISE` after ``toe_off``, 1 in swing, down to 0 over the last
+    :data:`STANCE_ONSET` of the cycle."""
     up = _smoothstep((phase - toe_off) / INERTIAL_RISE)
     down = _smoothstep((1.0 - phase) / STANCE_ONSET)
     return up * down
@@ -141,13 +133,9 @@ class FeedforwardTable:
 
 def _envelope(t: np.ndarray, t0: float, start: float, stop: float, end: float) -> np.ndarray:
     """1 over the cycles, a quintic smoothstep over each rest transition (0 at rest)."""
-    out = np.ones_like(t)
-    for i, x in enumerate(t):
-        if x < start:
-            out[i] = _smoothstep((x - t0) / (start - t0)) if start > t0 else 1.0
-        elif x > stop:
-            out[i] = _smoothstep((end - x) / (end - stop)) if end > stop else 1.0
-    return out
+    up = _smoothstep((t - t0) / (start - t0)) if start > t0 else 1.0
+    down = _smoothstep((end - t) / (end - stop)) if end > stop else 1.0
+    return np.asarray(np.where(t < start, up, np.where(t > stop, down, 1.0)), dtype=float)
 
 
 def _segment(t: float, step: float, n: int) -> tuple[int, float]:
@@ -193,7 +181,7 @@ def feedforward_table(
         q_ref, v_ref, a_ref = (np.asarray(x, dtype=float) for x in ref(times))
         data = bm.model.createData()
         envelope = _envelope(times, float(ref.t0), start, stop, float(ref.t_end))
-    swing = {}
+    weight = np.zeros((n, bm.nq))  # the inertial term's weight per joint (its leg's)
     for side, idx in legs.items():
         shift = 0.0 if side == "right" else float(ref.phase_shift)
         # the leg's stance onsets within the cycles (the transitions keep w = 1)
@@ -205,12 +193,11 @@ def feedforward_table(
         values[:, 0, idx] = w[:, None]
         if inertial:
             phase = ((times - start) / period - shift) % 1.0
-            swing[side] = envelope * np.array([swing_weight(p, BELT_STANCE_END) for p in phase])
+            weight[:, idx] = (envelope * swing_weight(phase, BELT_STANCE_END))[:, None]
     if inertial:
-        busy = np.flatnonzero(np.any([s > 0.0 for s in swing.values()], axis=0))
-        for k in busy:
-            torque = inertial_torque(bm, q_ref[k], v_ref[k], a_ref[k], data)
-            for side, idx in legs.items():
-                values[k, 1, idx] = swing[side][k] * torque[idx]
+        busy = np.flatnonzero(np.any(weight > 0.0, axis=1))
+        torque = [inertial_torque(bm, q_ref[k], v_ref[k], a_ref[k], data) for k in busy]
+        if busy.size:
+            values[busy, 1] = weight[busy] * np.array(torque)
     values.setflags(write=False)
     return FeedforwardTable(TABLE_STEP, values, feedforward, lag)
