@@ -81,18 +81,24 @@ def as_gain_matrix(gain: Any, bm: BipedModel, name: str) -> np.ndarray:
         ) from exc
     if not np.all(np.isfinite(arr)):
         raise ConfigError(f"gain {name} = {arr.tolist()} must be finite")
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(n)
-    elif arr.shape == (n,):
-        arr = np.diag(arr)
+    if (arr.ndim == 0 or arr.shape == (n,)) and 1e-100 <= np.abs(arr).max() <= 1e100:
+        # a diagonal matrix: symmetric, its eigenvalues are its sorted entries (those of
+        # eigvalsh, exactly, within the range where LAPACK does not rescale the matrix); every
+        # run binds its gains, so the general test is not paid here
+        diag = np.full(n, float(arr)) if arr.ndim == 0 else arr
+        arr, eig = np.diag(diag), np.sort(diag)
+    elif arr.ndim == 0 or arr.shape == (n,):
+        arr = float(arr) * np.eye(n) if arr.ndim == 0 else np.diag(arr)
+        eig = np.linalg.eigvalsh(arr)
     elif arr.shape != (n, n):
         raise ConfigError(
             f"gain {name} has shape {arr.shape}; expected a scalar, ({n},) or "
             f"({n}, {n}) for joints {list(bm.joint_names)}"
         )
-    if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, abs(arr).max())):
-        raise ConfigError(f"gain {name} must be symmetric, got {arr.tolist()}")
-    eig = np.linalg.eigvalsh(arr)
+    else:
+        if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, abs(arr).max())):
+            raise ConfigError(f"gain {name} must be symmetric, got {arr.tolist()}")
+        eig = np.linalg.eigvalsh(arr)
     if eig[0] <= 0.0:
         raise ConfigError(
             f"gain {name} must be positive definite; its smallest eigenvalue is "

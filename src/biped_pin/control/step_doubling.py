@@ -127,9 +127,12 @@ def rk4_torque_error(
             return float("inf")
     steps = max(4, math.ceil(window / dt))
     coarse, _ = integrate(t0, q, v, dt, steps, 1)
+    if coarse is None:
+        return float("inf")
     fine, _ = integrate(t0, q, v, 0.5 * dt, 2 * steps, 2)
-    if coarse is None or fine is None or not (np.all(np.isfinite(coarse))
-                                              and np.all(np.isfinite(fine))):  # fmt: skip
+    if fine is None:
         return float("inf")
     err = np.abs(coarse - fine).max(axis=0) * 16.0 / 15.0
-    return float(np.max(err / np.maximum(np.abs(fine).max(axis=0), TORQUE_FLOOR)))
+    worst = float((err / np.maximum(np.abs(fine).max(axis=0), TORQUE_FLOOR)).max())
+    # a non-finite torque in either run makes the worst ratio nan or inf: the estimate is inf
+    return worst if math.isfinite(worst) else float("inf")
