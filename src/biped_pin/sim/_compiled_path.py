@@ -119,13 +119,9 @@ def run_planar(job: Job, prep: Any) -> SimulationResult:
     )  # fmt: skip
     failure = None if raw.failure is None else (raw.failure[0], model.joint_names[raw.failure[1]])
     period = job.hold * job.dt if job.control == "zoh" else None
+    sat = tuple(int(s) for s in raw.sat) if job.limit is not None else ()
     info = run_info(model, job.bound, job.integrator, job.dt, job.control, period, raw.wall,
-                    failure, job.ref)  # fmt: skip
-    info = dataclasses.replace(
-        info,
-        kernel="compiled",
-        saturation_counts=tuple(int(s) for s in raw.sat) if job.limit is not None else (),
-    )
+                    failure, job.ref, kernel="compiled", saturation_counts=sat)  # fmt: skip
     arrays = dict(zip(_REC6_KEYS, raw.rec6, strict=True))
     arrays.update(zip(_REC1_KEYS, raw.rec1, strict=True))
     result = SimulationResult._adopt(info, arrays)  # the kernel's fresh buffer: no copy
@@ -162,12 +158,9 @@ def try_tree(job: Job) -> tuple[SimulationResult | None, str]:
     raw = tree.run(kern, co, pw, job.q0, job.v0, grid,
                    progress=job.bar.update if job.bar.enabled else None)  # fmt: skip
     failure = None if raw.failure is None else (raw.failure[0], model.joint_names[raw.failure[1]])
-    info = run_info(
-        model, law, job.integrator, job.dt, job.control, None, raw.wall, failure, job.ref
-    )
-    info = dataclasses.replace(info, kernel="compiled-tree")
-    if job.limit is not None:  # as biped_pin.sim._job.package
-        info = dataclasses.replace(info, saturation_counts=tuple(int(s) for s in raw.sat))
+    sat = tuple(int(s) for s in raw.sat) if job.limit is not None else ()  # as _job.package
+    info = run_info(model, law, job.integrator, job.dt, job.control, None, raw.wall, failure,
+                    job.ref, kernel="compiled-tree", saturation_counts=sat)  # fmt: skip
     arrays = raw.arrays()
     del arrays["gravity_power"]
     result = SimulationResult._adopt(info, arrays)  # the kernel's fresh buffer: no copy

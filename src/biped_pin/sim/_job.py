@@ -98,7 +98,12 @@ def run_info(
     wall: float,
     failure: Any,
     reference: Any = None,
+    *,
+    kernel: str = "pinocchio",
+    saturation_counts: tuple[int, ...] = (),
 ) -> RunInfo:
+    """What produced a run (:class:`RunInfo`): ``wall`` [s], ``failure`` (time [s], joint
+    name) or None, ``kernel`` and ``saturation_counts`` set at once (no second copy)."""
     roles: dict[str, dict[str, float | int | str]] = {
         r.role: {"index": r.index, "joint": r.joint, "sign": r.sign, "offset": r.offset}
         for r in model.roles.values()
@@ -118,6 +123,8 @@ def run_info(
         dt=dt,
         control=control,
         control_period=period,
+        kernel=kernel,
+        saturation_counts=saturation_counts,
         status="complete" if failure is None else "diverged",
         message="" if failure is None else f"diverged at t = {failure[0]:.4f} s in {failure[1]}",
         wall_time=wall,
