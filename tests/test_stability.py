@@ -179,42 +179,6 @@ def test_compiled_step_doubling_equals_the_pinocchio_one(biped, short, ctrl, sat
         assert 1e-9 < e_s < np.inf and e_f == pytest.approx(e_s, rel=1e-6)
 
 
-@pytest.mark.parametrize(
-    "ctrl", [PDGravity(1600.0, 80.0), PD(900.0, 60.0), ComputedTorque(400.0, 40.0),
-             PDGravity(*_FULL)], ids=["pd-g", "pd", "ct", "pd-g-full-gains"],
-)  # fmt: skip
-def test_eigenvalues_leg_by_leg_are_those_of_the_whole_jacobian(biped, short, ctrl) -> None:
-    """The step check takes the eigenvalues leg by leg when no Jacobian entry couples the legs
-    (a fixed base, per-leg gains): the same set as numpy's eigenvalues of the whole Jacobian
-    (Pinocchio's central differences), to rounding; full gain matrices couple the legs and
-    get the whole Jacobian's, bit for bit."""
-    from biped_pin.control.stability import closed_loop_eigenvalues, closed_loop_jacobians
-
-    bound = ctrl.bind(biped)
-    times = np.linspace(0.0, DUR, 5)
-    J = closed_loop_jacobians(biped, bound, short, times)
-    whole = np.linalg.eigvals(J)
-    got = closed_loop_eigenvalues(biped, bound, short, times)
-    right = np.array([r.index for r in biped.roles.values() if r.role.startswith("right_")])
-    left = np.array([r.index for r in biped.roles.values() if r.role.startswith("left_")])
-    coupled = np.abs(J[:, 6 + right][:, :, left]).max()  # d(right accelerations)/d(left q)
-    if ctrl.kp is _FULL[0]:
-        assert coupled > 1.0  # the full gains really couple the legs
-        assert np.array_equal(got, whole)
-        return
-    assert coupled == 0.0
-    assert got.shape == whole.shape
-    # simple eigenvalues agree to rounding; computed torque's closed loop is e'' + Kv e' + Kp e
-    # = 0, a double root -Kv/2 = -20 1/s per joint, defined only to ~sqrt(eps) (both ways)
-    tol = 1e-7 if bound.kind == "computed-torque" else 1e-12
-    if bound.kind == "computed-torque":
-        assert np.abs(got + 20.0).max() <= 1e-4 * 20.0  # the central differences: ~1e-7
-    scale = np.abs(whole).max()
-    for a, b in zip(got, whole, strict=True):  # each time: the same multiset of eigenvalues
-        dist = np.abs(a[:, None] - b[None, :])
-        assert dist.min(axis=1).max() <= tol * scale and dist.min(axis=0).max() <= tol * scale
-
-
 def test_compiled_step_doubling_of_a_diverging_window_is_infinite(human, short) -> None:
     """A step far outside RK4's region (dt = 5 ms on the human foot's -Kv/I pole): both
     integrators report the blow-up, the estimate is inf on both."""

@@ -40,7 +40,6 @@ from biped_pin.control.step_doubling import (
 )
 from biped_pin.control.zoh_check import check_zoh_period
 from biped_pin.errors import StepSizeError
-from biped_pin.model.joint_map import SIDES
 from biped_pin.model.loader import BipedModel
 
 __all__ = [
@@ -142,34 +141,7 @@ def closed_loop_eigenvalues(
         J = closed_loop_jacobians(bm, law, reference, times, saturate=saturate, h=h)
     else:
         J = jacobians(_reference_states(reference, np.asarray(times, dtype=float), bm.nq))
-    return _eigenvalues(bm, J)
-
-
-def _eigenvalues(bm: BipedModel, J: np.ndarray) -> np.ndarray:
-    """Eigenvalues (T, 2 nq) [1/s] of the Jacobians J (T, 2 nq, 2 nq), leg by leg when no
-    entry couples the legs (a fixed base and per-leg gains: each leg's state moves only its
-    own rows): the union of the blocks' eigenvalues, those of J up to rounding, at a third
-    of the cost; else of J whole. Columns: the right leg's, then the left leg's."""
-    legs = _leg_states(bm)
-    if legs is None:
-        return np.linalg.eigvals(J)
-    right, left = legs
-    if J[:, right][:, :, left].any() or J[:, left][:, :, right].any():
-        return np.linalg.eigvals(J)
-    blocks = np.linalg.eigvals(np.concatenate([J[:, right][:, :, right], J[:, left][:, :, left]]))
-    return np.concatenate([blocks[: len(J)], blocks[len(J) :]], axis=1)
-
-
-def _leg_states(bm: BipedModel) -> tuple[np.ndarray, np.ndarray] | None:
-    """State indices (q then v) of the right and left leg's joints (roles ``right_*``,
-    ``left_*``), or None unless the legs split the joints into two equal halves."""
-    n = bm.nq
-    sides = [sorted(r.index for r in bm.roles.values() if r.role.startswith(side + "_"))
-             for side in SIDES]  # fmt: skip
-    if len(sides[0]) != len(sides[1]) or len(sides[0]) + len(sides[1]) != n:
-        return None
-    right, left = (np.array(ix + [i + n for i in ix]) for ix in sides)
-    return right, left
+    return np.linalg.eigvals(J)
 
 
 def _reference_states(reference: Any, times: np.ndarray, nq: int) -> np.ndarray:
@@ -225,7 +197,7 @@ def check_rk4_step(
         forcing = None
     else:  # a compiled kernel's reference: one vectorised evaluation serves both
         states = _reference_states(reference, times, bm.nq)
-        eig = _eigenvalues(bm, jacobians(states))
+        eig = np.linalg.eigvals(jacobians(states))
         forcing = np.abs(states[:, 2]).max(axis=1)
     dt_max = rk4_max_stable_step(eig)
     flat = eig.ravel()
