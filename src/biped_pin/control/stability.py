@@ -76,12 +76,17 @@ def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
     # RK4's region is symmetric about the real axis (|R(conj z)| = |R(z)|, bit for bit in
     # ray_limits): a conjugate pair is one ray, searched once
     lam = np.where(lam.imag < 0, lam.conjugate(), lam)
-    lam = lam[np.abs(lam) > 1e-9]
-    if lam.size == 0:
+    mag = np.abs(lam)
+    keep = mag > 1e-9
+    if not keep.any():
         return float("inf")
     # RK4's region reaches |z| = 2.6..2.83 in every left-half-plane direction, so only
     # eigenvalues within a factor 2 of the fastest can set the limit.
-    lam = np.unique(lam[np.abs(lam) >= 0.5 * np.abs(lam).max()])
+    keep &= mag >= 0.5 * mag[keep].max()
+    # each distinct eigenvalue searched once (a reference at rest repeats every one); the
+    # limit is a minimum, so neither the order nor a repeat changes it
+    lam = np.sort(lam[keep])
+    lam = lam[np.concatenate(([True], lam[1:] != lam[:-1]))]
     mag = np.abs(lam)
     from biped_pin.fast.region import ray_limits  # compiled; numba loads on first use
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -145,10 +146,17 @@ def _actuator_items(actuator: Actuator) -> tuple[tuple[str, float], ...]:
 
 
 def _absolute(source: str) -> str:
-    """A model path made absolute (a results file outlives the working folder it ran in)."""
+    """A model path made absolute (a results file outlives the working folder it ran in);
+    ``str(Path(source).absolute())``, returned as is when it already is that (absolute and
+    normalised: the loader's paths; pathlib's parsing cost more than the rest of the run info)."""
+    if not source or source.startswith("<"):
+        return source
+    if os.sep == "/" and source.startswith("/") and not source.startswith("//"):
+        if "//" not in source and "/./" not in source and not source.endswith(("/", "/.")):
+            return source
     from pathlib import Path
 
-    return str(Path(source).absolute()) if source and not source.startswith("<") else source
+    return str(Path(source).absolute())
 
 
 def package(
