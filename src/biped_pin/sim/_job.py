@@ -151,9 +151,9 @@ def _absolute(source: str) -> str:
     normalised: the loader's paths; pathlib's parsing cost more than the rest of the run info)."""
     if not source or source.startswith("<"):
         return source
-    if os.sep == "/" and source.startswith("/") and not source.startswith("//"):
-        if "//" not in source and "/./" not in source and not source.endswith(("/", "/.")):
-            return source
+    posix = os.sep == "/" and source.startswith("/") and "//" not in source
+    if posix and "/./" not in source and not source.endswith(("/", "/.")):
+        return source
     from pathlib import Path
 
     return str(Path(source).absolute())
