@@ -5,6 +5,7 @@ support")."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -17,11 +18,15 @@ from biped_pin.model.joint_map import SIDES
 __all__ = [
     "CROSS_BAND",
     "FD",
+    "TRANSITION_FALL",
+    "TRANSITION_RISE",
     "double_support_lift",
     "gaps",
     "lift",
     "lifted",
     "mtp_chain",
+    "transition_lift",
+    "transition_strikes",
     "window",
 ]
 
@@ -31,6 +36,14 @@ FD = 1e-4
 """Central-difference step [s] of the lifted angles' velocity and acceleration."""
 CROSS_BAND = 0.01
 """Half-width [fraction of the cycle] of the double-support lift's fade about the crossing."""
+TRANSITION_RISE = 0.1
+"""Fade-in [fraction of the cycle] of a rest transition's lift before the leading heel strike
+(in the transitions the leading foot is already near the belt there: gap 0.8-10 mm)."""
+TRANSITION_FALL = 0.1
+"""Fade-out [fraction of the cycle] of a rest transition's lift after the feet cross: the
+trailing foot, no longer held at the leading heel's height, unloads gradually (measured on
+the shipped gait: over 0.01 of the cycle it unloads within 4 ms, the swing knee 121 N m
+without friction; over 0.1, 73 N m, the steady cycles' 87)."""
 
 
 def window(u: FloatArray, rise: tuple[float, float], fall: tuple[float, float]) -> FloatArray:
@@ -102,7 +115,12 @@ def double_support_lift(ref: GaitReference, legs: dict[str, Leg], t: FloatArray,
         ])  # fmt: skip
         rise = (strike[side] - lead_in, strike[side])
         w = window(u, rise, (cross - CROSS_BAND, cross + CROSS_BAND))
-        w[1:] /= T
+        w[1] /= T
+        w[2] /= T * T
+        # strikes of the cycles only: a rest transition's strike has its own lift
+        # (transition_lift); the window spans less than a cycle about its strike
+        t_strike = t - (u - strike[side]) * T
+        w *= (t_strike > ref.cycle_start - 1e-9 * T) & (t_strike < ref.cycle_end + 1e-9 * T)
         f = share * np.stack([  # the rest transitions' fade times the window
             fade[0] * w[0], fade[1] * w[0] + fade[0] * w[1],
             fade[2] * w[0] + 2 * fade[1] * w[1] + fade[0] * w[2],
@@ -110,6 +128,51 @@ def double_support_lift(ref: GaitReference, legs: dict[str, Leg], t: FloatArray,
         out[side] = np.stack([
             f[0] * gap[0], f[1] * gap[0] + f[0] * gap[1],
             f[2] * gap[0] + 2 * f[1] * gap[1] + f[0] * gap[2],
+        ])  # fmt: skip
+    return out
+
+
+def transition_strikes(ref: GaitReference) -> list[tuple[float, str]]:
+    """Heel strikes inside the rest transitions (the reference's fade strictly between 0 and
+    1): (time [s], the striking side), in time order."""
+    T, out = ref.period, []
+    eps = 1e-9 * T
+    n = math.ceil(ref.transition_time / T) + 1
+    for side, shift in (("right", 0.0), ("left", ref.phase_shift)):
+        for k in range(-n, ref.cycles + n + 1):
+            ts = ref.cycle_start + (k + shift) * T
+            start = ref.t0 + eps < ts < ref.cycle_start - eps
+            if start or ref.cycle_end + eps < ts < ref.t_end - eps:
+                out.append((ts, side))
+    return sorted(out)
+
+
+def transition_lift(ref: GaitReference, legs: dict[str, Leg], t: FloatArray, q: FloatArray,
+                    v: FloatArray, a: FloatArray, share: float
+                    ) -> dict[str, FloatArray]:  # fmt: skip
+    """The rest transitions' lift h, h', h'' (3, N) [m, m/s, m/s^2] per side: at each heel
+    strike inside a transition (:func:`transition_strikes`) the trailing leg's metatarsal head
+    raised by ``share`` of its gap to the leading heel, the window rising over
+    :data:`TRANSITION_RISE` of a cycle before the strike and falling over
+    :data:`TRANSITION_FALL` after the two cross (the gap's first zero after the strike), so
+    the body is lowered onto both feet before the trailing one lifts off; q, v, a the
+    belt-adapted states at t (sorted)."""
+    T = ref.period
+    gap_of = gaps(ref, legs, t, q, v, a)
+    out = {side: np.zeros((3, t.size)) for side in SIDES}
+    for ts, leading in transition_strikes(ref):
+        trailing = SIDES[1 - SIDES.index(leading)]
+        gap = gap_of[trailing]
+        after = np.flatnonzero((t > ts) & (gap[0] <= 0.0))
+        if after.size == 0 or after[0] == 0:
+            continue  # the feet never cross after the strike: nothing to hand over
+        k1 = int(after[0])
+        k0 = k1 - 1
+        cross = t[k0] - gap[0, k0] * (t[k1] - t[k0]) / (gap[0, k1] - gap[0, k0])
+        w = window(t, (ts - TRANSITION_RISE * T, ts), (cross, cross + TRANSITION_FALL * T))
+        out[trailing] += share * np.stack([
+            w[0] * gap[0], w[1] * gap[0] + w[0] * gap[1],
+            w[2] * gap[0] + 2 * w[1] * gap[1] + w[0] * gap[2],
         ])  # fmt: skip
     return out
 
@@ -155,7 +218,7 @@ def lift(leg: Leg, t: FloatArray, q: FloatArray, v: FloatArray, a: FloatArray, h
     x = []
     for s in (-1.0, 0.0, 1.0):
         q0 = np.asarray(belt_spline(t[on] + s * e)[0])[:, i]
-        hs = h[0, on] + s * e * h[1, on] + 0.5 * e * e * h[2, on]
+        hs = h[0, on] + s * e * h[1, on] + 0.5 * (s * e) ** 2 * h[2, on]
         x.append(lifted(leg, q0, hs))
     q[np.ix_(on, i)] = x[1]
     v[np.ix_(on, i)] = (x[2] - x[0]) / (2 * e)

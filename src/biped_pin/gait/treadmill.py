@@ -35,7 +35,15 @@ recorded on a treadmill; Colombo et al. 2000, J Rehabil Res Dev 37:693).
   leading heel strike to where they cross, faded in over ``lead_in`` before the strike; its
   horizontal position kept (so its velocity along the belt), the joint change J0^T lambda
   (J0 its Jacobian at the adapted angles: the smallest to first order), v and a by central
-  differences.
+  differences;
+- the rest transitions (default ``transition`` = 1): the faded gait's feet disagree in the
+  transition's double support (the leading heel up to 24 mm above the trailing metatarsal
+  head for the shipped gait), so the body, free vertically, dropped onto the leading foot
+  as the trailing one lifted (2.07 body weights). At each heel strike inside a transition the
+  trailing metatarsal head is raised to the leading heel's height (the same joint change),
+  from 10 % of the cycle before the strike until the feet cross, faded out over the next
+  10 %: the body is lowered onto both feet and handed over (docs/environment.md, "The start
+  transition").
 
 The result is a :class:`~biped_pin.gait.normative.GaitReference` whose trajectory is a C2
 quintic Hermite curve through the exact adapted (q, v, a) at the normative curve's breaks and
@@ -55,7 +63,7 @@ from numpy.typing import NDArray
 from biped_pin._checks import non_negative
 from biped_pin.choices import ENVIRONMENT_REFERENCES
 from biped_pin.errors import ConfigError
-from biped_pin.gait._double_support import double_support_lift, lift
+from biped_pin.gait._double_support import double_support_lift, lift, transition_lift
 from biped_pin.gait._leg_chain import Leg, ankle, leg_chain, rot, smooth
 from biped_pin.gait.normative import GaitReference
 from biped_pin.gait.spline import QuinticSpline
@@ -102,7 +110,8 @@ class BeltAdaptation:
     the adaptation: ``max_change_deg`` per role (largest |adapted - normative| angle [deg];
     the knee's is 0 without the double-support lift), ``pre_strike`` [fraction],
     ``double_support`` [share of the gap], ``lead_in`` [fraction] and ``max_lift_mm``, the
-    largest lift of a trailing metatarsal head [mm]."""
+    largest lift of a trailing metatarsal head in the cycles [mm]; ``transition`` [share of
+    the gap] and ``transition_lift_mm``, the same in the rest transitions."""
 
     reference: GaitReference
     belt_speed: float
@@ -114,6 +123,8 @@ class BeltAdaptation:
     double_support: float = 0.0
     lead_in: float = 0.0
     max_lift_mm: float = 0.0
+    transition: float = 0.0
+    transition_lift_mm: float = 0.0
 
 
 def _rhs(leg: Leg, belt: float, band: float, q: FloatArray, v: FloatArray, a: FloatArray,
@@ -240,6 +251,7 @@ def adapt_to_belt(
     pre_strike: float = 0.0,
     double_support: float = 0.0,
     lead_in: float = BELT_LEAD_IN,
+    transition: float = 1.0,
 ) -> BeltAdaptation:
     """The gait reference ``ref`` of model ``bm`` adapted to a belt at ``belt_speed`` [m/s]
     (module docstring). ``stance_end``: toe-off [fraction of the cycle]; ``blend``: the
@@ -249,7 +261,10 @@ def adapt_to_belt(
     double-support gap the trailing leg's lift closes (0: none, 1: both feet at one
     height); ``lead_in``: the lift's fade-in before the other leg's heel strike
     [fraction]. ``pre_strike`` and ``double_support`` are 0 by default (the adaptation
-    alone); :data:`DOUBLE_SUPPORT_WALK` holds the measured walking choice."""
+    alone); :data:`DOUBLE_SUPPORT_WALK` holds the measured walking choice. ``transition``:
+    the share of the gap closed at the heel strikes inside the rest transitions (1, the
+    default: both feet at one height there, so the body is lowered onto both before the
+    trailing foot lifts off; 0: the faded gait as it is)."""
     if type(ref) is not GaitReference or ref.left_cycle is not None:
         raise ConfigError(
             "the belt reference adapts a symmetric gait reference (gait_reference of a "
@@ -263,10 +278,11 @@ def adapt_to_belt(
             "0.3 <= stance_end <= 0.8, 0 <= pre_strike <= 0.1 and 0 < blend <= (1 - "
             "stance_end - pre_strike) / 2 (fractions of the cycle)"
         )
-    if not (0.0 <= double_support <= 1.0 and 0.0 < lead_in <= 0.4):
+    if not (0.0 <= double_support <= 1.0 and 0.0 < lead_in <= 0.4 and 0.0 <= transition <= 1.0):
         raise ConfigError(
-            f"double_support = {double_support!r}, lead_in = {lead_in!r}: give a share in "
-            "[0, 1] and a lead-in in (0, 0.4] (fraction of the cycle)"
+            f"double_support = {double_support!r}, lead_in = {lead_in!r}, transition = "
+            f"{transition!r}: give shares in [0, 1] and a lead-in in (0, 0.4] (fraction of "
+            "the cycle)"
         )
     if not 0.0 < pivot_band < 0.5:
         raise ConfigError(f"pivot_band = {pivot_band!r} rad: give a tilt in (0, 0.5)")
@@ -294,13 +310,19 @@ def adapt_to_belt(
         for k, x in enumerate((q, v, a)):
             x[:, hip] += d[k]
             x[:, ankle] -= d[k]
-    lift_mm = 0.0
+    lift_mm = settle_mm = 0.0
+    lifts = {s: np.zeros((3, t.size)) for s in SIDES}
     if double_support > 0.0:
         lifts = double_support_lift(ref, legs, t, q, v, a, fade, double_support, lead_in)
+        lift_mm = 1e3 * max(float(np.abs(h[0]).max()) for h in lifts.values())
+    if transition > 0.0:
+        settle = transition_lift(ref, legs, t, q, v, a, transition)
+        settle_mm = 1e3 * max(float(np.abs(h[0]).max()) for h in settle.values())
+        lifts = {s: lifts[s] + settle[s] for s in SIDES}
+    if lift_mm > 0.0 or settle_mm > 0.0:
         belt_spline = QuinticSpline(t, q, v, a, mode="matlab").to_piecewise()
         for side, leg in legs.items():
             lift(leg, t, q, v, a, lifts[side], belt_spline)
-        lift_mm = 1e3 * max(float(np.abs(h[0]).max()) for h in lifts.values())
     spline = QuinticSpline(t, q, v, a, mode="matlab").to_piecewise()
     normative = ref(t)[0]
     change = {
@@ -322,6 +344,12 @@ def adapt_to_belt(
         f"{double_support:.2g} of its gap to the leading heel (up to {lift_mm:.1f} mm)"
         if lift_mm > 0.0 else ""
     )  # fmt: skip
+    if settle_mm > 0.0:
+        lifted += (
+            f"; at the heel strikes of the rest transitions the trailing foot raised by "
+            f"{transition:.2g} of its gap to the leading heel (up to {settle_mm:.1f} mm), so the "
+            "body is lowered onto both feet"
+        )
     note = (
         f"gait reference adapted to the belt ({belt:.3g} m/s): in stance{early} each leg turned "
         f"about the hip so the foot moves with the belt (knee and foot angle kept){lifted}; "
@@ -330,4 +358,4 @@ def adapt_to_belt(
     adapted = dataclasses.replace(ref, trajectory=spline, cycle=cycle, adaptation=note)
     return BeltAdaptation(adapted, belt, float(stance_end), float(blend), float(pivot_band),
                           MappingProxyType(change), float(pre_strike), float(double_support),
-                          float(lead_in), lift_mm)  # fmt: skip
+                          float(lead_in), lift_mm, float(transition), settle_mm)  # fmt: skip
