@@ -29,6 +29,7 @@ G = 9.81  # [m/s^2], docs/conventions.md
 # a short treadmill run: one 0.6 s cycle, 0.3 s transitions, an exoskeleton drive on every
 # joint (its armature J N^2 keeps the light foot stable at the contact step of 0.5 ms)
 SHORT = ["--cycles", "1", "--period", "0.6", "--gear-ratio", "100", "--rotor-inertia", "5e-6"]
+_BELT = {"pelvis": "treadmill", "reference": "belt"}
 
 
 def test_no_environment_table_is_the_papers_run() -> None:
@@ -111,6 +112,15 @@ def test_defaults_that_depend_on_the_pelvis(biped) -> None:
         ({"passiv": True}, "unknown key(s) ['passiv']; valid keys are ['pelvis'"),
         ({"pelvis": "treadmill", "foot_points": ["toe"]}, "need 'heel' and 'mtp'"),
         ({"pelvis": "treadmill", "guidance_tilt_stiffness": 50.0}, "set pelvis = 'planar'"),
+        # the belt reference's options (one check: gait.treadmill.check_belt_options)
+        ({"pelvis": "treadmill", "double_support": 0.5}, "set reference = 'belt' too, or drop"),
+        ({**_BELT, "belt_preset": "run"}, "belt_preset = 'run' is unknown; choose one of"),
+        ({**_BELT, "double_support": 1.5}, "double_support = 1.5, lead_in = 0.2, transition_lift"),
+        ({**_BELT, "transition_lift": -0.1}, "transition_lift = -0.1: give double_support and"),
+        ({**_BELT, "lead_in": 0}, "lead_in = 0.0, transition_lift = 1.0: give double_support"),
+        ({**_BELT, "belt_blend": 0.4}, "belt_blend = 0.4: need 0.3 <= stance_end <= 0.8, 0 <="),
+        ({**_BELT, "pre_strike": 0.2}, "pre_strike = 0.2, belt_blend = 0.1: need"),
+        ({**_BELT, "double_support": "half"}, "double_support = 'half' must be float/int"),
     ],
 )
 def test_bad_environment_keys_name_the_key_and_the_fix(table, words) -> None:
@@ -143,6 +153,12 @@ def test_a_spastic_joint_the_robot_lacks_is_named(biped) -> None:
         (["--spasticity-gain", "2"], "spasticity_gain needs spasticity_threshold"),
         (["--reference", "belt"], "reference = 'belt' adapts the gait to a moving belt"),
         (["--pelvis", "treadmill", "--reference", "x"], "argument --reference: invalid choice"),
+        (["--pelvis", "treadmill", "--lead-in", "0.1"], "lead_in set the belt reference's"),
+        (
+            ["--pelvis", "treadmill", "--reference", "belt", "--double-support", "2"],
+            "[environment] double_support = 2.0, lead_in = 0.2",
+        ),
+        (["--pelvis", "treadmill", "--belt-preset", "x"], "argument --belt-preset: invalid"),
     ],
 )
 def test_bad_environment_flags_are_one_line_exit_2(tmp_path, capsys, args, words) -> None:
@@ -304,3 +320,44 @@ def test_a_sweep_over_support_gives_the_rows_of_single_runs(tmp_path) -> None:
         assert row["environment.support"] == s
         assert row["cycle_rms_motor_torque_mean:right_knee"] > 0
     assert df["cycle_peak_motor_torque_mean:right_hip"].notna().all()
+
+
+def test_belt_reference_options_from_toml_and_flags_are_the_python_api(tmp_path, capsys) -> None:
+    """``belt_preset = "walk"`` is :data:`DOUBLE_SUPPORT_WALK`, a key given beside it
+    overrides its value: the run's reference is ``adapt_to_belt(..., **DOUBLE_SUPPORT_WALK,
+    lead_in=0.15)`` of the plain gait (1e-12 rad at every sample), the keys are in
+    config.json, the options in the summary's note; the preset names are the choice list."""
+    from biped_pin import choices
+    from biped_pin.gait.treadmill import BELT_PRESETS, DOUBLE_SUPPORT_WALK, adapt_to_belt
+    from biped_pin.run import build_reference
+
+    assert tuple(BELT_PRESETS) == choices.BELT_PRESETS
+    table = {**_BELT, "belt_preset": "walk", "lead_in": 0.15}
+    config = RunConfig.from_dict({"environment": table})
+    assert config.environment.belt_options() == {**DOUBLE_SUPPORT_WALK, "lead_in": 0.15}
+    assert RunConfig.from_dict(config.to_dict()) == config
+    # without the new keys the table's data (so a run's identity) is what it was
+    assert set(RunConfig.from_dict({"environment": _BELT}).to_dict()["environment"]).isdisjoint(
+        ("belt_preset", "pre_strike", "belt_blend", "double_support", "lead_in")
+    )
+    out = tmp_path / "o"
+    args = ["simulate", "--pelvis", "treadmill", "--reference", "belt", *SHORT]
+    args += ["--belt-preset", "walk", "--lead-in", "0.15", "--transition-lift", "0.5"]
+    assert main([*args, "--out", str(out), "--quiet", "--no-report", "--no-figures"]) == 0
+    printed = capsys.readouterr().out
+    r = SimulationResult.from_npz(out / "results.npz")
+    bm = biped_pin.load_model()
+    plain = build_reference(RunConfig.from_dict({"gait": {"cycles": 1, "period": 0.6}}), bm)
+    walk = {**DOUBLE_SUPPORT_WALK, "lead_in": 0.15, "transition_lift": 0.5}
+    expected = adapt_to_belt(bm, plain, gait_belt_speed(bm, 0.6), **walk).reference
+    assert np.abs(r.q_des - expected(r.t)[0]).max() < 1e-12
+    assert np.abs(r.q_des - plain(r.t)[0]).max() > 0.03  # [rad]: the options act
+    import json
+
+    saved = json.loads((out / "config.json").read_text())
+    env = saved["environment"]
+    assert env["belt_preset"] == "walk" and env["lead_in"] == 0.15
+    assert env["transition_lift"] == 0.5
+    assert "rises by 0.5 of its gap to the leading heel" in printed
+    assert "faded in over 0.15 of the cycle" in printed and "swing fades 0.15" in printed
+    assert "rest transitions the trailing foot raised by 0.5 of its gap" in printed

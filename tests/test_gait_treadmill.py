@@ -40,7 +40,7 @@ def setting():
     ref = gait_reference(bm, period=PERIOD, cycles=2)
     belt = gait_belt_speed(bm, PERIOD)
     # the stance law alone (the rest transitions' lift: tests/test_environment_transition.py)
-    return bm, ref, belt, adapt_to_belt(bm, ref, belt, transition=0.0)
+    return bm, ref, belt, adapt_to_belt(bm, ref, belt, transition_lift=0.0)
 
 
 def _points(bm, q):
@@ -177,7 +177,7 @@ def test_the_adaptation_is_stated_in_the_run_and_its_summary(setting):
     from biped_pin.sim.closed_loop import simulate
 
     bm, ref, belt, _ = setting
-    adapted = adapt_to_belt(bm, ref, belt, transition=0.0)
+    adapted = adapt_to_belt(bm, ref, belt, transition_lift=0.0)
     assert ref.adaptation == ""
     note = adapted.reference.adaptation
     assert f"{belt:.3g} m/s" in note

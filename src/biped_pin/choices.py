@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from biped_pin.errors import ConfigError
 
 __all__ = [
+    "BELT_PRESETS",
     "CONTROLLERS",
     "CONTROL_MODES",
     "ENVIRONMENT_REFERENCES",
@@ -53,6 +54,10 @@ PELVIS_MODES: tuple[str, ...] = ("fixed", "treadmill", "planar")
 ENVIRONMENT_REFERENCES: tuple[str, ...] = ("normative", "belt")
 """Gait references of an environment run (``[environment] reference``): the prescribed angles,
 or :func:`biped_pin.gait.treadmill.adapt_to_belt`'s (the stance foot moves with the belt)."""
+BELT_PRESETS: tuple[str, ...] = ("none", "walk")
+"""Named option sets of the belt reference (``[environment] belt_preset``): ``none``, the
+adaptation alone; ``walk``, :data:`biped_pin.gait.treadmill.DOUBLE_SUPPORT_WALK` (the
+double-support options measured for walking)."""
 GAIT_FILE_MODES: tuple[str, ...] = ("cycle", "trial")
 """A user's gait file (:mod:`biped_pin.gait.files`): one mean cycle replayed periodically, or
 the trial followed in time as measured."""

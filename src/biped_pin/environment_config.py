@@ -9,6 +9,12 @@ and nothing acting on the legs, bit for bit as without the table::
     foot_points = ["heel", "mtp", "toe"]   # sole contact points (heel and mtp at least)
     belt_speed = 1.15           # [m/s]; default: stride length / gait period (0: stopped)
     reference = "normative"     # normative | belt (stance foot moved back at the belt speed)
+    belt_preset = "walk"        # belt reference: none | walk (DOUBLE_SUPPORT_WALK's options)
+    pre_strike = 0.02           # belt reference: stance law from before heel strike [cycle]
+    belt_blend = 0.15           # belt reference: swing fades [fraction of the cycle]
+    double_support = 0.5        # belt reference: share of the double-support gap lifted
+    lead_in = 0.2               # belt reference: the lift's fade-in [fraction of the cycle]
+    transition_lift = 1.0       # belt reference: share lifted in the rest transitions
     support = 0.3               # body-weight support, fraction of body weight [0, 1)
     support_stiffness = 0.0     # [N/m]; 0: a constant force, > 0: a spring (harness)
     guidance_stiffness = 0.0    # [N/m] horizontal pelvis spring (planar only)
@@ -34,7 +40,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from biped_pin._checks import non_negative, positive
-from biped_pin.choices import ENVIRONMENT_REFERENCES, PELVIS_MODES, check_choice
+from biped_pin.choices import BELT_PRESETS, ENVIRONMENT_REFERENCES, PELVIS_MODES, check_choice
 from biped_pin.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -44,6 +50,14 @@ if TYPE_CHECKING:
 __all__ = ["ENVIRONMENT_TYPES", "EnvironmentConfig"]
 
 _W = "[environment]"
+_BELT_KEYS = {
+    "pre_strike": "pre_strike",
+    "belt_blend": "blend",
+    "double_support": "double_support",
+    "lead_in": "lead_in",
+    "transition_lift": "transition_lift",
+}
+"""The belt reference's option keys and their ``adapt_to_belt`` names."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +94,17 @@ class EnvironmentConfig:
     the stance foot moves back at the belt speed (hip and ankle changed by up to 3.5 deg for
     the shipped gait; docs/environment.md). Not the default: it changes the prescribed
     angles, which is the user's choice to make."""
+    belt_preset: str | None = None
+    """The belt reference's named options (:data:`biped_pin.choices.BELT_PRESETS`; None:
+    ``none``); the keys below override it."""
+    pre_strike: float | None = None
+    """The belt reference's ``adapt_to_belt`` options (None: the preset's or the function's
+    default): ``pre_strike``, ``belt_blend`` (its ``blend``), ``double_support``, ``lead_in``,
+    ``transition_lift`` [fractions of the cycle, shares of the gap]."""
+    belt_blend: float | None = None
+    double_support: float | None = None
+    lead_in: float | None = None
+    transition_lift: float | None = None
 
     @property
     def free_pelvis(self) -> bool:
@@ -142,6 +167,35 @@ class EnvironmentConfig:
                 f"{_W} reference = 'belt' adapts the gait to a moving belt under the feet; set "
                 "pelvis = 'treadmill' or 'planar' with contact, or reference = 'normative'"
             )
+        self._check_belt_options()
+
+    def belt_options(self) -> dict[str, float]:
+        """The keyword options of :func:`biped_pin.gait.treadmill.adapt_to_belt` these keys
+        set: the preset's, then each key given."""
+        from biped_pin.gait.treadmill import BELT_PRESETS
+
+        out = dict(BELT_PRESETS[self.belt_preset or "none"])
+        for key, option in _BELT_KEYS.items():
+            value = getattr(self, key)
+            if value is not None:
+                out[option] = float(value)
+        return out
+
+    def _check_belt_options(self) -> None:
+        given = [k for k in ("belt_preset", *_BELT_KEYS) if getattr(self, k) is not None]
+        if not given:
+            return
+        if self.reference != "belt":
+            raise ConfigError(
+                f"{_W} {', '.join(given)} set the belt reference's options; set reference = "
+                "'belt' too, or drop them"
+            )
+        if self.belt_preset is not None:
+            check_choice(f"{_W} belt_preset", self.belt_preset, BELT_PRESETS)
+        from biped_pin.gait.treadmill import check_belt_options
+
+        names = {option: key for key, option in _BELT_KEYS.items()}
+        check_belt_options(**self.belt_options(), where=f"{_W} ", names=names)
 
     @property
     def _guided(self) -> bool:
@@ -267,5 +321,11 @@ ENVIRONMENT_TYPES: dict[str, tuple[type, ...]] = {
     "spasticity_joints": (list, tuple),
     "spasticity_direction": (str,),
     "reference": (str,),
+    "belt_preset": (str,),
+    "pre_strike": (float, int),
+    "belt_blend": (float, int),
+    "double_support": (float, int),
+    "lead_in": (float, int),
+    "transition_lift": (float, int),
 }
 """TOML types of every ``[environment]`` key (the run TOML's type check)."""

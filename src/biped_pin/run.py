@@ -113,7 +113,7 @@ def prepare(
     if e.reference == "belt" and env is not None:  # the stance foot rides the belt
         from biped_pin.gait.treadmill import adapt_to_belt
 
-        ref = adapt_to_belt(bm, ref, env.belt_speed).reference
+        ref = adapt_to_belt(bm, ref, env.belt_speed, **e.belt_options()).reference
     options = dict(
         duration=ref.duration,
         environment=env,

@@ -36,7 +36,7 @@ recorded on a treadmill; Colombo et al. 2000, J Rehabil Res Dev 37:693).
   horizontal position kept (so its velocity along the belt), the joint change J0^T lambda
   (J0 its Jacobian at the adapted angles: the smallest to first order), v and a by central
   differences;
-- the rest transitions (default ``transition`` = 1): the faded gait's feet disagree in the
+- the rest transitions (default ``transition_lift`` = 1): the faded gait's feet disagree in the
   transition's double support (the leading heel up to 24 mm above the trailing metatarsal
   head for the shipped gait), so the body, free vertically, dropped onto the leading foot
   as the trailing one lifted (2.07 body weights). At each heel strike inside a transition the
@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
@@ -63,7 +64,8 @@ from numpy.typing import NDArray
 from biped_pin._checks import non_negative
 from biped_pin.choices import ENVIRONMENT_REFERENCES
 from biped_pin.errors import ConfigError
-from biped_pin.gait._double_support import double_support_lift, lift, transition_lift
+from biped_pin.gait._double_support import double_support_lift, lift
+from biped_pin.gait._double_support import transition_lift as _transition_lift
 from biped_pin.gait._leg_chain import Leg, ankle, leg_chain, rot, smooth
 from biped_pin.gait.normative import GaitReference
 from biped_pin.gait.spline import QuinticSpline
@@ -72,11 +74,13 @@ from biped_pin.model.loader import BipedModel
 
 __all__ = [
     "BELT_LEAD_IN",
+    "BELT_PRESETS",
     "BELT_STANCE_END",
     "DOUBLE_SUPPORT_WALK",
     "REFERENCES",
     "BeltAdaptation",
     "adapt_to_belt",
+    "check_belt_options",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -100,6 +104,15 @@ BELT_LEAD_IN = 0.2
 of the cycle]: over terminal stance (30-50 %), so the body is lowered slowly (measured:
 0.05 raises the push-off hump to 1.7 W)."""
 
+BELT_PRESETS: Mapping[str, Mapping[str, float]] = MappingProxyType(
+    {"none": MappingProxyType({}), "walk": DOUBLE_SUPPORT_WALK}
+)
+"""The named option sets of the belt reference (``[environment] belt_preset``; names in
+:data:`biped_pin.choices.BELT_PRESETS`): ``none``, :func:`adapt_to_belt`'s defaults;
+``walk``, :data:`DOUBLE_SUPPORT_WALK`."""
+
+_OPTIONS = ("stance_end", "blend", "pivot_band", "pre_strike", "double_support", "lead_in",
+            "transition_lift")  # fmt: skip
 _KNOTS_PER_CYCLE = 400
 
 
@@ -110,7 +123,7 @@ class BeltAdaptation:
     the adaptation: ``max_change_deg`` per role (largest |adapted - normative| angle [deg];
     the knee's is 0 without the double-support lift), ``pre_strike`` [fraction],
     ``double_support`` [share of the gap], ``lead_in`` [fraction] and ``max_lift_mm``, the
-    largest lift of a trailing metatarsal head in the cycles [mm]; ``transition`` [share of
+    largest lift of a trailing metatarsal head in the cycles [mm]; ``transition_lift`` [share of
     the gap] and ``transition_lift_mm``, the same in the rest transitions."""
 
     reference: GaitReference
@@ -123,8 +136,44 @@ class BeltAdaptation:
     double_support: float = 0.0
     lead_in: float = 0.0
     max_lift_mm: float = 0.0
-    transition: float = 0.0
+    transition_lift: float = 0.0
     transition_lift_mm: float = 0.0
+
+
+def check_belt_options(
+    *,
+    stance_end: float = BELT_STANCE_END,
+    blend: float = 0.1,
+    pivot_band: float = math.radians(3.0),
+    pre_strike: float = 0.0,
+    double_support: float = 0.0,
+    lead_in: float = BELT_LEAD_IN,
+    transition_lift: float = 1.0,
+    where: str = "",
+    names: Mapping[str, str] | None = None,
+) -> None:
+    """The one check of :func:`adapt_to_belt`'s options (ConfigError naming the value and the
+    range); ``where`` prefixes the message and ``names`` renames the options in it (the run
+    TOML's ``[environment]`` keys)."""
+    n = {**{k: k for k in _OPTIONS}, **(names or {})}
+    if not (0.3 <= stance_end <= 0.8 and 0.0 <= pre_strike <= 0.1
+            and 0.0 < blend <= 0.5 * (1.0 - stance_end - pre_strike)):  # fmt: skip
+        raise ConfigError(
+            f"{where}{n['stance_end']} = {stance_end!r}, {n['pre_strike']} = {pre_strike!r}, "
+            f"{n['blend']} = {blend!r}: need 0.3 <= {n['stance_end']} <= 0.8, 0 <= "
+            f"{n['pre_strike']} <= 0.1 and 0 < {n['blend']} <= (1 - {n['stance_end']} - "
+            f"{n['pre_strike']}) / 2 (fractions of the cycle)"
+        )
+    if not (0.0 <= double_support <= 1.0 and 0.0 < lead_in <= 0.4
+            and 0.0 <= transition_lift <= 1.0):  # fmt: skip
+        raise ConfigError(
+            f"{where}{n['double_support']} = {double_support!r}, {n['lead_in']} = {lead_in!r}, "
+            f"{n['transition_lift']} = {transition_lift!r}: give {n['double_support']} and "
+            f"{n['transition_lift']} as shares of the gap in [0, 1] and {n['lead_in']} in "
+            "(0, 0.4] (fraction of the cycle)"
+        )
+    if not 0.0 < pivot_band < 0.5:
+        raise ConfigError(f"{where}{n['pivot_band']} = {pivot_band!r} rad: give a tilt in (0, 0.5)")
 
 
 def _rhs(leg: Leg, belt: float, band: float, q: FloatArray, v: FloatArray, a: FloatArray,
@@ -251,7 +300,7 @@ def adapt_to_belt(
     pre_strike: float = 0.0,
     double_support: float = 0.0,
     lead_in: float = BELT_LEAD_IN,
-    transition: float = 1.0,
+    transition_lift: float = 1.0,
 ) -> BeltAdaptation:
     """The gait reference ``ref`` of model ``bm`` adapted to a belt at ``belt_speed`` [m/s]
     (module docstring). ``stance_end``: toe-off [fraction of the cycle]; ``blend``: the
@@ -261,7 +310,7 @@ def adapt_to_belt(
     double-support gap the trailing leg's lift closes (0: none, 1: both feet at one
     height); ``lead_in``: the lift's fade-in before the other leg's heel strike
     [fraction]. ``pre_strike`` and ``double_support`` are 0 by default (the adaptation
-    alone); :data:`DOUBLE_SUPPORT_WALK` holds the measured walking choice. ``transition``:
+    alone); :data:`DOUBLE_SUPPORT_WALK` holds the measured walking choice. ``transition_lift``:
     the share of the gap closed at the heel strikes inside the rest transitions (1, the
     default: both feet at one height there, so the body is lowered onto both before the
     trailing foot lifts off; 0: the faded gait as it is)."""
@@ -271,21 +320,9 @@ def adapt_to_belt(
             "table, the left leg the right one delayed); give one, or reference = 'normative'"
         )
     belt = non_negative("belt speed [m/s]", belt_speed)
-    if not (0.3 <= stance_end <= 0.8 and 0.0 <= pre_strike <= 0.1
-            and 0.0 < blend <= 0.5 * (1.0 - stance_end - pre_strike)):  # fmt: skip
-        raise ConfigError(
-            f"stance_end = {stance_end!r}, pre_strike = {pre_strike!r}, blend = {blend!r}: need "
-            "0.3 <= stance_end <= 0.8, 0 <= pre_strike <= 0.1 and 0 < blend <= (1 - "
-            "stance_end - pre_strike) / 2 (fractions of the cycle)"
-        )
-    if not (0.0 <= double_support <= 1.0 and 0.0 < lead_in <= 0.4 and 0.0 <= transition <= 1.0):
-        raise ConfigError(
-            f"double_support = {double_support!r}, lead_in = {lead_in!r}, transition = "
-            f"{transition!r}: give shares in [0, 1] and a lead-in in (0, 0.4] (fraction of "
-            "the cycle)"
-        )
-    if not 0.0 < pivot_band < 0.5:
-        raise ConfigError(f"pivot_band = {pivot_band!r} rad: give a tilt in (0, 0.5)")
+    check_belt_options(stance_end=stance_end, blend=blend, pivot_band=pivot_band,
+                       pre_strike=pre_strike, double_support=double_support, lead_in=lead_in,
+                       transition_lift=transition_lift)  # fmt: skip
     T = ref.period
     legs = {side: leg_chain(bm, side) for side in SIDES}
     stance = {s: _stance_shift(ref, legs[s], s, belt, stance_end, pivot_band, pre_strike)
@@ -315,8 +352,8 @@ def adapt_to_belt(
     if double_support > 0.0:
         lifts = double_support_lift(ref, legs, t, q, v, a, fade, double_support, lead_in)
         lift_mm = 1e3 * max(float(np.abs(h[0]).max()) for h in lifts.values())
-    if transition > 0.0:
-        settle = transition_lift(ref, legs, t, q, v, a, transition)
+    if transition_lift > 0.0:
+        settle = _transition_lift(ref, legs, t, q, v, a, transition_lift)
         settle_mm = 1e3 * max(float(np.abs(h[0]).max()) for h in settle.values())
         lifts = {s: lifts[s] + settle[s] for s in SIDES}
     if lift_mm > 0.0 or settle_mm > 0.0:
@@ -338,24 +375,27 @@ def adapt_to_belt(
     cq[-1] = cq[0]
     cycle = QuinticSpline(c - ref.cycle_start, cq, cv, ca, periodic=True, mode="matlab")
     largest = ", ".join(f"{r} {c:.2f}" for r, c in change.items() if c > 0.0) or "none"
+    faded = f", swing fades {blend:.2g} of the cycle" if blend != 0.1 else ""
     early = f" from {pre_strike:.2g} of the cycle before heel strike" if pre_strike > 0 else ""
     lifted = (
         f"; in double support the trailing leg changed so its metatarsal head rises by "
-        f"{double_support:.2g} of its gap to the leading heel (up to {lift_mm:.1f} mm)"
+        f"{double_support:.2g} of its gap to the leading heel (up to {lift_mm:.1f} mm, faded "
+        f"in over {lead_in:.2g} of the cycle)"
         if lift_mm > 0.0 else ""
     )  # fmt: skip
     if settle_mm > 0.0:
         lifted += (
             f"; at the heel strikes of the rest transitions the trailing foot raised by "
-            f"{transition:.2g} of its gap to the leading heel (up to {settle_mm:.1f} mm), so the "
-            "body is lowered onto both feet"
+            f"{transition_lift:.2g} of its gap to the leading heel (up to {settle_mm:.1f} mm), "
+            "so the body is lowered onto both feet"
         )
     note = (
         f"gait reference adapted to the belt ({belt:.3g} m/s): in stance{early} each leg turned "
-        f"about the hip so the foot moves with the belt (knee and foot angle kept){lifted}; "
+        f"about the hip so the foot moves with the belt (knee and foot angle kept{faded})"
+        f"{lifted}; "
         f"largest change [deg]: {largest}"
     )
     adapted = dataclasses.replace(ref, trajectory=spline, cycle=cycle, adaptation=note)
     return BeltAdaptation(adapted, belt, float(stance_end), float(blend), float(pivot_band),
                           MappingProxyType(change), float(pre_strike), float(double_support),
-                          float(lead_in), lift_mm, float(transition), settle_mm)  # fmt: skip
+                          float(lead_in), lift_mm, float(transition_lift), settle_mm)  # fmt: skip

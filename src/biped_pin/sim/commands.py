@@ -221,6 +221,12 @@ _ENVIRONMENT_FLAGS = (
     "spasticity_gain",
     "spasticity_threshold",
     "spasticity_joints",
+    "belt_preset",
+    "pre_strike",
+    "belt_blend",
+    "double_support",
+    "lead_in",
+    "transition_lift",
 )
 
 
@@ -265,4 +271,15 @@ def _environment_args(p: argparse.ArgumentParser) -> None:
     env.add_argument("--spasticity-threshold", type=float, help="stretch reflex onset [rad/s]")
     env.add_argument(
         "--spasticity-joints", type=_roles, help="spastic roles, comma list (default: all)"
+    )
+    belt = "belt reference (--reference belt): "
+    env.add_argument(
+        "--belt-preset", choices=choices.BELT_PRESETS, help=belt + "named options (none)"
+    )
+    env.add_argument("--pre-strike", type=float, help=belt + "stance law before heel strike")
+    env.add_argument("--belt-blend", type=float, help=belt + "swing fades [cycle] (0.1)")
+    env.add_argument("--double-support", type=float, help=belt + "share of the gap lifted (0)")
+    env.add_argument("--lead-in", type=float, help=belt + "the lift's fade-in [cycle] (0.2)")
+    env.add_argument(
+        "--transition-lift", type=float, help=belt + "share lifted in the rest transitions (1)"
     )
