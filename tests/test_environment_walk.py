@@ -39,13 +39,15 @@ below are measured lower bounds, not a claim of normal kinetics.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 import biped_pin
 from biped_pin.config import bandwidth_gains
 from biped_pin.control.laws import PDGravity
-from biped_pin.environment import Environment, gait_belt_speed
+from biped_pin.environment import FOOT_GROUND, Environment, gait_belt_speed
 from biped_pin.gait.normative import gait_reference
 from biped_pin.gait.treadmill import DOUBLE_SUPPORT_WALK, adapt_to_belt
 from biped_pin.inverse.normative import load_moment_power_band
@@ -78,8 +80,11 @@ def _walk(reference: str):
             ref = adapt_to_belt(bm, ref, belt).reference
         kp, kv = bandwidth_gains(bm)
         env = Environment(pelvis="treadmill", belt_speed=belt, foot_points=("heel", "mtp"))
+        if reference == "frictionless":  # the soft run on a belt without friction
+            frictionless = replace(FOOT_GROUND, mu_static=0.0, mu_dynamic=0.0, mu_viscous=0.0)
+            env = replace(env, contact=frictionless)
         law = PDGravity(kp, kv, feedforward="stance")
-        if reference in ("soft", "lift"):  # the belt reference, the softer heel strike
+        if reference in ("soft", "lift", "frictionless"):  # the softer heel strike
             law = PDGravity(kp, kv, feedforward="stance+inertial", stance_lag=STANCE_LAG)
         _RUNS[reference] = biped_pin.simulate(bm, ref, law, environment=env)
     return _RUNS[reference]
@@ -258,3 +263,55 @@ def test_double_support_options_cost_a_terminal_swing_hip_peak():
     print("largest |right hip torque| [N m] and its phase:", peaks)
     assert peaks["lift"][0] > 1.5 * peaks["soft"][0]
     assert 0.9 < peaks["lift"][1] < 1.0  # terminal swing
+
+
+def test_start_transition_lands_no_harder_than_the_steady_cycles():
+    """The start transition (rest -> gait over one period) against the steady cycles of the
+    same run (soft setting). Without the belt reference's transition lift the body dropped
+    onto the left foot at 0.7 s (2.07 W; the left hip 1208 N m); with it the largest vertical
+    foot force of the start transition is below the steady cycles' (1.21 < 1.53 W). What
+    remains above the steady torques in the transitions is the feet slipping on the running
+    belt (standing at t = 0 on a 1.15 m/s belt: friction (0.8 + 0.5 x 1.15) x 0.5 W per foot,
+    the hip 467 N m): on the same belt without friction every joint's largest torque in the
+    transitions is within 5 % of the steady cycles' (hip 148 / 206, knee 73 / 87, ankle
+    95.3 / 94.8 N m)."""
+    peaks = {}
+    for kind in ("soft", "frictionless"):
+        r = _walk(kind)
+        g = r.info.gait
+        a, b = g.cycle(0)[0], g.cycle(g.cycles - 1)[1]
+        parts = {"start": r.t < a, "steady": (r.t >= a) & (r.t < b), "end": r.t >= b}
+        fz = r.environment.grf_fz.max(axis=1) / r.environment.body_weight
+        peaks[kind] = {p: {"F_z": float(fz[sel].max())} for p, sel in parts.items()}
+        for joint in ("hip", "knee", "ankle"):
+            cols = [r.index(f"{s}_{joint}") for s in ("right", "left")]
+            tau = np.abs(r.tau[:, cols]).max(axis=1)
+            for p, sel in parts.items():
+                peaks[kind][p][joint] = float(tau[sel].max())
+    print("largest F_z [W] and |tau| [N m] per part of the run:", peaks)
+    soft = peaks["soft"]
+    assert soft["start"]["F_z"] < soft["steady"]["F_z"]
+    free = peaks["frictionless"]
+    for joint in ("hip", "knee", "ankle"):
+        for p in ("start", "end"):
+            assert free[p][joint] < 1.05 * free["steady"][joint], (joint, p)
+    # what the friction adds, by hand at t = 0: the feet at rest on the belt slip at its
+    # speed, F_y = -F_z (mu_d + mu_v v) (Hollars' law beyond v_t, mu_s = mu_d), and the hip
+    # holds that force's moment about it, the contact on the belt under the hip (FK)
+    import pinocchio as pin
+
+    r = _walk("soft")
+    bm = biped_pin.load_model()
+    law, v = FOOT_GROUND, gait_belt_speed(bm, PERIOD)
+    fy, fz, cop = (x[0, 0] for x in (r.environment.grf_fy, r.environment.grf_fz,
+                                     r.environment.cop_y))  # fmt: skip
+    assert fy == pytest.approx(-fz * (law.mu_dynamic + law.mu_viscous * v), rel=1e-6)
+    data = bm.model.createData()
+    pin.framesForwardKinematics(bm.model, data, r.q[0])
+    hip = data.oMi[bm.roles["right_hip"].joint_id].translation
+    z = min(data.oMf[bm.model.getFrameId(f"right_{k}")].translation[2] for k in ("heel", "mtp"))
+    moment = (cop - hip[1]) * fz - (z - hip[2]) * fy  # [N m] about +x
+    tau = float(r.tau[0, r.index("right_hip")]) * bm.roles["right_hip"].sign
+    print(f"t = 0: hip {tau:.1f} N m, moment of the slipping foot's force {moment:.1f} N m")
+    assert abs(tau) > 3.0 * soft["steady"]["hip"]  # 467 N m against 145
+    assert tau == pytest.approx(-moment, rel=0.02)  # the leg's own weight and deflection aside
