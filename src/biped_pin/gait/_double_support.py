@@ -42,8 +42,9 @@ TRANSITION_RISE = 0.1
 TRANSITION_FALL = 0.1
 """Fade-out [fraction of the cycle] of a rest transition's lift after the feet cross: the
 trailing foot, no longer held at the leading heel's height, unloads gradually (measured on
-the shipped gait: over 0.01 of the cycle it unloads within 4 ms, the swing knee 121 N m
-without friction; over 0.1, 73 N m, the steady cycles' 87)."""
+the shipped gait, frictionless belt: over 0.01 of the cycle it unloads abruptly, the swing
+knee 121 N m and RK4's energy residual 130 times larger; over 0.1, 73 N m, the steady
+cycles' 87)."""
 
 
 def window(u: FloatArray, rise: tuple[float, float], fall: tuple[float, float]) -> FloatArray:
