@@ -189,6 +189,7 @@ def test_every_choice_list_is_the_one_the_docs_and_the_cli_give() -> None:
         "pelvis": choices.PELVIS_MODES,
         "feedforward": choices.FEEDFORWARDS,
         "reference": choices.ENVIRONMENT_REFERENCES,
+        "belt_preset": choices.BELT_PRESETS,
     }
     for key, names in lists.items():
         assert all(f"`{n}`" in rows[key] for n in names), (key, names, rows[key])
@@ -201,6 +202,7 @@ def test_every_choice_list_is_the_one_the_docs_and_the_cli_give() -> None:
         "pelvis": choices.PELVIS_MODES,
         "feedforward": choices.FEEDFORWARDS,
         "reference": choices.ENVIRONMENT_REFERENCES,
+        "belt_preset": choices.BELT_PRESETS,
     }
     assert choices.robots() == biped_pin.list_robots()
     with pytest.raises(ConfigError, match=r"kernel = 'gpu' is unknown; choose one of \['auto'"):
