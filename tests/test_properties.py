@@ -230,7 +230,7 @@ def test_valid_knots_give_a_spline_through_them(
     spline = QuinticSpline(times, pos, periodic=periodic, mode=mode)
     q, v, a = spline(times)
     scale = 1.0 + np.abs(pos).max()
-    np.testing.assert_allclose(q, pos, atol=1e-7 * scale)
+    np.testing.assert_allclose(q, pos, atol=1e-11 * scale)
     assert np.all(np.isfinite(v)) and np.all(np.isfinite(a))
     if mode == "matlab":  # MATLAB's default: the curve stops at every knot
         np.testing.assert_allclose(v, 0.0, atol=1e-6 * scale / np.diff(times).min())
