@@ -251,6 +251,25 @@ def test_bad_gains(biped, kp, match) -> None:
         PDGravity(kp, 10.0).bind(biped)
 
 
+def test_diagonal_gains_are_their_matrix_and_eigenvalues(biped) -> None:
+    """A per-joint gain is diag(k), positive definite iff every k > 0: a diagonal matrix's
+    eigenvalues are its entries, which the refusal names (smallest first, sorted)."""
+    from biped_pin.control.laws import as_gain_matrix
+
+    rng = np.random.default_rng(16)
+    for _ in range(60):
+        k = rng.uniform(-1e3, 1e4, 6) * 10.0 ** rng.integers(-3, 4, 6)  # ~40 % refused
+        if np.all(k > 0):
+            np.testing.assert_array_equal(as_gain_matrix(k, biped, "kp"), np.diag(k))
+            continue
+        with pytest.raises(biped_pin.errors.ConfigError) as info:
+            as_gain_matrix(k, biped, "kp")
+        low = np.sort(k)
+        assert f"smallest eigenvalue is {low[0]:g} " in str(info.value)
+        assert str([float(f"{e:.6g}") for e in low]) in str(info.value)
+    np.testing.assert_array_equal(as_gain_matrix(1600, biped, "kp"), 1600.0 * np.eye(6))
+
+
 def test_gains_by_role_equal_vector_gains(biped, gait) -> None:
     roles = {r: 100.0 + 10 * i for i, r in enumerate(biped.roles)}
     vec = np.zeros(6)
@@ -273,6 +292,9 @@ def test_rk4_stability_limits_are_the_known_ones() -> None:
     assert rk4_max_stable_step([2j]) == pytest.approx(np.sqrt(2.0), rel=1e-9)
     assert rk4_max_stable_step([0.5 + 2j]) == pytest.approx(np.sqrt(2.0), rel=1e-9)
     assert rk4_max_stable_step([]) == float("inf")
+    # a reference at rest repeats every eigenvalue at each of the check's 12 times
+    rest = np.tile([-500.0, -3.0 + 1j, -3.0 - 1j], (12, 4))
+    assert rk4_max_stable_step(rest) == pytest.approx(real / 500.0, rel=1e-9)
 
 
 def test_zoh_with_the_step_as_period_holds_the_torque_over_the_step(biped, gait) -> None:
