@@ -60,10 +60,10 @@ def patch(module):
             finally:
                 stamp(f"< task {what}")
 
-        def hosted(conn, other_end, preload):
+        def hosted(conn, other_end, preload, idle=()):
             stamp("> host")
             loads = [wrapped(f"preload {load.__module__}", load) for load in preload]
-            return host(conn, other_end, loads)
+            return host(conn, other_end, loads, [wrapped("idle", work) for work in idle])
 
         module._call, module._host = task, hosted
         module.Pending.results = wrapped("results", module.Pending.results)

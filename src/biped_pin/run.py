@@ -11,6 +11,7 @@ from biped_pin._files import atomic_write_text, ensure_output_dir
 from biped_pin.config import RunConfig
 from biped_pin.control.laws import make_controller
 from biped_pin.model.loader import BipedModel, load_model
+from biped_pin.outputs.summary import Summary
 from biped_pin.sim.result import SimulationResult
 
 __all__ = [
@@ -169,6 +170,7 @@ def write_outputs(
     report: bool = False,
     model: BipedModel | None = None,
     parallel: bool = True,
+    summary: Summary | None = None,
 ) -> list[Path]:
     """Write results.npz, the other ``[output] formats`` (``results.<format>``:
     :mod:`biped_pin.io.export`), summary.csv, summary.json, config.json, gait_file.json (a
@@ -182,8 +184,9 @@ def write_outputs(
     (:mod:`biped_pin.outputs._parallel`; those of :func:`start_output_workers` if it was
     called) while this process writes the data files and the rest of the report
     (:func:`biped_pin.viz.report.report_page`). ``model``: the run's (default:
-    reloaded from the result; Fig. 8 and the report need it). The report is skipped when the
-    visualisation extras are not installed.
+    reloaded from the result; Fig. 8 and the report need it). ``summary``: ``result.summary()``
+    if the caller already has it (computed here otherwise, once for the files and the report).
+    The report is skipped when the visualisation extras are not installed.
     """
     from biped_pin.io.export import export_run
 
@@ -206,7 +209,7 @@ def write_outputs(
         else:
             start = start_figures(result, bm, parallel=parallel)
             collect = lambda: (start(), None)  # noqa: E731
-    summary = result.summary()
+    summary = result.summary() if summary is None else summary
     written = [
         *export_run(result, out, config.output.resolved()),
         atomic_write_text(out / "summary.csv", summary.to_csv()),
@@ -222,7 +225,7 @@ def write_outputs(
         return written
     from biped_pin.outputs.figures import write_rendered
 
-    page = report_mod.report_page(result, bm) if report else None  # while the workers draw
+    page = report_mod.report_page(result, bm, summary=summary) if report else None  # meanwhile
     rendered, scene = collect()
     if figures:
         written += write_rendered(rendered, out)
@@ -241,7 +244,7 @@ def start_output_workers(model: BipedModel, *, figures: bool = True, report: boo
     if not (figures or report):
         return False
     from biped_pin.outputs._parallel import share, start_workers
-    from biped_pin.outputs.figures import preload
+    from biped_pin.outputs.figures import idle_work, preload
 
     loads = [preload]
     if report:
@@ -252,7 +255,7 @@ def start_output_workers(model: BipedModel, *, figures: bool = True, report: boo
         else:
             loads.append(animation.preload)
     share(model.fingerprint, model)
-    return start_workers(loads)
+    return start_workers(loads, idle_work() if figures else ())
 
 
 def _config_json(config: RunConfig) -> str:

@@ -29,7 +29,7 @@ import os
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -157,13 +157,31 @@ def _serve(tasks: Sequence[Task]) -> list[Outcome]:
     return outcomes
 
 
-def _host(conn: Connection, other_end: Connection, preload: Sequence[Callable[[], Any]]) -> None:
+def _host(
+    conn: Connection,
+    other_end: Connection,
+    preload: Sequence[Callable[[], Any]],
+    idle: Sequence[Callable[[], Any]] = (),
+) -> None:
     other_end.close()  # so that this end sees end of file when the parent goes
     for load in preload:
         try:
             load()
         except Exception:  # noqa: BLE001 - the tasks then fail here and run upstream
+            idle = ()
             break
+    for work in idle:  # while nothing has come: work that makes the tasks shorter
+        if conn.poll(0):
+            break
+        try:
+            work()
+        except Exception:  # noqa: BLE001 - only a head start: the tasks do without it
+            break
+    _serve_after(conn)
+
+
+def _serve_after(conn: Connection) -> None:
+    """Wait for the batch of tasks, run it (:func:`_serve`) and send the outcomes back."""
     try:
         tasks = conn.recv()
     except (EOFError, OSError):  # the parent went away or gave nothing to do
@@ -171,17 +189,24 @@ def _host(conn: Connection, other_end: Connection, preload: Sequence[Callable[[]
     conn.send(_serve(tasks))
 
 
-def start_workers(preload: Sequence[Callable[[], Any]] = ()) -> bool:
+def start_workers(
+    preload: Sequence[Callable[[], Any]] = (), idle: Sequence[Callable[[], Any]] = ()
+) -> bool:
     """Fork the host process now (see the module docstring), which calls each of
-    ``preload`` (imports) while this process goes on; whether it was forked (Linux, two or
-    more CPUs, no other thread). The next :func:`start_tasks` uses it."""
+    ``preload`` (imports) while this process goes on, then each of ``idle`` (work that
+    shortens the tasks, e.g. empty figures built ahead) until the tasks come; whether it was
+    forked (Linux, two or more CPUs, no other thread). The next :func:`start_tasks` uses
+    it."""
     global _HOST
     stop_workers()
     if not forking(2) or len(preload) > 255:
         return False
     ours, theirs = multiprocessing.Pipe()
     process = multiprocessing.get_context("fork").Process(
-        target=_host, args=(theirs, ours, tuple(preload)), daemon=True, name="biped_pin-outputs"
+        target=_host,
+        args=(theirs, ours, tuple(preload), tuple(idle)),
+        daemon=True,
+        name="biped_pin-outputs",
     )
     with _frozen():
         process.start()
@@ -209,18 +234,26 @@ def stop_workers() -> None:
 @dataclass(frozen=True)
 class Pending:
     """Tasks being run; :meth:`results` waits for them (a task that failed in a worker is run
-    again here, so its exception surfaces as if there were no workers)."""
+    again here, so its exception surfaces as if there were no workers). ``order``: the
+    position in the caller's list of each of ``tasks`` (None: the same order)."""
 
     tasks: Sequence[Task]
     collect: Callable[[], list[Outcome]] | None = None  # None: run here in results()
+    order: Sequence[int] | None = None
 
     def results(self) -> list[Any]:
-        """The task results, in order."""
+        """The task results, in the caller's order."""
         if self.collect is None:
-            return [fn(*args) for fn, args in self.tasks]
-        done = self.collect()
-        pairs = zip(done, self.tasks, strict=True)
-        return [value if ok else fn(*args) for (ok, value), (fn, args) in pairs]
+            values = [fn(*args) for fn, args in self.tasks]
+        else:
+            pairs = zip(self.collect(), self.tasks, strict=True)
+            values = [value if ok else fn(*args) for (ok, value), (fn, args) in pairs]
+        if self.order is None:
+            return values
+        ordered: list[Any] = [None] * len(values)
+        for k, value in zip(self.order, values, strict=True):
+            ordered[k] = value
+        return ordered
 
 
 def _to_host(tasks: Sequence[Task]) -> Pending | None:
@@ -254,22 +287,29 @@ def start_tasks(
     *,
     parallel: bool = True,
     preload: Sequence[Callable[[], Any]] = (),
+    costs: Sequence[float] | None = None,
 ) -> Pending:
-    """Start ``tasks`` (``fn(*args)`` each; longest first is best) and return at once.
+    """Start ``tasks`` (``fn(*args)`` each) and return at once.
 
     With ``parallel``: on the host of :func:`start_workers` if one waits, else in processes
     forked now (where :func:`forking`), after calling each of ``preload`` here (importing
     matplotlib once for every worker instead of once in each: measured 0.37 s of CPU a
     worker); else they run in :meth:`Pending.results`. Results must be picklable (bytes,
-    text)."""
+    text). ``costs``: each task's expected time (any unit): the workers take the longest
+    first, so that the last to finish ends soonest (the longest-processing-time rule); the
+    results keep the order of ``tasks``."""
     global _TASKS
     if not (parallel and tasks):
         return Pending(tasks)
+    order: list[int] | None = None
+    if costs is not None:
+        order = sorted(range(len(tasks)), key=lambda k: -costs[k])  # stable for equal costs
+        tasks = [tasks[k] for k in order]
     pending = _to_host(tasks)
     if pending is not None:
-        return pending
+        return replace(pending, order=order)
     if not forking(len(tasks)):
-        return Pending(tasks)
+        return Pending(tasks, order=order)
     for load in preload:
         load()
     _TASKS = tasks
@@ -286,7 +326,7 @@ def start_tasks(
             pool.join()
             _TASKS = ()
 
-    return Pending(tasks, collect)
+    return Pending(tasks, collect, order)
 
 
 def run_tasks(

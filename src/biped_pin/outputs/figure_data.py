@@ -20,6 +20,7 @@ from biped_pin.sim.result import SimulationResult
 
 __all__ = [
     "ANGLES",
+    "BLANKS",
     "COLOURS",
     "KINDS",
     "MOMENTS",
@@ -39,6 +40,14 @@ COLOURS = {"hip": "#1f77b4", "knee": "#2ca02c", "ankle": "#d62728"}
 _PURPLE, _GREY, _ORANGE = "#9467bd", "#7f7f7f", "#ff7f0e"
 ANGLES = "anatomical: flexion +, ankle dorsiflexion +"
 MOMENTS = "anatomical: extensor +, ankle plantarflexor +"
+_TRACKING_SIZE, _TORQUE_SIZE, _LYAPUNOV_SIZE = (9.5, 6.0), (8.0, 5.5), (8.0, 5.0)  # [in]
+BLANKS = {
+    "tracking": (_TRACKING_SIZE, 2),
+    "torque": (_TORQUE_SIZE, len(SIDES)),
+    "lyapunov": (_LYAPUNOV_SIZE, 2),
+}
+"""(size [in], panels) of each time plot: the empty figures a renderer may build ahead
+(:func:`biped_pin.outputs.time_figure.make_blank`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,7 +128,7 @@ def tracking_plot(result: SimulationResult, side: str = "right") -> TimePlot:
             Panel("error desired - actual", "deg", tuple(errors), zero_line=True),
         ),
         transitions(result),
-        size=(9.5, 6.0),
+        size=_TRACKING_SIZE,
         margins=(0.95, 1.45, 0.5, 0.35, 0.15),
     )
 
@@ -151,7 +160,7 @@ def torque_plot(result: SimulationResult, *, mass: float | None = None) -> TimeP
         result.t,
         panels,
         transitions(result),
-        size=(8.0, 5.5),
+        size=_TORQUE_SIZE,
         margins=(1.05, 0.75 if mass else 0.2, 0.5, 0.3, 0.15),  # 3 lines of y label
         title_size=10,
     )
@@ -176,5 +185,6 @@ def lyapunov_plot(result: SimulationResult) -> TimePlot:
             Panel("V", "J", energy, legend="upper right"),
             Panel("dV/dt", "W", tuple(rate), legend="lower right"),
         ),
+        size=_LYAPUNOV_SIZE,
         margins=(0.95, 0.2, 0.5, 0.3, 0.15),  # room for five-digit tick labels [W]
     )

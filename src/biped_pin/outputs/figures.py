@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,7 @@ from biped_pin._files import atomic_write_bytes, ensure_output_dir
 from biped_pin.outputs._parallel import Task, share, start_tasks
 from biped_pin.outputs.figure_data import (
     ANGLES,
+    BLANKS,
     MOMENTS,
     TimePlot,
     lyapunov_plot,
@@ -37,6 +39,7 @@ from biped_pin.outputs.figure_data import (
 from biped_pin.outputs.time_figure import (
     draw_time_plot,
     fixed_margins,
+    make_blank,
     plot_lyapunov,
     plot_torques,
     plot_tracking,
@@ -51,6 +54,7 @@ __all__ = [
     "draw_time_plot",
     "figure_specs",
     "fixed_margins",
+    "idle_work",
     "model_of",
     "plot_lyapunov",
     "plot_torques",
@@ -86,7 +90,11 @@ class FigureSpec:
     ``plot(result) -> TimePlot``: the figure as data (:mod:`biped_pin.outputs.figure_data`), which
     ``draw`` renders with matplotlib and the report plots in the browser (interactive);
     a figure without it is shown in the report as its PNG. ``applies(result)``: whether the
-    result has what the figure shows (None: every result)."""
+    result has what the figure shows (None: every result). ``cost`` [ms]: its drawing time
+    for the default run (both files, measured on a 2-core Xeon VM), by which the renderers
+    take the figures longest first; ``blank()``: builds its empty figure ahead
+    (:mod:`biped_pin.outputs.blanks`), which a renderer does while it waits
+    (:func:`idle_work`)."""
 
     stem: str
     title: str
@@ -96,6 +104,8 @@ class FigureSpec:
     side: str | None = None  # drawn only when the result has roles on this side
     applies: Callable[[SimulationResult], bool] | None = None
     plot: Callable[[SimulationResult], TimePlot] | None = None
+    cost: float = 100.0
+    blank: Callable[[], None] | None = None
 
 
 def _time_figure(
@@ -116,6 +126,12 @@ def _strip(result: SimulationResult, model: Any, cycle: Any) -> Any:
     from biped_pin.viz.sequence import plot_frame_strip
 
     return plot_frame_strip(result, model, cycle=cycle)
+
+
+def _fig8_blank(name: str) -> None:
+    from biped_pin.viz import sequence
+
+    getattr(sequence, name)()
 
 
 def _operating_points(result: SimulationResult, _model: Any, _cycle: Any) -> Any:
@@ -149,6 +165,8 @@ def _tracking(side: str) -> FigureSpec:
         f"Desired (dashed) and actual anatomical angles ({ANGLES}) and the error.",
         lambda r: tracking_plot(r, side),
         side=side,
+        cost=125.0,
+        blank=partial(make_blank, *BLANKS["tracking"]),
     )
 
 
@@ -160,6 +178,8 @@ FIGURES: tuple[FigureSpec, ...] = (
         "Joint moments",
         f"Joint moments, {MOMENTS}, as gait labs report them [N m].",
         lambda r: torque_plot(r),
+        cost=145.0,
+        blank=partial(make_blank, *BLANKS["torque"]),
     ),
     _time_figure(
         "lyapunov",
@@ -167,6 +187,8 @@ FIGURES: tuple[FigureSpec, ...] = (
         LYAPUNOV_NOTE,
         lyapunov_plot,
         applies=lambda r: bool(getattr(r.info, "lyapunov_applies", True)),
+        cost=87.0,
+        blank=partial(make_blank, *BLANKS["lyapunov"]),
     ),
     FigureSpec(
         "actuator_envelope",
@@ -193,6 +215,8 @@ FIGURES: tuple[FigureSpec, ...] = (
         "model).",
         _sequence,
         needs_model=True,
+        cost=88.0,
+        blank=lambda: _fig8_blank("make_sequence_blank"),
     ),
     FigureSpec(
         "fig8_strip",
@@ -200,6 +224,8 @@ FIGURES: tuple[FigureSpec, ...] = (
         "One panel per pose over the same cycle, with time and percent of the cycle.",
         _strip,
         needs_model=True,
+        cost=164.0,
+        blank=lambda: _fig8_blank("make_strip_blank"),
     ),
 )
 """Every figure a run writes and its report shows, in report order."""
@@ -252,6 +278,14 @@ def preload() -> None:
     warm_up(_DPI)
 
 
+def idle_work() -> list[Callable[[], None]]:
+    """What a renderer process does while it waits for a run (after :func:`preload`): build
+    the empty figure of each entry of :data:`FIGURES` that has one (``FigureSpec.blank``),
+    the costliest figure first."""
+    specs = sorted(FIGURES, key=lambda f: -f.cost)
+    return [f.blank for f in specs if f.blank is not None]
+
+
 def model_of(result: SimulationResult) -> Any:
     """The model of ``result`` in this process: the one shared with
     :func:`biped_pin.outputs._parallel.share` under its fingerprint, else reloaded (fingerprint
@@ -295,7 +329,12 @@ def start_figures(
     return at once; the returned function waits for the PNG and SVG bytes (so the caller
     writes its other files meanwhile). Arguments as :func:`render_figures`."""
     tasks = render_tasks(result, model, cycle)
-    pending = start_tasks([task for _, task in tasks], parallel=parallel, preload=(preload,))
+    pending = start_tasks(
+        [task for _, task in tasks],
+        parallel=parallel,
+        preload=(preload,),
+        costs=[spec.cost for spec, _ in tasks],
+    )
 
     def collect() -> list[RenderedFigure]:
         pairs = zip(tasks, pending.results(), strict=True)

@@ -5,12 +5,21 @@ per leg, the joint moments, Lyapunov), and the fixed margins every figure of a r
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
+from biped_pin.outputs import blanks
 from biped_pin.outputs.figure_data import TimePlot, lyapunov_plot, torque_plot, tracking_plot
 from biped_pin.sim.result import SimulationResult
 
-__all__ = ["draw_time_plot", "fixed_margins", "plot_lyapunov", "plot_torques", "plot_tracking"]
+__all__ = [
+    "draw_time_plot",
+    "fixed_margins",
+    "make_blank",
+    "plot_lyapunov",
+    "plot_torques",
+    "plot_tracking",
+]
 
 
 def _figure(width: float, height: float) -> Any:
@@ -49,6 +58,19 @@ def fixed_margins(
     )
 
 
+def _empty(size: tuple[float, float], panels: int) -> Any:
+    """A figure of ``size`` [in] with ``panels`` axes over a shared time axis."""
+    fig = _figure(*size)
+    fig.subplots(panels, 1, sharex=True, squeeze=False)
+    return fig
+
+
+def make_blank(size: tuple[float, float], panels: int) -> None:
+    """Build ahead the empty figure :func:`draw_time_plot` starts from for a plot of
+    ``size`` [in] with ``panels`` panels (:mod:`biped_pin.outputs.blanks`)."""
+    blanks.make(("time", size, panels), partial(_empty, size, panels), ticks=(8, 11))
+
+
 _LABEL_PT = 9.0  # y labels [pt]
 _EM_WIDTH = 0.62  # widest average character of a label, in em (DejaVu Sans: 0.55-0.6)
 
@@ -83,8 +105,9 @@ def draw_time_plot(plot: TimePlot) -> Any:
     (shared time axis), ``label [unit]`` (and the panel's sign note) on each y axis, the
     transitions shaded grey, [unit/kg] on the right axis of a panel with ``per_kg``; the sign
     note is broken into lines that fit beside its panel."""
-    fig = _figure(*plot.size)
-    axes = fig.subplots(len(plot.panels), 1, sharex=True, squeeze=False)[:, 0]
+    key = ("time", plot.size, len(plot.panels))
+    fig = blanks.take(key, partial(_empty, plot.size, len(plot.panels)))
+    axes = fig.axes
     for ax, panel in zip(axes, plot.panels, strict=True):
         for s in panel.series:
             ax.plot(plot.t, s.y, "--" if s.dashed else "-", color=s.colour, lw=s.width,

@@ -188,6 +188,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             record_outputs(out, write_outputs(exc.partial, out, config=config, figures=False))
             print(f"partial result written to {out / 'results.npz'}", file=sys.stderr)
         raise
+    summary = result.summary()  # once: the files, the report and the console
     paths = write_outputs(
         result,
         out,
@@ -195,9 +196,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         figures=not args.no_figures,
         report=not args.no_report,
         model=model,
+        summary=summary,
     )
     record_outputs(out, paths)
-    print(result.summary().to_text())
+    print(summary.to_text())
     if "gait_file" in result.info.extra:
         from biped_pin.gait.trial import describe_gait_file
 

@@ -9,7 +9,9 @@ in the browser (:mod:`biped_pin.viz.plotter`: zoom, hover values with units, a t
 that follows the animation, click to seek), play / pause and a time slider above them; a
 figure that is not a time plot (Fig. 8) as the PNG :func:`biped_pin.outputs.figures.render_figures`
 drew (passed in by ``biped-pin simulate``, which also saves it: nothing is drawn twice). The
-file is written atomically: a failed report leaves no partial file behind.
+file is written atomically: a failed report leaves no partial file behind. The run
+information and summary tables are :mod:`biped_pin.viz.run_info`'s (their names are
+re-exported here).
 """
 
 from __future__ import annotations
@@ -20,14 +22,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from biped_pin.errors import ConfigError
 from biped_pin.model.loader import BipedModel
 from biped_pin.outputs._parallel import Task, start_tasks
-from biped_pin.outputs.actuator_summary import motor_text
 from biped_pin.outputs.figures import FigureSpec
-from biped_pin.outputs.statistics import recorded_subject
 from biped_pin.outputs.summary import CONVENTIONS, Summary
 from biped_pin.sim.result import SimulationResult
 from biped_pin.viz.animation import (
@@ -40,6 +38,7 @@ from biped_pin.viz.animation import (
     write_text,
 )
 from biped_pin.viz.plotter import PlotRun, controls_html, plot_host, plot_script, plots_data, stride
+from biped_pin.viz.run_info import REPORT_STYLE, meta_table, run_settings, summary_tables
 
 __all__ = [
     "REPORT_STYLE",
@@ -54,158 +53,10 @@ __all__ = [
     "write_report",
 ]
 
-REPORT_STYLE = """body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1150px;
-color:#222}
-h1{font-size:1.5em}h2{font-size:1.15em;margin-top:1.6em;border-bottom:1px solid #ddd}
-table{border-collapse:collapse;font-size:.9em}td,th{padding:3px 9px;border-bottom:1px solid #eee}
-td.n{text-align:right;font-variant-numeric:tabular-nums}th{text-align:left;background:#f5f5f5}
-img{max-width:100%}iframe{width:100%;height:560px;border:1px solid #ccc}
-.meta td:first-child{color:#666}p.note{color:#555;font-size:.9em}
-p.ptitle{font-size:.9em;margin:.2em 0}"""
-"""The report's style sheet (also the comparison page's)."""
-
 
 def _img(png: bytes) -> str:
     data = base64.b64encode(png).decode("ascii")
     return f'<img alt="" src="data:image/png;base64,{data}">'
-
-
-def _table(cells: list[list[str]]) -> str:
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in cells[0])
-    body = []
-    for row in cells[1:]:
-        tds = "".join(
-            f'<td class="{"s" if k == 0 else "n"}">{html.escape(c)}</td>' for k, c in enumerate(row)
-        )
-        body.append(f"<tr>{tds}</tr>")
-    return f'<table class="summary"><tr>{head}</tr>{"".join(body)}</table>'
-
-
-def summary_tables(summary: Summary) -> list[str]:
-    """The summary's HTML: steady cycles (mean +- sd), transitions apart, the actuators."""
-    if not summary.cycles:
-        return [
-            "<p>No gait cycles recorded: statistics over the whole run.</p>",
-            _table(summary.table_cells("run")),
-        ]
-    how = (
-        "each value is over that window (one window: sd 0, max = mean)"
-        if summary.trial
-        else "each value is computed per cycle, then mean &plusmn; sample sd over the cycles "
-        "(max: the largest cycle)"
-    )
-    text = html.escape(summary.window_text())
-    per = "over the trial window" if summary.trial else "per cycle"
-    return [
-        f"<p>{text[0].upper()}{text[1:]}: {how}. This is the table to size actuators with.</p>",
-        _table(summary.table_cells("cycles")),
-        "<p>Transitions from rest into the gait and back (artificial: the reference fades the "
-        "gait in and out), apart from the cycles:</p>",
-        _table(summary.table_cells("transitions")),
-        *(
-            [
-                f"<p>Actuators, {per}: limb-side torque tau - J N^2 qdd, motor torque and "
-                "motor speed (mean &plusmn; sd):</p>",
-                _table(summary.table_cells("motor")),
-                f"<p>{html.escape(motor_text(summary.motor))}</p>",
-            ]
-            if summary.motor
-            else []
-        ),
-        *(f"<p>{html.escape(note)}</p>" for note in summary.notes),
-    ]
-
-
-def _gains(x: Any) -> str:
-    if x is None:
-        return "none"
-    m = np.asarray(x, dtype=float)
-    d = np.diag(m)
-    off = float(np.abs(m - np.diag(d)).max()) if m.size else 0.0
-    if off == 0.0 and np.all(d == d[0]):
-        return f"{d[0]:g} I"
-    return "diag(" + ", ".join(f"{v:g}" for v in d) + ")" + (" + off-diagonal" if off else "")
-
-
-def _subject(result: SimulationResult) -> str:
-    mass, height = recorded_subject(result.info)
-    if mass is None:
-        return "not recorded in the run (no N m/kg, W/kg columns)"
-    return f"{mass:g} kg" + (f", {height:g} m" if height is not None else "")
-
-
-def _actuator(result: SimulationResult, model: BipedModel) -> str:
-    actuator = getattr(result.info, "actuator", None)
-    arm = model.armature
-    arm_text = (
-        "none"
-        if not np.any(arm)
-        else ", ".join(f"{n} {a:g}" for n, a in zip(model.joint_names, arm, strict=True))
-    )
-    if actuator:
-        parts = [
-            f"{role}: N = {a['gear_ratio']:g}, J = {a['rotor_inertia']:g} kg m^2, "
-            f"efficiency {a.get('efficiency', 1.0):g}"
-            for role, a in actuator.items()
-        ]
-        return (
-            "; ".join(parts) + f"; armature J N^2 in the mass matrix [kg m^2]: {arm_text}; "
-            "motor-side torque and speed in the summary's actuator table"
-        )
-    return (
-        "none modelled: torques are limb-side joint torques; joint armature (reflected rotor "
-        f"inertia, in the mass matrix) [kg m^2]: {arm_text}"
-    )
-
-
-def _gait(result: SimulationResult, summary: Summary | None = None) -> str:
-    g = result.info.gait
-    if g is None:
-        return "no gait cycles recorded (a set point or a custom reference)"
-    summary = summary if summary is not None else result.summary()
-    what = summary.window_text() if summary.cycles else "no complete gait cycle recorded"
-    return f"{what}; transitions from rest at {g.t0:.3f} s and to rest by {g.t_end:.3f} s"
-
-
-def run_settings(
-    result: SimulationResult, model: BipedModel, summary: Summary | None = None
-) -> list[tuple[str, str]]:
-    """The run information as (name, text) rows: model, subject, gait (a user's gait file:
-    path, SHA-256, columns, periods, fit RMS per role [deg]:
-    :func:`biped_pin.gait.trial.gait_file_rows`), controller and gains, actuator,
-    integrator, signs, simulated time, status, wall time (``summary``: the result's, if
-    already computed)."""
-    from biped_pin.gait.trial import gait_file_rows
-
-    i = result.info
-    record = i.extra.get("gait_file")
-    gait = gait_file_rows(record) if record else []
-    return [
-        ("model", f"{i.model_name} ({i.model_source})"),
-        ("fingerprint", i.model_fingerprint),
-        ("subject", _subject(result)),
-        ("gait", _gait(result, summary)),
-        *gait,
-        (
-            "controller",
-            f"{i.controller}, Kp = {_gains(i.kp)} [N m/rad], Kv = {_gains(i.kv)} [N m s/rad]",
-        ),
-        ("actuator", _actuator(result, model)),
-        ("integrator", f"{i.integrator}, dt = {i.dt} s, control {i.control}, kernel {i.kernel}"),
-        ("signs and units", CONVENTIONS),
-        ("simulated time", f"{result.duration:.3f} s ({len(result.t)} samples)"),
-        ("status", i.status + (f": {i.message}" if i.message else "")),
-        ("wall time", f"{i.wall_time:.2f} s"),
-    ]
-
-
-def meta_table(result: SimulationResult, model: BipedModel, summary: Summary | None = None) -> str:
-    """The run information table (:func:`run_settings`)."""
-    rows = "".join(
-        f"<tr><td>{k}</td><td>{html.escape(str(v))}</td></tr>"
-        for k, v in run_settings(result, model, summary)
-    )
-    return f'<table class="meta">{rows}</table>'
 
 
 def _scene_task(result: SimulationResult, fps: float) -> tuple[str, AnimationInfo]:
@@ -215,6 +66,7 @@ def _scene_task(result: SimulationResult, fps: float) -> tuple[str, AnimationInf
 
 
 Parts = tuple[list[Any], tuple[str, AnimationInfo] | None]
+_SCENE_COST = 30.0  # [ms] the scene's build (msgpack packs it), as FigureSpec.cost: last
 
 
 def start_report_parts(
@@ -239,12 +91,13 @@ def start_report_parts(
         if all_figures or spec.plot is None
     ]
     tasks: list[Task] = [task for _, task in figs]
+    costs = [spec.cost for spec, _ in figs]
     if animation:
         AnimationOptions(fps=fps)  # checks fps here, not in a worker
-        # last: 30 ms, the shortest task since msgpack packs it (a figure takes 75-130 ms)
         tasks.append((_scene_task, (result, fps)))
+        costs.append(_SCENE_COST)
     loads = ([figures.preload] if figs else []) + ([anim.preload] if animation else [])
-    pending = start_tasks(tasks, parallel=parallel, preload=loads)
+    pending = start_tasks(tasks, parallel=parallel, preload=loads, costs=costs)
 
     def collect() -> Parts:
         done = pending.results()
@@ -300,16 +153,23 @@ Finish = Callable[[Sequence[Any], tuple[str, AnimationInfo] | None], str]
 """Completes a :func:`report_page`: (rendered figures, scene) -> the report's HTML."""
 
 
-def report_page(result: SimulationResult, model: BipedModel, *, animation: bool = True) -> Finish:
+def report_page(
+    result: SimulationResult,
+    model: BipedModel,
+    *,
+    animation: bool = True,
+    summary: Summary | None = None,
+) -> Finish:
     """The report with everything but the drawings built now (run information, summary
     tables, the time plots' data); the returned function adds the figures' PNGs (Fig. 8) and
     the animation ``scene`` (:func:`render_report_parts`) and returns the HTML. ``biped-pin
-    simulate`` builds it while the workers draw."""
+    simulate`` builds it while the workers draw. ``summary``: ``result.summary()`` if the
+    caller already has it."""
     from biped_pin.outputs.figures import figure_specs
 
     check_model(result, model)
     specs = figure_specs(result, model)
-    summary = result.summary()
+    summary = result.summary() if summary is None else summary
     head = [
         "<!DOCTYPE html><html><head><meta charset='utf-8'>",
         f"<title>biped_pin run: {html.escape(model.name)}</title><style>{REPORT_STYLE}</style>",

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -21,13 +22,22 @@ import numpy as np
 from biped_pin._files import atomic_write_bytes, ensure_output_dir
 from biped_pin.errors import ConfigError
 from biped_pin.model.loader import BipedModel
+from biped_pin.outputs import blanks
 from biped_pin.outputs.figures import fixed_margins
 from biped_pin.sim.result import SimulationResult
 from biped_pin.viz._deps import require
 from biped_pin.viz.animation import check_model, sample
 from biped_pin.viz.scene import LEG_COLOURS, sagittal_axes
 
-__all__ = ["cycle_window", "leg_points", "plot_frame_strip", "plot_sequence", "save_sequence"]
+__all__ = [
+    "cycle_window",
+    "leg_points",
+    "make_sequence_blank",
+    "make_strip_blank",
+    "plot_frame_strip",
+    "plot_sequence",
+    "save_sequence",
+]
 
 _CHAIN = ("hip", "knee", "ankle", "toe")
 
@@ -121,6 +131,37 @@ def _draw_pose(ax: Any, pts: dict[str, np.ndarray], dy: float, alpha: float) -> 
         )
 
 
+def _sequence_axes() -> Any:
+    """The empty figure of :func:`plot_sequence` (its width is set from the poses)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4.5, 4.0))
+    fig.add_subplot(1, 1, 1)
+    return fig
+
+
+def _strip_axes(n_frames: int) -> Any:
+    """The empty figure of :func:`plot_frame_strip`: ``n_frames`` panels sharing both axes
+    (its height is set from the poses)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(1.5 * n_frames + 0.4, 3.0))
+    fig.subplots(1, n_frames, sharex=True, sharey=True, squeeze=False)
+    return fig
+
+
+def make_strip_blank(n_frames: int = 8) -> None:
+    """Build ahead the empty figure of :func:`plot_frame_strip` with ``n_frames`` panels
+    (:mod:`biped_pin.outputs.blanks`: a renderer process does it while it waits for the
+    run)."""
+    blanks.make(("fig8_strip", n_frames), partial(_strip_axes, n_frames), ticks=(4, 7))
+
+
+def make_sequence_blank() -> None:
+    """Build ahead the empty figure of :func:`plot_sequence` (as :func:`make_strip_blank`)."""
+    blanks.make("fig8_sequence", _sequence_axes, ticks=(10, 7))
+
+
 def _legend(ax: Any) -> None:
     for side in ("right", "left"):
         ax.plot([], [], "-", color=LEG_COLOURS[side], lw=2.2, label=f"{side} leg")
@@ -143,7 +184,7 @@ def plot_sequence(
     overlays them, later poses darker). ``desired``: draw q_des instead of q.
     Returns a matplotlib Figure.
     """
-    figure = require("matplotlib.figure", package="matplotlib")
+    require("matplotlib.figure", package="matplotlib")
     times, qs, (a, b) = _poses(result, model, cycle, n_poses, "q_des" if desired else "q")
     axes = sagittal_axes(model)
     rest = np.concatenate(list(leg_points(model, model.q_rest, axes).values()))
@@ -153,8 +194,9 @@ def plot_sequence(
     ys = np.concatenate([p[:, 0] + k * dy for k, pp in enumerate(poses) for p in pp.values()])
     zs = np.concatenate([p[:, 1] for pp in poses for p in pp.values()])
     aspect = float(np.ptp(ys)) / max(float(np.ptp(zs)), 1e-6)
-    fig = figure.Figure(figsize=(min(18.0, max(4.5, 1.4 + 3.0 * aspect)), 4.0))
-    ax = fig.add_subplot(1, 1, 1)
+    fig = blanks.take("fig8_sequence", _sequence_axes)
+    fig.set_size_inches(min(18.0, max(4.5, 1.4 + 3.0 * aspect)), 4.0)
+    ax = fig.axes[0]
     for k, pts in enumerate(poses):
         alpha = 1.0 if dy > 0 else 0.25 + 0.75 * k / max(n_poses - 1, 1)
         _draw_pose(ax, pts, k * dy, alpha)
@@ -182,15 +224,16 @@ def plot_frame_strip(
     desired: bool = False,
 ) -> Any:
     """Fig. 8 as a strip: one panel per pose over one cycle, with time and cycle percent."""
-    figure = require("matplotlib.figure", package="matplotlib")
+    require("matplotlib.figure", package="matplotlib")
     times, qs, (a, b) = _poses(result, model, cycle, n_frames, "q_des" if desired else "q")
     axes_ = sagittal_axes(model)
     poses = [leg_points(model, q, axes_) for q in qs]
     pts = np.concatenate([p for pp in poses for p in pp.values()])
     ratio = float(np.ptp(pts[:, 1])) / max(float(np.ptp(pts[:, 0])), 1e-6)
     height = 1.1 + 1.5 * min(max(ratio, 0.3), 3.0)
-    fig = figure.Figure(figsize=(1.5 * n_frames + 0.4, height))
-    axes = fig.subplots(1, n_frames, sharex=True, sharey=True, squeeze=False)[0]
+    fig = blanks.take(("fig8_strip", n_frames), partial(_strip_axes, n_frames))
+    fig.set_size_inches(1.5 * n_frames + 0.4, height)
+    axes = fig.axes
     for k, (ax, pose) in enumerate(zip(axes, poses, strict=True)):
         _draw_pose(ax, pose, 0.0, 1.0)
         pct = 100.0 * (times[k] - a) / (b - a) if b > a else 0.0
