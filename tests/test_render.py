@@ -195,6 +195,85 @@ def test_outputs_from_the_host_are_the_serial_bytes(
     assert multiprocessing.active_children() == []
 
 
+def test_a_figure_drawn_on_its_blank_is_the_fresh_drawing_byte_for_byte(
+    gait_run, biped, monkeypatch
+) -> None:
+    from biped_pin.outputs import blanks
+
+    monkeypatch.setattr(blanks, "_POOL", {})
+    specs = [s for s in figures.figure_specs(gait_run, biped) if s.blank is not None]
+    assert {s.stem for s in specs} >= {"fig7_right", "torques", "lyapunov", "fig8_strip"}
+    for spec in specs:
+        fresh = png_and_svg(spec.draw(gait_run, biped, None), dpi=DPI, salt=spec.stem)
+        spec.blank()
+        assert sum(len(v) for v in blanks._POOL.values()) == 1
+        ours = png_and_svg(spec.draw(gait_run, biped, None), dpi=DPI, salt=spec.stem)
+        assert sum(len(v) for v in blanks._POOL.values()) == 0, spec.stem  # it was used
+        assert ours == fresh, spec.stem  # matplotlib's own lazily made ticks: same bytes
+    fig = figures.FIGURES[0].draw(gait_run, biped, None)  # no blank left: a new figure
+    assert len(fig.axes[0].xaxis.majorTicks) == 1  # ticks not made until it is drawn
+
+
+def _record(log: list[int], k: int) -> int:
+    log.append(k)
+    return 10 * k
+
+
+def test_tasks_are_taken_longest_first_and_returned_in_order(monkeypatch) -> None:
+    log: list[int] = []
+    tasks = [(_record, (log, k)) for k in range(5)]
+    monkeypatch.setattr(_parallel, "forking", lambda n_tasks=2: False)  # run here
+    costs = [1.0, 5.0, 3.0, 5.0, 0.5]
+    pending = _parallel.start_tasks(tasks, costs=costs)
+    assert pending.results() == [0, 10, 20, 30, 40]
+    assert log == [1, 3, 2, 0, 4]  # decreasing cost, ties in the given order
+    log.clear()
+    assert _parallel.start_tasks(tasks).results() == [0, 10, 20, 30, 40]
+    assert log == [0, 1, 2, 3, 4]
+
+
+def test_the_host_returns_cost_ordered_tasks_in_the_callers_order(can_fork_here) -> None:
+    if not can_fork_here(2):
+        return  # ran alone in a fresh process
+    assert _parallel.start_workers()
+    tasks = [(_pid_of, (k,)) for k in range(9)]
+    done = _parallel.start_tasks(tasks, costs=[(k * 7) % 9 for k in range(9)]).results()
+    assert [k for k, _ in done] == list(range(9))
+    assert os.getpid() not in {pid for _, pid in done}
+
+
+def _mark(folder: Path, k: int, pause: float = 0.0) -> None:
+    import time
+
+    time.sleep(pause)
+    (folder / f"idle{k}").write_text(str(os.getpid()))
+
+
+def _wait_for(path: Path) -> None:
+    import time
+
+    for _ in range(3000):  # a host started under load may take seconds to get there
+        if path.exists():
+            return
+        time.sleep(0.01)
+    raise AssertionError(f"{path} was never written")
+
+
+def test_the_host_works_ahead_until_the_tasks_come(tmp_path: Path, can_fork_here) -> None:
+    if not can_fork_here(2):
+        return  # ran alone in a fresh process
+    from functools import partial
+
+    idle = [partial(_mark, tmp_path, k, 0.05) for k in range(200)]  # 10 s of work ahead
+    assert _parallel.start_workers([], idle)
+    _wait_for(tmp_path / "idle0")
+    assert _parallel.run_tasks([(abs, (-3,)), (abs, (-4,))]) == [3, 4]
+    marks = sorted(tmp_path.glob("idle*"))
+    assert 1 <= len(marks) < 200  # it stopped when the tasks came
+    assert os.getpid() not in {int(m.read_text()) for m in marks}  # done in the host
+    assert multiprocessing.active_children() == []
+
+
 # -- last: the browser's threads, alive until the module ends, stop the forking above
 
 

@@ -198,6 +198,7 @@ FIGURES: tuple[FigureSpec, ...] = (
         "transitions grey).",
         _operating_points,
         applies=_has_actuator,
+        cost=318.0,
     ),
     FigureSpec(
         "ground_forces",
@@ -207,6 +208,7 @@ FIGURES: tuple[FigureSpec, ...] = (
         "toe offs from the vertical force.",
         _ground_forces,
         applies=_has_contact,
+        cost=161.0,
     ),
     FigureSpec(
         "fig8_sequence",
