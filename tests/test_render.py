@@ -214,6 +214,14 @@ def test_a_figure_drawn_on_its_blank_is_the_fresh_drawing_byte_for_byte(
     assert len(fig.axes[0].xaxis.majorTicks) == 1  # ticks not made until it is drawn
 
 
+def test_unlabelled_axes_placed_ahead_change_no_byte(gait_run, biped) -> None:
+    for spec in figures.figure_specs(gait_run, biped):
+        auto = png_and_svg(spec.draw(gait_run, biped, None), dpi=DPI, salt=spec.stem)
+        fig = spec.draw(gait_run, biped, None)
+        figures._unlabelled_axes_placed(fig)
+        assert png_and_svg(fig, dpi=DPI, salt=spec.stem) == auto, spec.stem
+
+
 def _record(log: list[int], k: int) -> int:
     log.append(k)
     return 10 * k

@@ -260,7 +260,20 @@ def _draw_bytes(
     the figure's artists for both files)."""
     from biped_pin.outputs.render import png_and_svg
 
-    return png_and_svg(spec.draw(result, model, cycle), dpi=_DPI, salt=spec.stem)
+    fig = spec.draw(result, model, cycle)
+    _unlabelled_axes_placed(fig)
+    return png_and_svg(fig, dpi=_DPI, salt=spec.stem)
+
+
+def _unlabelled_axes_placed(fig: Any) -> None:
+    """Give every axis without a label a fixed label position: matplotlib then skips placing
+    that empty label, which measured the tick labels of the axis and of every axis sharing it
+    once more on each drawing (the frame strip's 16 axes, 15 unlabelled: 15 % of its
+    rendering). An empty label is not drawn: the files are the same bytes."""
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if not axis.label.get_text():
+                axis.set_label_coords(0.5, 0.5)
 
 
 def preload() -> None:
