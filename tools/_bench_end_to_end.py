@@ -28,7 +28,7 @@ WRAP = {
     "biped_pin.sim.closed_loop": ("simulate",),
     "biped_pin.io.export": ("export_run",),
     "biped_pin.outputs.figures": ("write_rendered",),
-    "biped_pin.viz.report": ("start_report_parts", "write_report"),
+    "biped_pin.viz.report_parts": ("start_report_parts",),
 }
 
 

@@ -188,12 +188,10 @@ def write_outputs(
     if the caller already has it (computed here otherwise, once for the files and the report).
     The report is skipped when the visualisation extras are not installed.
     """
-    from biped_pin.io.export import export_run
-
     out = ensure_output_dir(out_dir)
     if report:
         try:
-            from biped_pin.viz import report as report_mod
+            from biped_pin.viz import report_parts
         except ImportError:
             report = False
     collect: Any = None
@@ -203,12 +201,14 @@ def write_outputs(
 
         bm = model if model is not None else model_for_result(result)
         if report:
-            collect = report_mod.start_report_parts(
+            collect = report_parts.start_report_parts(
                 result, bm, parallel=parallel, all_figures=figures
             )
         else:
             start = start_figures(result, bm, parallel=parallel)
             collect = lambda: (start(), None)  # noqa: E731
+    from biped_pin.io.export import export_run  # imported while the workers draw
+
     summary = result.summary() if summary is None else summary
     written = [
         *export_run(result, out, config.output.resolved()),
@@ -225,6 +225,8 @@ def write_outputs(
         return written
     from biped_pin.outputs.figures import write_rendered
 
+    if report:
+        from biped_pin.viz import report as report_mod
     page = report_mod.report_page(result, bm, summary=summary) if report else None  # meanwhile
     rendered, scene = collect()
     if figures:
