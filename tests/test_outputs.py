@@ -268,3 +268,22 @@ def test_the_subject_is_recorded_and_scales_the_per_kg_columns(gait_run) -> None
         assert row["peak_power_mean_per_kg"] == pytest.approx(c.peak_power.mean / 75.0)
     head = s.to_csv().splitlines()[0]
     assert "peak_torque_mean_per_kg [N m/kg]" in head and "peak_power_mean_per_kg [W/kg]" in head
+
+
+def test_the_runs_npz_holds_the_deflated_archives_arrays_stored(gait_run, tmp_path) -> None:
+    import zipfile
+
+    from biped_pin.io.export import export_run
+    from biped_pin.sim.result import SimulationResult
+
+    (ours,) = export_run(gait_run, tmp_path, ["npz"])
+    deflated = gait_run.to_npz(tmp_path / "deflated.npz")  # numpy's savez_compressed
+    with zipfile.ZipFile(ours) as a, zipfile.ZipFile(deflated) as b:
+        assert {i.compress_type for i in a.infolist()} == {zipfile.ZIP_STORED}
+        assert {i.compress_type for i in b.infolist()} == {zipfile.ZIP_DEFLATED}
+        assert sorted(a.namelist()) == sorted(b.namelist())
+    with np.load(ours) as x, np.load(deflated) as y:
+        for key in y.files:
+            assert x[key].dtype == y[key].dtype and np.array_equal(x[key], y[key]), key
+    back = SimulationResult.from_npz(ours)  # the results file reader takes it
+    assert np.array_equal(back.tau, gait_run.tau) and back.info == gait_run.info

@@ -2,7 +2,8 @@
 
 Formats (:data:`biped_pin.choices.EXPORT_FORMATS`), file ``<stem>.<format>``:
 
-- ``npz``: the results archive (:meth:`~biped_pin.sim.result.SimulationResult.to_npz`).
+- ``npz``: the results archive (:meth:`~biped_pin.sim.result.SimulationResult.to_npz`, its
+  members stored: writing them deflated cost 55 ms for 26 % less space).
 - ``sto``: OpenSim Storage, ``inDegrees=yes``: per role OpenSim's coordinate ``<coord>``
   [deg] (``hip_flexion_r``, ``knee_angle_r`` negative in flexion, ``ankle_angle_r``;
   :mod:`biped_pin.io.coordinates`), ``<coord>_speed`` [deg/s], ``<coord>_desired`` [deg],
@@ -242,7 +243,9 @@ def write_result_mat(result: Any, path: str | Path) -> Path:
 
 
 def _npz(result: Any, path: str | Path) -> Path:
-    return Path(result.to_npz(path))
+    # members stored, not deflated: 1.4 ms against 55 ms for a 10 s run (float arrays deflate
+    # to 0.74 of their size only), the same arrays
+    return Path(result.to_npz(path, compress=False))
 
 
 _WRITERS: dict[str, Callable[[Any, str | Path], Path]] = {

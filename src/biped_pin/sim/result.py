@@ -303,18 +303,18 @@ class SimulationResult:
 
     # -- files ---------------------------------------------------------------------------
 
-    def to_npz(self, path: str | Path) -> Path:
+    def to_npz(self, path: str | Path, *, compress: bool = True) -> Path:
         """Write every array and the run info to ``path`` atomically (no pickle;
-        :mod:`biped_pin.sim.results_file`)."""
+        :mod:`biped_pin.sim.results_file`); ``compress``: deflate the members (zlib level 6,
+        about 55 ms for a 10 s run; else stored, 1.4x the size, the same content)."""
         from biped_pin.sim.results_file import FORMAT
 
         buf = io.BytesIO()
         arrays = {k: getattr(self, k) for k in ARRAY_KEYS}
         if self.environment is not None:
             arrays.update(self.environment.arrays())
-        np.savez_compressed(
-            buf, format=np.array(FORMAT), info=np.array(self.info.to_json()), **arrays
-        )
+        save = np.savez_compressed if compress else np.savez
+        save(buf, format=np.array(FORMAT), info=np.array(self.info.to_json()), **arrays)
         return atomic_write_bytes(path, buf.getvalue())
 
     @classmethod
