@@ -17,7 +17,9 @@ Two ways to fork:
   sends it the tasks (pickled: a result pickles in a few ms); the host forks one helper (which
   inherits its imports) and the two take the tasks one by one from a shared queue. The
   imports (about 0.6 s of CPU) thus leave the critical path and are paid once, not once per
-  worker. One batch of tasks per :func:`start_workers`.
+  worker. Between its imports and the tasks it does the ``idle`` work it was given, one piece
+  at a time while no task has come (the figures' empty axes: :mod:`biped_pin.outputs.blanks`).
+  One batch of tasks per :func:`start_workers`; with ``costs`` the longest tasks go first.
 """
 
 from __future__ import annotations
