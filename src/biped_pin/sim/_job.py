@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -98,7 +99,12 @@ def run_info(
     wall: float,
     failure: Any,
     reference: Any = None,
+    *,
+    kernel: str = "pinocchio",
+    saturation_counts: tuple[int, ...] = (),
 ) -> RunInfo:
+    """What produced a run (:class:`RunInfo`): ``wall`` [s], ``failure`` (time [s], joint
+    name) or None, ``kernel`` and ``saturation_counts`` set at once (no second copy)."""
     roles: dict[str, dict[str, float | int | str]] = {
         r.role: {"index": r.index, "joint": r.joint, "sign": r.sign, "offset": r.offset}
         for r in model.roles.values()
@@ -118,6 +124,8 @@ def run_info(
         dt=dt,
         control=control,
         control_period=period,
+        kernel=kernel,
+        saturation_counts=saturation_counts,
         status="complete" if failure is None else "diverged",
         message="" if failure is None else f"diverged at t = {failure[0]:.4f} s in {failure[1]}",
         wall_time=wall,
@@ -138,10 +146,17 @@ def _actuator_items(actuator: Actuator) -> tuple[tuple[str, float], ...]:
 
 
 def _absolute(source: str) -> str:
-    """A model path made absolute (a results file outlives the working folder it ran in)."""
+    """A model path made absolute (a results file outlives the working folder it ran in);
+    ``str(Path(source).absolute())``, returned as is when it already is that (absolute and
+    normalised: the loader's paths; pathlib's parsing cost more than the rest of the run info)."""
+    if not source or source.startswith("<"):
+        return source
+    posix = os.sep == "/" and source.startswith("/") and "//" not in source
+    if posix and "/./" not in source and not source.endswith(("/", "/.")):
+        return source
     from pathlib import Path
 
-    return str(Path(source).absolute()) if source and not source.startswith("<") else source
+    return str(Path(source).absolute())
 
 
 def package(
