@@ -33,8 +33,10 @@ __all__ = [
     "dispatchers",
     "first_use",
     "kernel_stamp",
+    "load_object",
     "package_stamp",
     "seal",
+    "store_object",
 ]
 
 _PACKAGE = "biped_pin.fast"
@@ -65,6 +67,39 @@ KERNELS: dict[str, tuple[str, ...]] = {
 _LAWS = ("contact.py", "resistance.py")
 """The modules of :mod:`biped_pin.environment` whose ``njit`` laws the environment kernel
 compiles in: part of the stamp of :mod:`biped_pin.fast`."""
+
+
+def load_object(codegen: Any, name: str, path: Path, magic: bytes) -> Any:
+    """The code library ``name`` whose object code :func:`store_object` kept at ``path``
+    (header ``magic`` and checksum verified), or None (missing, damaged, other format)."""
+    try:
+        blob = path.read_bytes()
+    except OSError:
+        return None
+    n = len(magic)
+    head, digest = blob[:n], blob[n : n + 32]
+    size = int.from_bytes(blob[n + 32 : n + 40], "little")
+    body = blob[n + 40 :]
+    if head != magic or hashlib.sha256(body).digest() != digest or size > len(body):
+        return None
+    return codegen.unserialize_library((name, "object", (body[:size], body[size:])))
+
+
+def store_object(library: Any, path: Path, magic: bytes) -> None:
+    """Keep the finalised code library's object code and bitcode at ``path`` behind ``magic``
+    and a SHA-256 checksum (written whole, then renamed; a read-only folder is skipped: the
+    next process compiles again)."""
+    _, _, (obj, bitcode) = library.serialize_using_object_code()
+    body = bytes(obj) + bytes(bitcode)
+    blob = magic + hashlib.sha256(body).digest() + len(obj).to_bytes(8, "little") + body
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".code-")
+        with os.fdopen(fd, "wb") as f:
+            f.write(blob)
+        os.replace(tmp, path)
+    except OSError:
+        pass
 
 
 def package_stamp(folder: Path = _DIR) -> str:

@@ -53,6 +53,7 @@ __all__ = [
     "record_outputs",
     "run",
     "scratch",
+    "step",
 ]
 
 RECORD, ACCUMULATE, JACOBIAN = 0, 1, 2
@@ -285,6 +286,20 @@ def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
         W[W_Q, i] = x[i]
         W[W_V, i] = x[6 + i]
     return row, -1, -1, hint
+
+
+def step(
+    mo: Any, re: Any, co: Any, general: bool | None, grid: Any, out: Outputs, W: np.ndarray,
+    Mp: np.ndarray, S: np.ndarray, k0: int, k1: int, row: int, hint: int,
+) -> tuple[int, int, int, int]:  # fmt: skip
+    """:func:`run` for every caller: the common run (``general`` None, RECORD) through the
+    model's generated code (:func:`biped_pin.fast._planar_code.run`, the same operations:
+    numba compiles nothing for it), every other run through :func:`run`."""
+    if general is None and out.mode == RECORD:
+        from biped_pin.fast import _planar_code
+
+        return _planar_code.run(mo, re, co, grid, out, W, Mp, k0, k1, row, hint)
+    return run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint)  # type: ignore[no-any-return]
 
 
 def record_outputs(rec6: np.ndarray, rec1: np.ndarray, sat: np.ndarray) -> Outputs:

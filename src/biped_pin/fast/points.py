@@ -40,6 +40,11 @@ def jacobians(
     :func:`biped_pin.control.stability.closed_loop_eigenvalues` does with Python calls: one
     call of :func:`biped_pin.fast.loop.run` in its JACOBIAN mode (24 T first stages; ``re``
     only types the call, the reference of each row is R[t])."""
+    if general is None:  # the model's generated code (fast._planar_code)
+        from biped_pin.fast import _planar_code
+
+        _planar_code.jacobians(mo, co, R, J, h)
+        return
     n = 24 * R.shape[0]
     W, Mp = kn.workspace()
     grid = steps(0.0, n - 1, 0, 1, np.inf)
@@ -57,7 +62,7 @@ def _at(
     W[kn.W_Q], W[kn.W_V] = q, v
     re = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, 6)), False)
     co = Law(kn.PD, np.zeros((6, 6)), np.zeros((6, 6)), np.full(6, np.inf), True)
-    lp.run(mo, re, co, lp.general(co, 0), *first_stage(), W, Mp, lp.scratch(), 0, 0, 0, 0)
+    lp.step(mo, re, co, lp.general(co, 0), *first_stage(), W, Mp, lp.scratch(), 0, 0, 0, 0)
     return W, Mp, mo
 
 

@@ -186,8 +186,8 @@ def run(
     wall = time.perf_counter()
     for k0 in range(0, n_steps, chunk):
         k1 = min(n_steps, k0 + chunk)
-        row, fail, joint, hint = lp.run(prep.mo, prep.re, prep.co, general, grid, out, W, Mp, S,
-                                        k0, k1, row, hint)  # fmt: skip
+        row, fail, joint, hint = lp.step(prep.mo, prep.re, prep.co, general, grid, out, W, Mp,
+                                         S, k0, k1, row, hint)  # fmt: skip
         if fail >= 0:
             failure = ((fail + 1) * dt, int(joint))
             break

@@ -102,8 +102,8 @@ def windows(
     grid = structs.steps(h, steps, 0, every, np.inf)
     out = loop.record_outputs(rec6, rec1, sat)
     S = loop.scratch()
-    _, fail, _, _ = loop.run(prep.mo, re, prep.co, prep.general, grid, out, W, Mp, S, 0, steps, 0,
-                             0)  # fmt: skip
+    _, fail, _, _ = loop.step(prep.mo, re, prep.co, prep.general, grid, out, W, Mp, S, 0, steps,
+                              0, 0)  # fmt: skip
     end = (W[kernel.W_Q].copy(), W[kernel.W_V].copy())
     return (None if fail >= 0 else rec6[3].copy()), end
 
