@@ -41,7 +41,9 @@ from biped_pin.gait.reference import SetPoint
 
 bm = biped_pin.load_model()
 ref = SetPoint(np.zeros(bm.nq))
-simulate(bm, ref, PDGravity(100.0, 5.0), duration=0.01)
+simulate(bm, ref, PDGravity(100.0, 5.0), duration=0.01)  # the planar kernel's generated code
+simulate(bm, ref, PDGravity(100.0, 5.0), duration=0.01, control="zoh", control_period=2e-3,
+         check_step=False)  # the planar kernel's general loop (numba)
 simulate(bm, ref, PDGravity(100.0, 5.0), duration=0.01, kernel="compiled-tree")
 simulate_batch(bm, ref, np.full(2, 100.0), np.full(2, 5.0), duration=0.01)
 kp = np.tile(np.diag(np.full(bm.nq, 100.0)), (2, 1, 1))
@@ -51,11 +53,13 @@ files = {}
 for disp in _disk_cache.dispatchers():
     folder = disp._cache._cache_path
     for name in os.listdir(folder):
-        if name.endswith((".nbi", ".nbc")):
+        if name.endswith((".nbi", ".nbc", ".bin")):
             files[os.path.join(folder, name)] = os.stat(os.path.join(folder, name)).st_mtime_ns
 used = {d.py_func.__module__ + "." + d.py_func.__qualname__: len(d.signatures)
         for d in _disk_cache.dispatchers()}
-print(json.dumps({"compiled": compiled, "files": files, "used": used}))
+from biped_pin.fast import _ir_cache
+code = {k[0]: v.origin for k, v in _ir_cache._BY_KEY.items()}
+print(json.dumps({"compiled": compiled, "files": files, "used": used, "code": code}))
 """
 )
 
@@ -80,6 +84,8 @@ def test_a_second_process_loads_every_kernel_without_compiling() -> None:
         "biped_pin.fast._batch_kernel.run_batch",
     ):
         assert second["used"][entry] >= 1, entry  # called, so loaded from the cache
+    assert second["code"] == {"planar": "loaded", "region": "loaded"}  # generated code
+    assert any(os.path.basename(f).startswith("planar-") for f in second["files"])
     third = _run()
     assert third["compiled"] == [] or all(
         not m.startswith("biped_pin.fast") for m in third["compiled"]
@@ -109,9 +115,11 @@ _SMALL = (
     _COUNT
     + r"""
 import biped_pin.fast
-from biped_pin.fast import region
-region.ray_limits(np.array([-1.0, 0.0]), np.array([0.0, 1.0]))
-print(json.dumps({"file": region.__file__, "compiled": compiled}))
+from biped_pin.fast import _env_laws, _ir_cache, region
+_env_laws.addresses(("clip",))  # a small numba kernel
+region.ray_limits(np.array([-1.0, 0.0]), np.array([0.0, 1.0]))  # generated code
+origin = _ir_cache._BY_KEY[("region", b"")].origin
+print(json.dumps({"file": region.__file__, "compiled": compiled, "origin": origin}))
 """
 )
 
@@ -143,15 +151,17 @@ def test_a_fresh_install_of_the_same_sources_loads_the_cache(tmp_path: Path) -> 
     first, second = _install(tmp_path, "venv1"), _install(tmp_path, "venv2")
     a, b = run(first), run(second)
     assert a["file"].startswith(str(first)) and b["file"].startswith(str(second))
-    assert "biped_pin.fast.region" in a["compiled"]
-    assert b["compiled"] == []
+    assert "biped_pin.fast._env_laws" in a["compiled"] and a["origin"] == "compiled"
+    assert b["compiled"] == [] and b["origin"] == "loaded"
     ours = [p for p in cache.iterdir() if p.name.startswith("biped_pin-")]
     assert [p.name for p in ours] == [f"biped_pin-{_disk_cache.kernel_stamp()[:16]}"]
     assert any(p.suffix == ".nbi" for p in ours[0].iterdir())
+    assert any(p.name.startswith("region-") for p in ours[0].iterdir())
     assert all(p in ours or not any(p.iterdir()) for p in cache.iterdir())  # numba's own: empty
     region = second / "biped_pin" / "fast" / "region.py"
     region.write_text(region.read_text() + "\n# edited\n")
-    assert "biped_pin.fast.region" in run(second)["compiled"]
+    edited = run(second)
+    assert "biped_pin.fast._env_laws" in edited["compiled"] and edited["origin"] == "compiled"
     assert len([p for p in cache.iterdir() if p.name.startswith("biped_pin-")]) == 2
 
 
@@ -188,6 +198,7 @@ class _Count(event.Listener):
 event.register("numba:compile", _Count())
 import biped_pin
 from biped_pin.control.laws import PDGravity
+from biped_pin.fast import _ir_cache
 from biped_pin.gait.normative import gait_reference
 
 bm = biped_pin.load_model(actuator=biped_pin.Actuator(100.0, 5e-6))  # the bench's plant
@@ -195,34 +206,27 @@ ref = gait_reference(bm, cycles=1)
 warnings.simplefilter("ignore")
 biped_pin.simulate(bm, ref, PDGravity(1600.0, 80.0), duration=0.2)  # defaults: step check
 lean = list(compiled)
+code = sorted((k[0], v.origin) for k, v in _ir_cache._BY_KEY.items())
 biped_pin.simulate(bm, ref, PDGravity(1600.0, 80.0), duration=0.2, control="zoh",
                    control_period=1e-3, check_step=False)
-print(json.dumps({"lean": lean, "zoh": compiled[len(lean):]}))
+print(json.dumps({"lean": lean, "code": code, "zoh": compiled[len(lean):]}))
 """
 
 
-def test_the_common_run_compiles_only_the_lean_loop(tmp_path: Path) -> None:
+def test_the_common_run_compiles_no_numba_function(tmp_path: Path) -> None:
     """A first `simulate` with its defaults (PD + gravity, diagonal gains, no limit: the lean
-    legs; step check and model check included), empty caches, compiles the loop once and
-    never the general legs (numba prunes them: `loop.run(general=None)`); a ZOH run then
-    compiles the general loop, with one specialisation of `kernel.leg` (not one per leg)."""
+    legs; step check and model check included), empty caches, compiles no numba function: the
+    model's generated code and the step check's region are compiled (generated IR, once);
+    a ZOH run then compiles numba's general loop, with one specialisation of `kernel.leg` (not
+    one per leg)."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_DISABLE")}
     env.update(NUMBA_CACHE_DIR=str(tmp_path / "numba"), BIPED_PIN_CACHE_DIR=str(tmp_path / "c"))
     out = subprocess.run([sys.executable, "-c", _LEAN], capture_output=True, text=True,
                          env=env, check=True)  # fmt: skip
     got = json.loads(out.stdout.strip().splitlines()[-1])
     lean = [f for f in got["lean"] if f.startswith("biped_pin.fast")]
-    assert lean.count("biped_pin.fast.loop.run") == 1, lean  # compiled: the cache was empty
-    # nothing else of the kernel: the step check's Jacobians run in the loop itself (its
-    # JACOBIAN mode), the sample's recording and the RK4 region are the only other functions
-    own = {
-        "biped_pin.fast.loop.run",
-        "biped_pin.fast.loop._record",
-        "biped_pin.fast.region._scan",
-    }
-    assert set(lean) == own, lean
-    general = {"biped_pin.fast.kernel.leg", "biped_pin.fast.kernel.feedback"}
-    assert not general & set(lean), lean
+    assert lean == [], lean
+    assert got["code"] == [["planar", "compiled"], ["region", "compiled"]]
     zoh = [f for f in got["zoh"] if f.startswith("biped_pin.fast")]
     assert zoh.count("biped_pin.fast.loop.run") == 1, zoh
     assert zoh.count("biped_pin.fast.kernel.leg") == 1, zoh

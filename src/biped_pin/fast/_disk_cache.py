@@ -34,6 +34,7 @@ __all__ = [
     "first_use",
     "kernel_stamp",
     "load_object",
+    "numba_state",
     "package_stamp",
     "seal",
     "store_object",
@@ -43,7 +44,7 @@ _PACKAGE = "biped_pin.fast"
 _DIR = Path(__file__).resolve().parent
 
 KERNELS: dict[str, tuple[str, ...]] = {
-    "planar": ("loop.run", "region._scan"),
+    "planar": ("loop.run",),
     "tree": ("_tree_loop.run",),
     "environment": tuple(
         f"_env_laws.{f}"
@@ -61,7 +62,9 @@ KERNELS: dict[str, tuple[str, ...]] = {
         )
     ),
 }
-"""The entry points a single run of each kernel calls first (``module.function``)."""
+"""The numba entry points a single run of each kernel calls first (``module.function``); the
+common planar run calls none (generated code, :mod:`biped_pin.fast._planar_code`), its
+general runs ``loop.run``."""
 
 
 _LAWS = ("contact.py", "resistance.py")
@@ -199,10 +202,22 @@ def seal() -> None:
 
 def first_use(kernel: str) -> str:
     """What the first call of ``kernel`` (a key of :data:`KERNELS`) does in this process:
-    ``"ready"`` (compiled or loaded already), ``"load"`` (numba's cache holds it for these
-    sources) or ``"compile"``."""
+    ``"ready"`` (compiled or loaded already), ``"load"`` (the cache folder holds it for these
+    sources) or ``"compile"``. For ``"planar"``: the run :func:`biped_pin.fast.single.prepare`
+    prepared last (its generated code, the step check's region, and numba's loop only for a
+    general run: :func:`biped_pin.fast.single.first_use`)."""
+    if kernel == "planar":
+        from biped_pin.fast import single
+
+        return single.first_use()
+    return numba_state(KERNELS[kernel])
+
+
+def numba_state(names: tuple[str, ...]) -> str:
+    """:func:`first_use` of the numba functions ``names`` (``module.function`` of the
+    package)."""
     funcs: list[Any] = []
-    for name in KERNELS[kernel]:
+    for name in names:
         module, func = name.split(".")
         found = getattr(sys.modules.get(f"{_PACKAGE}.{module}"), func, None)
         if found is None:  # module not imported yet: nothing of it is in this process

@@ -3,10 +3,9 @@
 :func:`code` writes the lean loop of a model (:mod:`biped_pin.fast._planar_codegen`: the packed
 leg constants and joint indices folded in) and compiles it with numba's code generator (the
 host CPU's instructions, numba's optimisation level), or loads its machine code from the
-package's cache folder (:func:`biped_pin.fast._disk_cache.cache_folder`), where a compilation
-is kept as ``planar-<32 hex digits>.bin``, the digits a SHA-256 of the constants, the host
-(triple, CPU name and features), numba, llvmlite and the package's sources, with a checksum
-(a damaged file is compiled again). numba compiles nothing for it.
+package's cache folder (:mod:`biped_pin.fast._ir_cache`: ``planar-<32 hex digits>.bin``,
+keyed by the constants, the host, numba, llvmlite and the package's sources). numba compiles
+nothing for it.
 
 :func:`run` and :func:`jacobians` are :func:`biped_pin.fast.loop.run` with ``general`` None in
 its RECORD and JACOBIAN modes (the same arguments and outputs; the common run, its step
@@ -17,19 +16,16 @@ finds the code ready (the progress bar's note).
 from __future__ import annotations
 
 import ctypes
-import hashlib
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from biped_pin.fast import _disk_cache
+from biped_pin.fast import _ir_cache
 from biped_pin.fast.structs import Curve, Law, Legs, Outputs, Steps
 
 __all__ = ["PlanarCode", "code", "first_use", "jacobians", "run"]
 
-_MAGIC = b"biped_pin planar 1\0"
 _P = ctypes.c_void_p
 _C_RUN = ctypes.CFUNCTYPE(None, *([_P] * 10))
 _C_JAC = ctypes.CFUNCTYPE(None, _P, _P, _P, ctypes.c_int64, ctypes.c_int64, ctypes.c_double)
@@ -37,8 +33,9 @@ _C_JAC = ctypes.CFUNCTYPE(None, _P, _P, _P, ctypes.c_int64, ctypes.c_int64, ctyp
 
 @dataclass(frozen=True, eq=False)
 class PlanarCode:
-    """A compiled model: its code library (keep it alive: it owns the machine code), the
-    ``run`` and ``jac`` entries (ctypes), and whether it was ``"compiled"`` or ``"loaded"``."""
+    """A compiled model: its :class:`~biped_pin.fast._ir_cache.Library` (keep it alive: it owns
+    the machine code), the ``run`` and ``jac`` entries (ctypes), and whether it was
+    ``"compiled"`` or ``"loaded"`` from disk."""
 
     library: Any
     run: Any
@@ -47,43 +44,17 @@ class PlanarCode:
 
 
 _BY_MODEL: dict[bytes, PlanarCode] = {}  # compiled code, not a verification: never emptied
-_BY_DIGEST: dict[str, PlanarCode] = {}
-_STAMP: list[str] = []
 
 
 def _key(P: np.ndarray, idx: np.ndarray) -> bytes:
     return np.ascontiguousarray(P, float).tobytes() + np.ascontiguousarray(idx, np.int64).tobytes()
 
 
-def _codegen() -> Any:
-    from numba.core.registry import cpu_target
-
-    return cpu_target.target_context.codegen()
-
-
-def _digest(key: bytes, codegen: Any) -> str:
-    """SHA-256 of what the machine code depends on: the constants, the host (triple, CPU name,
-    features), numba, llvmlite and the package's sources (:func:`_disk_cache.kernel_stamp`)."""
-    import llvmlite
-    import numba
-
-    if not _STAMP:
-        _STAMP.append(_disk_cache.kernel_stamp())
-    parts = (key, codegen.magic_tuple(), numba.__version__, llvmlite.__version__, _STAMP[0])
-    return hashlib.sha256(repr(parts).encode()).hexdigest()
-
-
-def _path(digest: str) -> Path:
-    return _disk_cache.cache_folder(_STAMP[0]) / f"planar-{digest[:32]}.bin"
-
-
 def first_use(P: np.ndarray, idx: np.ndarray) -> str:
     """What the next :func:`code` of this model does in this process: ``"ready"``,
     ``"load"`` (its machine code is in the cache folder) or ``"compile"``."""
     key = _key(P, idx)
-    if key in _BY_MODEL:
-        return "ready"
-    return "load" if _path(_digest(key, _codegen())).is_file() else "compile"
+    return "ready" if key in _BY_MODEL else _ir_cache.state("planar", key)
 
 
 def code(P: np.ndarray, idx: np.ndarray) -> PlanarCode:
@@ -92,42 +63,13 @@ def code(P: np.ndarray, idx: np.ndarray) -> PlanarCode:
     key = _key(P, idx)
     hit = _BY_MODEL.get(key)
     if hit is None:
-        hit = _BY_MODEL[key] = _compiled(key, P, idx)
+        from biped_pin.fast._planar_codegen import emit
+
+        P0, idx0 = np.array(P, dtype=float), np.array(idx, dtype=np.int64)
+        lib = _ir_cache.library("planar", key, lambda m: emit(m, P0, idx0), ("run", "jac"))
+        run_, jac_ = _C_RUN(lib.addresses["run"]), _C_JAC(lib.addresses["jac"])
+        hit = _BY_MODEL[key] = PlanarCode(lib, run_, jac_, lib.origin)
     return hit
-
-
-def _compiled(key: bytes, P: np.ndarray, idx: np.ndarray) -> PlanarCode:
-    from llvmlite import ir
-    from numba.core.compiler_lock import global_compiler_lock
-
-    from biped_pin.fast._planar_codegen import emit
-
-    codegen = _codegen()
-    digest = _digest(key, codegen)
-    hit = _BY_DIGEST.get(digest)
-    if hit is not None:
-        return hit
-    name = f"biped_pin_planar_{digest[:24]}"
-    with global_compiler_lock:
-        library = _disk_cache.load_object(codegen, name, _path(digest), _MAGIC)
-        origin = "loaded"
-        if library is None:
-            module = codegen._create_empty_module(name)
-            emit(module, np.asarray(P, float), np.asarray(idx, np.int64))
-            for f in module.functions:
-                if f.name in ("run", "jac"):
-                    f.name = f"{name}_{f.name}"
-            library = codegen.create_library(name)
-            library.enable_object_caching()
-            library.add_ir_module(module)
-            library.finalize()
-            _disk_cache.store_object(library, _path(digest), _MAGIC)
-            origin = "compiled"
-        fr = library.get_pointer_to_function(f"{name}_run")
-        fj = library.get_pointer_to_function(f"{name}_jac")
-    out = PlanarCode(library, _C_RUN(fr), _C_JAC(fj), origin)
-    _BY_DIGEST[digest] = out
-    return out
 
 
 def _ptr(x: np.ndarray, dtype: Any = np.float64) -> int:

@@ -31,6 +31,7 @@ __all__ = [
     "CONTROLLER_CODES",
     "CompiledRun",
     "RawRun",
+    "first_use",
     "legs_of",
     "piecewise_of",
     "prepare",
@@ -154,7 +155,29 @@ def prepare(
         return None, f"the reference has {pw.coeffs.shape[2]} joints, the model {model.nq}"
     lim = np.full(model.nq, np.inf) if limit is None else np.array(limit, dtype=float)
     co = structs.law(code, law.kp, law.kv, lim)
-    return CompiledRun(planar, legs_of(planar), pw, co, lp.general(co, hold)), ""
+    prep = CompiledRun(planar, legs_of(planar), pw, co, lp.general(co, hold))
+    _PREPARED[:] = [prep]
+    return prep, ""
+
+
+_PREPARED: list[CompiledRun] = []
+
+
+def first_use() -> str:
+    """What the first run of the run :func:`prepare` prepared last does in this process:
+    ``"ready"``, ``"load"`` (every code it needs is in the cache folder) or ``"compile"``:
+    the model's generated code (:mod:`biped_pin.fast._planar_code`), the step check's region
+    (:mod:`biped_pin.fast.region`) and, for a general run (``general`` True), numba's
+    :func:`biped_pin.fast.loop.run`."""
+    from biped_pin.fast import _disk_cache, _ir_cache, _planar_code
+
+    if not _PREPARED:
+        return "compile"
+    prep = _PREPARED[0]
+    states = {_planar_code.first_use(prep.mo.P, prep.mo.idx), _ir_cache.state("region", b"")}
+    if prep.general:
+        states.add(_disk_cache.numba_state(("loop.run",)))
+    return next(s for s in ("compile", "load", "ready") if s in states or s == "ready")
 
 
 def run(
