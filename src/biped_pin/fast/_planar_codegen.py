@@ -37,6 +37,8 @@ JAC_ARGS = [_PTR, _PTR, _PTR, I64, I64, DBL]
 """``jac``'s arguments: R (T, 3, 6), J (T, 12, 12), gains, T, kind, h."""
 
 _FLAGS = ("contract",)
+_LANES = 4
+"""Lanes of the sine and cosine vectors (two vectors of 4 measured faster here than one of 8)."""
 
 
 def _i(x: int) -> ir.Constant:
@@ -52,41 +54,76 @@ class _Code:
         self.P = [[float(x) for x in row] for row in P]
         self.idx = [[int(x) for x in row] for row in idx]
         self.fabs = module.declare_intrinsic("llvm.fabs", [DBL])
-        self.rint = module.declare_intrinsic("llvm.rint", [DBL])
         self.sin = module.declare_intrinsic("llvm.sin", [DBL])
         self.cos = module.declare_intrinsic("llvm.cos", [DBL])
 
     # -- trig.stage_sincos ---------------------------------------------------------------------
-    def _poly(self, a: Arith, x: Any) -> tuple[Any, Any]:
-        b = a.b
-        k = b.call(self.rint, [a.mul(x, trig._INV_PIO2)])
-        r = a.sub(a.sub(x, a.mul(k, trig._PIO2_HI)), a.mul(k, trig._PIO2_LO))
-        z = a.mul(r, r)
-        ps = a.add(trig._S5, a.mul(z, trig._S6))
+    def _vector(self, name: str, vt: ir.VectorType) -> ir.Function:
+        """The intrinsic ``llvm.<name>`` on ``vt`` (declared once)."""
+        full = f"llvm.{name}.v{vt.count}f64"
+        fn = self.m.globals.get(full)
+        if fn is None:
+            fn = ir.Function(self.m, ir.FunctionType(vt, [vt]), full)
+        return fn
+
+    def _poly(self, b: ir.IRBuilder, x: Any) -> tuple[Any, Any]:
+        """:func:`biped_pin.fast.trig.sincos` on the lanes of the vector ``x`` (the same
+        operations per lane: one SIMD evaluation for a stage's six angles)."""
+        vt, n = x.type, x.type.count
+        it = ir.VectorType(I64, n)
+
+        def c(v: float) -> ir.Constant:
+            return ir.Constant(vt, [v] * n)
+
+        def ci(v: int) -> ir.Constant:
+            return ir.Constant(it, [v] * n)
+
+        def fm(u: Any, w: Any) -> Any:
+            return b.fmul(u, w, flags=_FLAGS)
+
+        def fa(u: Any, w: Any) -> Any:
+            return b.fadd(u, w, flags=_FLAGS)
+
+        rint, fabs = self._vector("rint", vt), self._vector("fabs", vt)
+        k = b.call(rint, [fm(x, c(trig._INV_PIO2))])
+        r = b.fsub(b.fsub(x, fm(k, c(trig._PIO2_HI)), flags=_FLAGS), fm(k, c(trig._PIO2_LO)),
+                   flags=_FLAGS)  # fmt: skip
+        z = fm(r, r)
+        ps = fa(c(trig._S5), fm(z, c(trig._S6)))
         for coef in (trig._S4, trig._S3, trig._S2, trig._S1):
-            ps = a.add(coef, a.mul(z, ps))
-        s = a.add(r, a.mul(a.mul(r, z), ps))
-        pc = a.add(trig._C5, a.mul(z, trig._C6))
+            ps = fa(c(coef), fm(z, ps))
+        s = fa(r, fm(fm(r, z), ps))
+        pc = fa(c(trig._C5), fm(z, c(trig._C6)))
         for coef in (trig._C4, trig._C3, trig._C2, trig._C1):
-            pc = a.add(coef, a.mul(z, pc))
-        c = a.add(a.sub(1.0, a.mul(0.5, z)), a.mul(a.mul(z, z), pc))
-        small = b.fcmp_ordered("<", b.call(self.fabs, [k]), ir.Constant(DBL, 4.0e6))
-        kk = b.select(small, b.fptosi(k, I64), _i(0))
-        odd = b.icmp_signed("!=", b.and_(kk, _i(1)), _i(0))
-        sn, cs = b.select(odd, c, s), b.select(odd, s, c)
-        sn = b.select(b.icmp_signed("!=", b.and_(kk, _i(2)), _i(0)), b.fneg(sn), sn)
-        flip = b.icmp_signed("!=", b.and_(b.add(kk, _i(1)), _i(2)), _i(0))
+            pc = fa(c(coef), fm(z, pc))
+        co = fa(b.fsub(c(1.0), fm(c(0.5), z), flags=_FLAGS), fm(fm(z, z), pc))
+        small = b.fcmp_ordered("<", b.call(fabs, [k]), c(4.0e6))
+        kk = b.select(small, b.fptosi(k, it), ci(0))
+        odd = b.icmp_signed("!=", b.and_(kk, ci(1)), ci(0))
+        sn, cs = b.select(odd, co, s), b.select(odd, s, co)
+        sn = b.select(b.icmp_signed("!=", b.and_(kk, ci(2)), ci(0)), b.fneg(sn), sn)
+        flip = b.icmp_signed("!=", b.and_(b.add(kk, ci(1)), ci(2)), ci(0))
         return sn, b.select(flip, b.fneg(cs), cs)
 
     def sincos6(self, a: Arith, xs: list[Any]) -> tuple[list[Any], list[Any]]:
         """sin and cos of six angles: the polynomial, or libm for all six when one exceeds
         ``trig.FAST_LIMIT`` (:func:`biped_pin.fast.trig.stage_sincos`)."""
         b = a.b
+        vt = ir.VectorType(DBL, _LANES)  # the six angles and zeros in vectors of _LANES
+        fast: list[tuple[Any, Any]] = []
         big = None
-        for x in xs:
-            over = b.fcmp_ordered(">", b.call(self.fabs, [x]), ir.Constant(DBL, trig.FAST_LIMIT))
-            big = over if big is None else b.or_(big, over)
-        fast = [self._poly(a, x) for x in xs]
+        for lo in range(0, 6, _LANES):
+            vec: Any = ir.Constant(vt, [0.0] * _LANES)
+            for i, x in enumerate(xs[lo : lo + _LANES]):
+                vec = b.insert_element(vec, a.v(x), _i(i))
+            over = b.fcmp_ordered(">", b.call(self._vector("fabs", vt), [vec]),
+                                  ir.Constant(vt, [trig.FAST_LIMIT] * _LANES))  # fmt: skip
+            mask = b.bitcast(over, ir.IntType(_LANES))
+            any_ = b.icmp_unsigned("!=", mask, ir.Constant(ir.IntType(_LANES), 0))
+            big = any_ if big is None else b.or_(big, any_)
+            vs, vc = self._poly(b, vec)
+            n = min(_LANES, 6 - lo)
+            fast += [(b.extract_element(vs, _i(i)), b.extract_element(vc, _i(i))) for i in range(n)]
         fn = b.function
         at, libm, join = b.block, fn.append_basic_block("libm"), fn.append_basic_block("trig")
         b.cbranch(big, libm, join)
@@ -95,11 +132,11 @@ class _Code:
         b.branch(join)
         b.position_at_end(join)
         out: tuple[list[Any], list[Any]] = ([], [])
-        for f, s in zip(fast, slow, strict=True):
+        for f, sl in zip(fast, slow, strict=True):
             for j in range(2):
                 phi = b.phi(DBL)
                 phi.add_incoming(f[j], at)
-                phi.add_incoming(s[j], libm)
+                phi.add_incoming(sl[j], libm)
                 out[j].append(phi)
         return out
 
@@ -118,15 +155,23 @@ class _Code:
         top = b.sub(nb, _i(1))
         lo, hi = a.load(breaks, 0), a.load(breaks, top)
         inside = b.and_(b.fcmp_ordered("<=", lo, t), b.fcmp_ordered("<=", t, hi))
-        # periodic: lo + (t - lo) % (hi - lo) with Python's sign (of the positive period)
+        per = b.icmp_signed("!=", periodic, _i(0))
+        entry0 = b.block
+        wrap, wrapped_b = fn.append_basic_block("wrap"), fn.append_basic_block("wrapped")
+        b.cbranch(b.and_(b.not_(inside), per), wrap, wrapped_b)
+        b.position_at_end(wrap)  # lo + (t - lo) % (hi - lo), Python's sign (of the period)
         w = a.sub(hi, lo)
-        r = b.frem(a.sub(t, lo), w)
+        r = b.frem(a.sub(t, lo), w)  # fmod: a call, only off the curve
         r = b.select(b.fcmp_ordered("<", r, ir.Constant(DBL, 0.0)), a.add(r, w), r)
         r = b.select(b.fcmp_ordered("==", r, ir.Constant(DBL, 0.0)), ir.Constant(DBL, 0.0), r)
         wrapped = a.add(lo, r)
+        b.branch(wrapped_b)
+        b.position_at_end(wrapped_b)
+        tw = b.phi(DBL)
+        tw.add_incoming(t, entry0)
+        tw.add_incoming(wrapped, wrap)
         clamped = b.select(b.fcmp_ordered("<", t, lo), lo, hi)
-        per = b.icmp_signed("!=", periodic, _i(0))
-        tt = b.select(inside, t, b.select(per, wrapped, clamped))
+        tt = b.select(b.or_(inside, per), tw, clamped)
         held = b.and_(b.not_(inside), b.not_(per))
         last = b.sub(nb, _i(2))
         ok0 = b.or_(b.icmp_signed("==", hint, _i(0)),
