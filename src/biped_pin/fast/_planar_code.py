@@ -27,7 +27,7 @@ from biped_pin.fast.structs import Curve, Law, Legs, Outputs, Steps
 __all__ = ["PlanarCode", "code", "first_use", "jacobians", "run"]
 
 _P = ctypes.c_void_p
-_C_RUN = ctypes.CFUNCTYPE(None, *([_P] * 10))
+_C_RUN = ctypes.CFUNCTYPE(None, *([_P] * 8))
 _C_JAC = ctypes.CFUNCTYPE(None, _P, _P, _P, ctypes.c_int64, ctypes.c_int64, ctypes.c_double)
 
 
@@ -78,7 +78,7 @@ def _ptr(x: np.ndarray, dtype: Any = np.float64) -> int:
 
 
 def _gains(co: Law) -> np.ndarray:
-    return np.concatenate([np.diag(co.kp), np.diag(co.kv)]).astype(float)
+    return np.concatenate((co.kp.diagonal(), co.kv.diagonal()))
 
 
 def run(
@@ -93,13 +93,12 @@ def run(
     rec6, rec1 = out.rec6, out.rec1
     breaks, coeffs = re.breaks, re.coeffs
     assert coeffs.shape[1:] == (6, 6) and rec6.shape[1] == rec1.shape[1]
-    fpar = np.array([dt, vmax, mo.offset], dtype=float)
+    fpar = np.concatenate((co.kp.diagonal(), co.kv.diagonal(), (dt, vmax, mo.offset)))
     ipar = np.array([n_steps, every, co.kind, int(bool(re.periodic)), breaks.shape[0],
-                     rec6.shape[1], k0, k1], dtype=np.int64)  # fmt: skip
-    io = np.array([row, hint, 0, 0], dtype=np.int64)
-    c.run(_ptr(W), _ptr(Mp), _ptr(rec6), _ptr(rec1), _ptr(breaks), _ptr(coeffs),
-          _ptr(_gains(co)), _ptr(fpar), _ptr(ipar, np.int64), _ptr(io, np.int64))  # fmt: skip
-    return int(io[0]), int(io[1]), int(io[2]), int(io[3])
+                     rec6.shape[1], k0, k1, row, hint, 0, 0], dtype=np.int64)  # fmt: skip
+    c.run(_ptr(W), _ptr(Mp), _ptr(rec6), _ptr(rec1), _ptr(breaks), _ptr(coeffs), _ptr(fpar),
+          _ptr(ipar, np.int64))  # fmt: skip
+    return int(ipar[8]), int(ipar[9]), int(ipar[10]), int(ipar[11])
 
 
 def jacobians(mo: Legs, co: Law, R: np.ndarray, J: np.ndarray, h: float) -> None:

@@ -29,10 +29,11 @@ from biped_pin.fast._ir_arith import DBL, I64, Arith
 __all__ = ["JAC_ARGS", "RUN_ARGS", "emit"]
 
 _PTR, _IPTR = DBL.as_pointer(), I64.as_pointer()
-RUN_ARGS = [_PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _IPTR, _IPTR]
+RUN_ARGS = [_PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _IPTR]
 """``run``'s arguments: W (NW, 6), Mp (2, 6), rec6 (9, N, 6), rec1 (5, N), breaks (nb,),
-coeffs (nb - 1, 6, 6), gains (kp diag, kv diag), fpar (dt, vmax, offset), ipar (n_steps,
-every, kind, periodic, nb, N, k0, k1), io (row, hint in; row, failed step, joint, hint out)."""
+coeffs (nb - 1, 6, 6), fpar (15,) = (kp diag, kv diag, dt, vmax, offset), ipar (12,) =
+(n_steps, every, kind, periodic, nb, N, k0, k1, then row, hint in; row, failed step, joint,
+hint out)."""
 JAC_ARGS = [_PTR, _PTR, _PTR, I64, I64, DBL]
 """``jac``'s arguments: R (T, 3, 6), J (T, 12, 12), gains, T, kind, h."""
 

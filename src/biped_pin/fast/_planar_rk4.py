@@ -58,11 +58,12 @@ def emit_run(code: Any, ref_fn: ir.Function) -> None:
 
     fn = ir.Function(code.m, ir.FunctionType(ir.VoidType(), RUN_ARGS), "run")
     fn.attributes.add("nounwind")
-    W, Mp, rec6, rec1, breaks, coeffs, gains, fpar, ipar, io = fn.args
+    W, Mp, rec6, rec1, breaks, coeffs, fpar, ipar = fn.args
     b = ir.IRBuilder(fn.append_basic_block("entry"))
     a = Arith(b)
-    g = [a.load(gains, i) for i in range(12)]
-    dt, vmax, offset = (a.load(fpar, i) for i in range(3))
+    g = [a.load(fpar, i) for i in range(12)]
+    dt, vmax, offset = (a.load(fpar, 12 + i) for i in range(3))
+    io = b.gep(ipar, [_i(8)])
     n_steps, every, kind, periodic, nb, N, k0, k1 = (a.load(ipar, i) for i in range(8))
     isg = b.icmp_signed("==", kind, _i(kn.PD_GRAVITY))
     xs = [b.alloca(DBL) for _ in range(12)]
