@@ -107,4 +107,3 @@ def jacobians(mo: Legs, co: Law, R: np.ndarray, J: np.ndarray, h: float) -> None
     assert co.diag and R.shape[1:] == (3, 6) and J.shape == (R.shape[0], 12, 12)
     c = code(mo.P, mo.idx)
     c.jac(_ptr(R), _ptr(J), _ptr(_gains(co)), R.shape[0], int(co.kind), float(h))
-

@@ -181,7 +181,8 @@ class _Code:
         nxt = b.select(b.icmp_signed("==", hint, last), hint, b.add(hint, _i(1)))
         ok1 = b.or_(b.icmp_signed("==", hint, last), b.fcmp_ordered("<", tt, a.load(breaks, nxt)))
         entry, bis, cond, body, found, done = (
-            b.block, *(fn.append_basic_block(x) for x in ("bis", "cond", "body", "found", "eval"))
+            b.block,
+            *(fn.append_basic_block(x) for x in ("bis", "cond", "body", "found", "eval")),
         )
         b.cbranch(b.and_(ok0, ok1), done, bis)
         b.position_at_end(bis)
@@ -304,4 +305,3 @@ def emit(module: ir.Module, P: Any, idx: Any) -> None:
     ref = code.emit_reference()
     emit_run(code, ref)
     emit_jac(code)
-

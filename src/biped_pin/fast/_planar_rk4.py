@@ -21,8 +21,10 @@ def _i(x: int) -> ir.Constant:
     return ir.Constant(I64, x)
 
 
-def _sample(a: Arith, P: list[list[float]], idx: list[list[int]], q: list[Any], v: list[Any],
-            ref: list[Any], kp: list[Any], st: dict[str, list[Any]], offset: Any) -> Any:  # fmt: skip
+def _sample(
+    a: Arith, P: list[list[float]], idx: list[list[int]], q: list[Any], v: list[Any],
+    ref: list[Any], kp: list[Any], st: dict[str, list[Any]], offset: Any,
+) -> Any:  # fmt: skip
     """:func:`biped_pin.fast.kernel.sample` (diagonal gains): E, kinetic, potential, V, Vdot."""
     E = [a.sub(ref[i], q[i]) for i in range(6)]
     DE = [a.sub(ref[6 + i], v[i]) for i in range(6)]

@@ -299,7 +299,7 @@ def step(
         from biped_pin.fast import _planar_code
 
         return _planar_code.run(mo, re, co, grid, out, W, Mp, k0, k1, row, hint)
-    return run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint)  # type: ignore[no-any-return]
+    return run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint)
 
 
 def record_outputs(rec6: np.ndarray, rec1: np.ndarray, sat: np.ndarray) -> Outputs:
