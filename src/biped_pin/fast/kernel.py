@@ -18,12 +18,17 @@ dynamics are written once (:func:`leg_terms`). :func:`leg_lean` is a hand-specia
 :func:`leg` (continuous PD(+g), diagonal gains, no limits); :func:`leg` is the truth it is
 tested against on every option (``tests/test_fast.py``).
 
-What is inlined (``inline="always"``) is what the common run steps through: the lean legs,
-the reference, the leg terms, the solve and the trigonometry. The general :func:`leg` and
-:func:`feedback` (computed torque, full gains, limits, ZOH) are called, and only from the
-general specialisation of :func:`biped_pin.fast.loop.run`: the common run's loop does not
-compile them at all (``general=None``, :func:`biped_pin.fast.loop.general`). The step check's
-Jacobians and the model check run through that loop too (:mod:`biped_pin.fast.points`).
+The common run (continuous PD(+g), diagonal gains, no limits) runs as generated code with
+the model's constants folded (:mod:`biped_pin.fast._planar_codegen`): a copy of
+:func:`leg_lean`, :func:`leg_terms`, :func:`pd_law`, :func:`ldl_solve`, :func:`reference` and
+:func:`sample` operation by operation, tested against these definitions (``py_func``). In
+numba's loop, what is inlined (``inline="always"``) is what the lean run steps through: the
+lean legs, the reference, the leg terms, the solve and the trigonometry. The general
+:func:`leg` and :func:`feedback` (computed torque, full gains, limits, ZOH) are called, and
+only from the general specialisation of :func:`biped_pin.fast.loop.run`
+(``general=None``, :func:`biped_pin.fast.loop.general`, prunes them). The step check's
+Jacobians and the model check run through the run's own code too
+(:mod:`biped_pin.fast.points`).
 
 A stage state is a row of ``X`` (4, 18): q (0..5), v (6..11) and the computed acceleration
 (12..17). The workspace ``W`` (NW, 6) holds the reference, the state of the current sample

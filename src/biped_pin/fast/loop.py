@@ -7,6 +7,10 @@ four RK4 stages of a step run in a loop over the rows of ``X`` (4, 18); stage s 
 ``x + h_s * X[s - 1, 6:]`` exactly like the Pinocchio path (``q2 = q + dt/2 v``, ``v2 = v +
 dt/2 a1``, ...), and the sample of time k dt is the first stage of step k (its torque and
 acceleration are those the Pinocchio path recomputes at that sample).
+
+Callers go through :func:`step`: a RECORD call of the common run (``general`` None) runs the
+model's generated code instead (:mod:`biped_pin.fast._planar_code`, the same operations), so
+numba compiles :func:`run` only for the general runs and batches.
 """
 
 from __future__ import annotations

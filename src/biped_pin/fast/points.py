@@ -1,14 +1,15 @@
 """The planar loop at single states: the step check's Jacobians, the model check's terms.
 
-Each evaluation is the first RK4 stage of :func:`biped_pin.fast.loop.run`: :func:`terms` and
-:func:`potential` call it with no step (``n_steps = 0``) at the state in W[W_Q], W[W_V], whose
-acceleration, packed M, gravity and link cosines the loop leaves in W[W_A1], ``Mp``, W[W_G]
-and W[W_CS]; :func:`jacobians` calls it once in its JACOBIAN mode (every perturbed state of
-the step check's central differences, one per step). So the Jacobians of the step check and
-the closed form checked against Pinocchio are the run's own code (same legs, same law), and
-their first use compiles nothing beyond the loop the run needs anyway (the run's
-specialisation of the loop; :func:`terms` and :func:`potential` the lean one with a
-zero-gain PD). A compiled caller of the loop would cost its own compilation (0.6-0.7 s: numba
+Each evaluation is the first RK4 stage of :func:`biped_pin.fast.loop.run` (through
+:func:`~biped_pin.fast.loop.step`): :func:`terms` and :func:`potential` call it with no step
+(``n_steps = 0``) at the state in W[W_Q], W[W_V], whose acceleration, packed M, gravity and
+link cosines the loop leaves in W[W_A1], ``Mp``, W[W_G] and W[W_CS] (a zero-gain PD: the
+common run's generated code, :mod:`biped_pin.fast._planar_code`); :func:`jacobians` runs the
+step check's central differences in the run's own code (the generated ``jac`` for the common
+run, else the loop once in its JACOBIAN mode, one perturbed state per step). So the
+Jacobians of the step check and the closed form checked against Pinocchio are the run's own
+code (same legs, same law), and their first use compiles nothing beyond what the run needs
+anyway. A compiled caller of the loop would cost its own compilation (0.6-0.7 s: numba
 links the loop into it and LLVM optimises it again).
 """
 
