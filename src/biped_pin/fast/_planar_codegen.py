@@ -86,16 +86,16 @@ class _Code:
             return b.fadd(u, w, flags=_FLAGS)
 
         rint, fabs = self._vector("rint", vt), self._vector("fabs", vt)
-        k = b.call(rint, [fm(x, c(trig._INV_PIO2))])
-        r = b.fsub(b.fsub(x, fm(k, c(trig._PIO2_HI)), flags=_FLAGS), fm(k, c(trig._PIO2_LO)),
-                   flags=_FLAGS)  # fmt: skip
+        inv_pio2, pio2_hi, pio2_lo = trig.REDUCTION
+        k = b.call(rint, [fm(x, c(inv_pio2))])
+        r = b.fsub(b.fsub(x, fm(k, c(pio2_hi)), flags=_FLAGS), fm(k, c(pio2_lo)), flags=_FLAGS)
         z = fm(r, r)
-        ps = fa(c(trig._S5), fm(z, c(trig._S6)))
-        for coef in (trig._S4, trig._S3, trig._S2, trig._S1):
+        ps = fa(c(trig.SIN_COEFFS[4]), fm(z, c(trig.SIN_COEFFS[5])))
+        for coef in trig.SIN_COEFFS[3::-1]:
             ps = fa(c(coef), fm(z, ps))
         s = fa(r, fm(fm(r, z), ps))
-        pc = fa(c(trig._C5), fm(z, c(trig._C6)))
-        for coef in (trig._C4, trig._C3, trig._C2, trig._C1):
+        pc = fa(c(trig.COS_COEFFS[4]), fm(z, c(trig.COS_COEFFS[5])))
+        for coef in trig.COS_COEFFS[3::-1]:
             pc = fa(c(coef), fm(z, pc))
         co = fa(b.fsub(c(1.0), fm(c(0.5), z), flags=_FLAGS), fm(fm(z, z), pc))
         small = b.fcmp_ordered("<", b.call(fabs, [k]), c(4.0e6))

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["FAST_LIMIT", "sincos", "stage_sincos"]
+__all__ = ["COS_COEFFS", "FAST_LIMIT", "REDUCTION", "SIN_COEFFS", "sincos", "stage_sincos"]
 
 FAST_LIMIT = 1.0e5
 """Largest |angle| [rad] the polynomial path takes; beyond it libm is called."""
@@ -37,6 +37,12 @@ _S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.9841
 _S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
 _C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
 _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+REDUCTION = (_INV_PIO2, _PIO2_HI, _PIO2_LO)
+"""2 / pi and pi / 2 in two parts (for copies of :func:`sincos`, e.g. the generated planar code)."""
+SIN_COEFFS = (_S1, _S2, _S3, _S4, _S5, _S6)
+"""fdlibm's sine coefficients S1..S6 of :func:`sincos`."""
+COS_COEFFS = (_C1, _C2, _C3, _C4, _C5, _C6)
+"""fdlibm's cosine coefficients C1..C6 of :func:`sincos`."""
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
