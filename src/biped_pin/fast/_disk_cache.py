@@ -33,15 +33,18 @@ __all__ = [
     "dispatchers",
     "first_use",
     "kernel_stamp",
+    "load_object",
+    "numba_state",
     "package_stamp",
     "seal",
+    "store_object",
 ]
 
 _PACKAGE = "biped_pin.fast"
 _DIR = Path(__file__).resolve().parent
 
 KERNELS: dict[str, tuple[str, ...]] = {
-    "planar": ("loop.run", "region._scan"),
+    "planar": ("loop.run",),
     "tree": ("_tree_loop.run",),
     "environment": tuple(
         f"_env_laws.{f}"
@@ -59,12 +62,47 @@ KERNELS: dict[str, tuple[str, ...]] = {
         )
     ),
 }
-"""The entry points a single run of each kernel calls first (``module.function``)."""
+"""The numba entry points a single run of each kernel calls first (``module.function``); the
+common planar run calls none (generated code, :mod:`biped_pin.fast._planar_code`), its
+general runs ``loop.run``."""
 
 
 _LAWS = ("contact.py", "resistance.py")
 """The modules of :mod:`biped_pin.environment` whose ``njit`` laws the environment kernel
 compiles in: part of the stamp of :mod:`biped_pin.fast`."""
+
+
+def load_object(codegen: Any, name: str, path: Path, magic: bytes) -> Any:
+    """The code library ``name`` whose object code :func:`store_object` kept at ``path``
+    (header ``magic`` and checksum verified), or None (missing, damaged, other format)."""
+    try:
+        blob = path.read_bytes()
+    except OSError:
+        return None
+    n = len(magic)
+    head, digest = blob[:n], blob[n : n + 32]
+    size = int.from_bytes(blob[n + 32 : n + 40], "little")
+    body = blob[n + 40 :]
+    if head != magic or hashlib.sha256(body).digest() != digest or size > len(body):
+        return None
+    return codegen.unserialize_library((name, "object", (body[:size], body[size:])))
+
+
+def store_object(library: Any, path: Path, magic: bytes) -> None:
+    """Keep the finalised code library's object code and bitcode at ``path`` behind ``magic``
+    and a SHA-256 checksum (written whole, then renamed; a read-only folder is skipped: the
+    next process compiles again)."""
+    _, _, (obj, bitcode) = library.serialize_using_object_code()
+    body = bytes(obj) + bytes(bitcode)
+    blob = magic + hashlib.sha256(body).digest() + len(obj).to_bytes(8, "little") + body
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".code-")
+        with os.fdopen(fd, "wb") as f:
+            f.write(blob)
+        os.replace(tmp, path)
+    except OSError:
+        pass
 
 
 def package_stamp(folder: Path = _DIR) -> str:
@@ -164,10 +202,22 @@ def seal() -> None:
 
 def first_use(kernel: str) -> str:
     """What the first call of ``kernel`` (a key of :data:`KERNELS`) does in this process:
-    ``"ready"`` (compiled or loaded already), ``"load"`` (numba's cache holds it for these
-    sources) or ``"compile"``."""
+    ``"ready"`` (compiled or loaded already), ``"load"`` (the cache folder holds it for these
+    sources) or ``"compile"``. For ``"planar"``: the run :func:`biped_pin.fast.single.prepare`
+    prepared last (its generated code, the step check's region, and numba's loop only for a
+    general run: :func:`biped_pin.fast.single.first_use`)."""
+    if kernel == "planar":
+        from biped_pin.fast import single
+
+        return single.first_use()
+    return numba_state(KERNELS[kernel])
+
+
+def numba_state(names: tuple[str, ...]) -> str:
+    """:func:`first_use` of the numba functions ``names`` (``module.function`` of the
+    package)."""
     funcs: list[Any] = []
-    for name in KERNELS[kernel]:
+    for name in names:
         module, func = name.split(".")
         found = getattr(sys.modules.get(f"{_PACKAGE}.{module}"), func, None)
         if found is None:  # module not imported yet: nothing of it is in this process

@@ -7,6 +7,10 @@ four RK4 stages of a step run in a loop over the rows of ``X`` (4, 18); stage s 
 ``x + h_s * X[s - 1, 6:]`` exactly like the Pinocchio path (``q2 = q + dt/2 v``, ``v2 = v +
 dt/2 a1``, ...), and the sample of time k dt is the first stage of step k (its torque and
 acceleration are those the Pinocchio path recomputes at that sample).
+
+Callers go through :func:`step`: a RECORD call of the common run (``general`` None) runs the
+model's generated code instead (:mod:`biped_pin.fast._planar_code`, the same operations), so
+numba compiles :func:`run` only for the general runs and batches.
 """
 
 from __future__ import annotations
@@ -53,6 +57,7 @@ __all__ = [
     "record_outputs",
     "run",
     "scratch",
+    "step",
 ]
 
 RECORD, ACCUMULATE, JACOBIAN = 0, 1, 2
@@ -285,6 +290,20 @@ def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
         W[W_Q, i] = x[i]
         W[W_V, i] = x[6 + i]
     return row, -1, -1, hint
+
+
+def step(
+    mo: Any, re: Any, co: Any, general: bool | None, grid: Any, out: Outputs, W: np.ndarray,
+    Mp: np.ndarray, S: np.ndarray, k0: int, k1: int, row: int, hint: int,
+) -> tuple[int, int, int, int]:  # fmt: skip
+    """:func:`run` for every caller: the common run (``general`` None, RECORD) through the
+    model's generated code (:func:`biped_pin.fast._planar_code.run`, the same operations:
+    numba compiles nothing for it), every other run through :func:`run`."""
+    if general is None and out.mode == RECORD:
+        from biped_pin.fast import _planar_code
+
+        return _planar_code.run(mo, re, co, grid, out, W, Mp, k0, k1, row, hint)
+    return run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint)
 
 
 def record_outputs(rec6: np.ndarray, rec1: np.ndarray, sat: np.ndarray) -> Outputs:

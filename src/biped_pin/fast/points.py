@@ -1,14 +1,15 @@
 """The planar loop at single states: the step check's Jacobians, the model check's terms.
 
-Each evaluation is the first RK4 stage of :func:`biped_pin.fast.loop.run`: :func:`terms` and
-:func:`potential` call it with no step (``n_steps = 0``) at the state in W[W_Q], W[W_V], whose
-acceleration, packed M, gravity and link cosines the loop leaves in W[W_A1], ``Mp``, W[W_G]
-and W[W_CS]; :func:`jacobians` calls it once in its JACOBIAN mode (every perturbed state of
-the step check's central differences, one per step). So the Jacobians of the step check and
-the closed form checked against Pinocchio are the run's own code (same legs, same law), and
-their first use compiles nothing beyond the loop the run needs anyway (the run's
-specialisation of the loop; :func:`terms` and :func:`potential` the lean one with a
-zero-gain PD). A compiled caller of the loop would cost its own compilation (0.6-0.7 s: numba
+Each evaluation is the first RK4 stage of :func:`biped_pin.fast.loop.run` (through
+:func:`~biped_pin.fast.loop.step`): :func:`terms` and :func:`potential` call it with no step
+(``n_steps = 0``) at the state in W[W_Q], W[W_V], whose acceleration, packed M, gravity and
+link cosines the loop leaves in W[W_A1], ``Mp``, W[W_G] and W[W_CS] (a zero-gain PD: the
+common run's generated code, :mod:`biped_pin.fast._planar_code`); :func:`jacobians` runs the
+step check's central differences in the run's own code (the generated ``jac`` for the common
+run, else the loop once in its JACOBIAN mode, one perturbed state per step). So the
+Jacobians of the step check and the closed form checked against Pinocchio are the run's own
+code (same legs, same law), and their first use compiles nothing beyond what the run needs
+anyway. A compiled caller of the loop would cost its own compilation (0.6-0.7 s: numba
 links the loop into it and LLVM optimises it again).
 """
 
@@ -40,6 +41,11 @@ def jacobians(
     :func:`biped_pin.control.stability.closed_loop_eigenvalues` does with Python calls: one
     call of :func:`biped_pin.fast.loop.run` in its JACOBIAN mode (24 T first stages; ``re``
     only types the call, the reference of each row is R[t])."""
+    if general is None:  # the model's generated code (fast._planar_code)
+        from biped_pin.fast import _planar_code
+
+        _planar_code.jacobians(mo, co, R, J, h)
+        return
     n = 24 * R.shape[0]
     W, Mp = kn.workspace()
     grid = steps(0.0, n - 1, 0, 1, np.inf)
@@ -57,7 +63,7 @@ def _at(
     W[kn.W_Q], W[kn.W_V] = q, v
     re = Curve(np.array([0.0, 1.0]), np.zeros((1, 6, 6)), False)
     co = Law(kn.PD, np.zeros((6, 6)), np.zeros((6, 6)), np.full(6, np.inf), True)
-    lp.run(mo, re, co, lp.general(co, 0), *first_stage(), W, Mp, lp.scratch(), 0, 0, 0, 0)
+    lp.step(mo, re, co, lp.general(co, 0), *first_stage(), W, Mp, lp.scratch(), 0, 0, 0, 0)
     return W, Mp, mo
 
 

@@ -1,0 +1,109 @@
+"""The generated planar code of one model: compiled once per machine, kept on disk, called.
+
+:func:`code` writes the lean loop of a model (:mod:`biped_pin.fast._planar_codegen`: the packed
+leg constants and joint indices folded in) and compiles it with numba's code generator (the
+host CPU's instructions, numba's optimisation level), or loads its machine code from the
+package's cache folder (:mod:`biped_pin.fast._ir_cache`: ``planar-<32 hex digits>.bin``,
+keyed by the constants, the host, numba, llvmlite and the package's sources). numba compiles
+nothing for it.
+
+:func:`run` and :func:`jacobians` are :func:`biped_pin.fast.loop.run` with ``general`` None in
+its RECORD and JACOBIAN modes (the same arguments and outputs; the common run, its step
+check and the model check). :func:`first_use` says whether the next call compiles, loads or
+finds the code ready (the progress bar's note).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from biped_pin.fast import _ir_cache
+from biped_pin.fast.structs import Curve, Law, Legs, Outputs, Steps
+
+__all__ = ["PlanarCode", "code", "first_use", "jacobians", "run"]
+
+_P = ctypes.c_void_p
+_C_RUN = ctypes.CFUNCTYPE(None, *([_P] * 8))
+_C_JAC = ctypes.CFUNCTYPE(None, _P, _P, _P, ctypes.c_int64, ctypes.c_int64, ctypes.c_double)
+
+
+@dataclass(frozen=True, eq=False)
+class PlanarCode:
+    """A compiled model: its :class:`~biped_pin.fast._ir_cache.Library` (keep it alive: it owns
+    the machine code), the ``run`` and ``jac`` entries (ctypes), and whether it was
+    ``"compiled"`` or ``"loaded"`` from disk."""
+
+    library: Any
+    run: Any
+    jac: Any
+    origin: str
+
+
+_BY_MODEL: dict[bytes, PlanarCode] = {}  # compiled code, not a verification: never emptied
+
+
+def _key(P: np.ndarray, idx: np.ndarray) -> bytes:
+    return np.ascontiguousarray(P, float).tobytes() + np.ascontiguousarray(idx, np.int64).tobytes()
+
+
+def first_use(P: np.ndarray, idx: np.ndarray) -> str:
+    """What the next :func:`code` of this model does in this process: ``"ready"``,
+    ``"load"`` (its machine code is in the cache folder) or ``"compile"``."""
+    key = _key(P, idx)
+    return "ready" if key in _BY_MODEL else _ir_cache.state("planar", key)
+
+
+def code(P: np.ndarray, idx: np.ndarray) -> PlanarCode:
+    """The compiled code of the model of packed constants ``P`` (2, 12) and joint indices
+    ``idx`` (2, 3) (module docstring), cached in the process."""
+    key = _key(P, idx)
+    hit = _BY_MODEL.get(key)
+    if hit is None:
+        from biped_pin.fast._planar_codegen import emit
+
+        P0, idx0 = np.array(P, dtype=float), np.array(idx, dtype=np.int64)
+        lib = _ir_cache.library("planar", key, lambda m: emit(m, P0, idx0), ("run", "jac"))
+        run_, jac_ = _C_RUN(lib.addresses["run"]), _C_JAC(lib.addresses["jac"])
+        hit = _BY_MODEL[key] = PlanarCode(lib, run_, jac_, lib.origin)
+    return hit
+
+
+def _ptr(x: np.ndarray, dtype: Any = np.float64) -> int:
+    assert x.dtype == dtype and x.flags.c_contiguous, "the generated code reads C-ordered arrays"
+    return int(x.__array_interface__["data"][0])
+
+
+def _gains(co: Law) -> np.ndarray:
+    return np.concatenate((co.kp.diagonal(), co.kv.diagonal()))
+
+
+def run(
+    mo: Legs, re: Curve, co: Law, grid: Steps, out: Outputs, W: np.ndarray, Mp: np.ndarray,
+    k0: int, k1: int, row: int, hint: int,
+) -> tuple[int, int, int, int]:  # fmt: skip
+    """:func:`biped_pin.fast.loop.run` with ``general`` None in RECORD mode (the same
+    arguments but the scratch, and the same returns)."""
+    dt, n_steps, hold, every, vmax = grid
+    assert hold == 0 and every >= 1 and co.diag, "the lean loop: continuous, diagonal gains"
+    c = code(mo.P, mo.idx)
+    rec6, rec1 = out.rec6, out.rec1
+    breaks, coeffs = re.breaks, re.coeffs
+    assert coeffs.shape[1:] == (6, 6) and rec6.shape[1] == rec1.shape[1]
+    fpar = np.concatenate((co.kp.diagonal(), co.kv.diagonal(), (dt, vmax, mo.offset)))
+    ipar = np.array([n_steps, every, co.kind, int(bool(re.periodic)), breaks.shape[0],
+                     rec6.shape[1], k0, k1, row, hint, 0, 0], dtype=np.int64)  # fmt: skip
+    c.run(_ptr(W), _ptr(Mp), _ptr(rec6), _ptr(rec1), _ptr(breaks), _ptr(coeffs), _ptr(fpar),
+          _ptr(ipar, np.int64))  # fmt: skip
+    return int(ipar[8]), int(ipar[9]), int(ipar[10]), int(ipar[11])
+
+
+def jacobians(mo: Legs, co: Law, R: np.ndarray, J: np.ndarray, h: float) -> None:
+    """:func:`biped_pin.fast.points.jacobians` for ``general`` None: the central differences
+    of step ``h`` at the reference rows R (T, 3, 6) into J (T, 12, 12)."""
+    assert co.diag and R.shape[1:] == (3, 6) and J.shape == (R.shape[0], 12, 12)
+    c = code(mo.P, mo.idx)
+    c.jac(_ptr(R), _ptr(J), _ptr(_gains(co)), R.shape[0], int(co.kind), float(h))
