@@ -158,17 +158,18 @@ def test_compiled_step_doubling_equals_the_pinocchio_one(biped, short, ctrl, sat
     bound = bind_controller(ctrl, biped)
     lim = biped.effort_limit * 0.05 if saturate else None  # some joints saturate
     prep = _planar_prep(biped, short, bound, lim)
-    fast = partial(_compiled_path.windows, prep)
+    fast = _compiled_path.window_integrator(prep)  # what simulate's check calls
     slow = pinocchio_windows(biped, bound, short, lim)
     rng = np.random.default_rng(11)
     qd, vd, _ = short(0.55)
     q, v = qd + 0.05 * rng.normal(size=6), vd + 0.5 * rng.normal(size=6)
-    for h, steps, every in ((1e-3, 40, 1), (5e-4, 80, 2), (2.5e-4, 24, 24)):
-        tau_f, (q_f, v_f) = fast(0.55, q, v, h, steps, every)
-        tau_s, (q_s, v_s) = slow(0.55, q, v, h, steps, every)
-        assert tau_f.shape == tau_s.shape == (steps // every + 1, 6)
-        assert np.max(np.abs(tau_f - tau_s)) <= 1e-9 * np.max(np.abs(tau_s))
-        assert np.max(np.abs(q_f - q_s)) <= 1e-11 and np.max(np.abs(v_f - v_s)) <= 1e-9
+    for integrate in (fast, partial(_compiled_path.windows, prep)):
+        for h, steps, every in ((1e-3, 40, 1), (5e-4, 80, 2), (2.5e-4, 24, 24)):
+            tau_f, (q_f, v_f) = integrate(0.55, q, v, h, steps, every)
+            tau_s, (q_s, v_s) = slow(0.55, q, v, h, steps, every)
+            assert tau_f.shape == tau_s.shape == (steps // every + 1, 6)
+            assert np.max(np.abs(tau_f - tau_s)) <= 1e-9 * np.max(np.abs(tau_s))
+            assert np.max(np.abs(q_f - q_s)) <= 1e-11 and np.max(np.abs(v_f - v_s)) <= 1e-9
     if saturate:
         assert np.any(np.isclose(np.abs(tau_s), lim))  # the limits were really active
     dt_max = min(check_rk4_step(biped, ctrl, bound, short, 1e-4, DUR, saturate=lim).dt_max, 0.01)
@@ -192,10 +193,55 @@ def test_compiled_step_doubling_of_a_diverging_window_is_infinite(human, short) 
     prep = _planar_prep(human, short, bound, None)
     q, v, _ = short(0.3)
     fast, slow = partial(_compiled_path.windows, prep), pinocchio_windows(human, bound, short)
-    for integrate in (fast, slow):
+    for integrate in (fast, _compiled_path.window_integrator(prep), slow):
         tau, _ = integrate(0.3, q, v, 5e-3, 400, 1)
         assert tau is None
         assert rk4_torque_error(human, bound, short, 5e-3, 0.3, integrate=integrate) == np.inf
+
+
+@pytest.mark.parametrize(
+    "ctrl", [PDGravity(1600.0, 80.0), PD(np.linspace(900.0, 1900.0, 6), 60.0)], ids=["pd-g", "pd"]
+)
+def test_shared_window_buffers_give_each_window_its_own_run(human, short, ctrl) -> None:
+    """The step check's integrator of the common run (``window_integrator``: one set of
+    argument arrays refilled by every window) = a fresh ``windows`` call per window, bit for
+    bit, over a sequence that reuses each record length, starts inside and past the periodic
+    curve and follows a diverged window (dt = 5 ms on the human foot's -Kv/I pole): no window
+    sees what the one before it left."""
+    from biped_pin.control.laws import bind_controller
+    from biped_pin.fast._planar_code import Windows
+    from biped_pin.sim import _compiled_path
+
+    bound = bind_controller(ctrl, human)
+    prep = _planar_prep(human, short, bound, None)
+    shared = _compiled_path.window_integrator(prep)
+    assert isinstance(shared, Windows)
+    rng = np.random.default_rng(23)
+    calls = [
+        (0.3, 5e-3, 400, 1),
+        (0.55, 2.5e-4, 40, 1),
+        (0.1, 5e-4, 40, 40),
+        (0.55, 2.5e-4, 40, 1),
+        (0.3, 5e-3, 400, 1),
+        (1.7, 1e-4, 60, 2),
+        (0.0, 5e-4, 40, 40),
+        (2.45, 2.5e-4, 80, 2),
+    ]
+    diverged = 0
+    for ts, h, steps, every in calls:
+        qd, vd, _ = short(ts)
+        q, v = qd + 0.02 * rng.normal(size=6), vd + 0.2 * rng.normal(size=6)
+        tau_a, (q_a, v_a) = shared(ts, q, v, h, steps, every)
+        tau_b, (q_b, v_b) = _compiled_path.windows(prep, ts, q, v, h, steps, every)
+        assert (tau_a is None) == (tau_b is None)
+        diverged += tau_a is None
+        if tau_a is not None:
+            assert tau_a.shape == (steps // every + 1, 6)
+            assert np.array_equal(tau_a, tau_b)
+        assert np.array_equal(q_a, q_b, equal_nan=True) and np.array_equal(v_a, v_b, equal_nan=True)
+    assert 2 <= diverged <= 4  # the 5 ms windows at least; each is followed by a finite one
+    with pytest.raises(ValueError, match="multiple of every"):
+        shared(0.3, q, v, 1e-3, 10, 3)
 
 
 def test_step_check_says_the_same_on_the_compiled_and_the_pinocchio_path(human, short) -> None:

@@ -24,7 +24,7 @@ import numpy as np
 from biped_pin.fast import _ir_cache
 from biped_pin.fast.structs import Curve, Law, Legs, Outputs, Steps
 
-__all__ = ["PlanarCode", "code", "first_use", "jacobians", "run"]
+__all__ = ["PlanarCode", "Windows", "code", "first_use", "jacobians", "run"]
 
 _P = ctypes.c_void_p
 _C_RUN = ctypes.CFUNCTYPE(None, *([_P] * 8))
@@ -99,6 +99,62 @@ def run(
     c.run(_ptr(W), _ptr(Mp), _ptr(rec6), _ptr(rec1), _ptr(breaks), _ptr(coeffs), _ptr(fpar),
           _ptr(ipar, np.int64))  # fmt: skip
     return int(ipar[8]), int(ipar[9]), int(ipar[10]), int(ipar[11])
+
+
+class Windows:
+    """The step check's RK4 windows in the generated code (the ``run`` entry, RECORD,
+    continuous control): each call is :func:`run` from ``k0 = 0`` with a fresh workspace
+    (``kernel.workspace()``'s values), the reference shifted so that the code's time 0 is
+    ``ts`` [s], no speed limit: the same arguments number for number, so the same numbers bit
+    for bit. The argument arrays and their addresses are made once per step check and
+    refilled by every window (one thread; nothing outlives the check)."""
+
+    def __init__(self, mo: Legs, re: Curve, co: Law) -> None:
+        from biped_pin.fast import kernel as kn
+
+        assert co.diag and re.coeffs.shape[1:] == (6, 6), "the lean loop: diagonal gains, 6 joints"
+        self._run = code(mo.P, mo.idx).run
+        self._w0 = np.zeros((kn.NW, 6))
+        self._w0[kn.W_TREF, :] = np.nan  # no reference cached yet
+        self._qv = (kn.W_Q, kn.W_V)
+        self._breaks, self._coeffs = re.breaks, re.coeffs
+        self._W, self._Mp = np.empty_like(self._w0), np.empty((2, 6))
+        self._b = np.empty_like(re.breaks)  # the shifted breaks
+        self._fpar = np.concatenate((co.kp.diagonal(), co.kv.diagonal(), (0.0, np.inf, mo.offset)))
+        self._ipar = np.empty(12, np.int64)
+        self._head = (co.kind, int(bool(re.periodic)), re.breaks.shape[0])
+        self._args = [_ptr(x) for x in (self._W, self._Mp, self._b, self._coeffs, self._fpar)]
+        self._args.append(_ptr(self._ipar, np.int64))
+        self._rec: dict[int, tuple[np.ndarray, int]] = {}  # n_rec -> (rec6 and rec1, address)
+
+    def __call__(
+        self, ts: float, q: np.ndarray, v: np.ndarray, h: float, steps: int, every: int
+    ) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray]]:
+        """``steps`` RK4 steps of ``h`` [s] from (q [rad], v [rad/s]) at ``ts`` [s]: the torque
+        [N m] of every ``every``-th sample (None when the run diverged) and the end state."""
+        if steps % every:
+            raise ValueError(f"steps = {steps} is not a multiple of every = {every}")
+        n_rec = steps // every + 1
+        rec = self._rec.get(n_rec)
+        if rec is None:
+            buf = np.empty(59 * n_rec)  # rec6 (9, N, 6) then rec1 (5, N), as run's
+            rec = self._rec[n_rec] = (buf, _ptr(buf))
+        buf, a = rec
+        iq, iv = self._qv
+        W, ipar = self._W, self._ipar
+        W[:] = self._w0
+        W[iq], W[iv] = q, v
+        self._Mp.fill(0.0)
+        np.subtract(self._breaks, float(ts), out=self._b)
+        self._fpar[12] = h  # dt; vmax inf
+        kind, periodic, nb = self._head
+        ipar[:] = (steps, every, kind, periodic, nb, n_rec, 0, steps, 0, 0, 0, 0)
+        pW, pM, pb, pc, pf, pi = self._args
+        self._run(pW, pM, a, a + 8 * 54 * n_rec, pb, pc, pf, pi)
+        end = (W[iq].copy(), W[iv].copy())
+        if ipar[9] >= 0:  # the failed step
+            return None, end
+        return buf[: 54 * n_rec].reshape(9, n_rec, 6)[3].copy(), end  # rec6[3]: tau
 
 
 def jacobians(mo: Legs, co: Law, R: np.ndarray, J: np.ndarray, h: float) -> None:

@@ -14,6 +14,7 @@ kernel of :mod:`biped_pin.fast.environment` (:func:`try_environment`), the resul
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -29,6 +30,7 @@ __all__ = [
     "run_planar",
     "try_environment",
     "try_tree",
+    "window_integrator",
     "windows",
 ]
 
@@ -106,6 +108,18 @@ def windows(
                               0, 0)  # fmt: skip
     end = (W[kernel.W_Q].copy(), W[kernel.W_V].copy())
     return (None if fail >= 0 else rec6[3].copy()), end
+
+
+def window_integrator(prep: Any) -> Any:
+    """The step check's :data:`~biped_pin.control.stability.WindowIntegrator` for ``prep``:
+    :func:`windows` with what its calls share built once (the common run, ``general`` None:
+    :class:`biped_pin.fast._planar_code.Windows`, the same call of the generated code);
+    :func:`windows` itself otherwise."""
+    if prep.general is None:
+        from biped_pin.fast import _planar_code
+
+        return _planar_code.Windows(prep.mo, prep.re, prep.co)
+    return functools.partial(windows, prep)
 
 
 def run_planar(job: Job, prep: Any) -> SimulationResult:

@@ -184,7 +184,7 @@ def simulate(
         jac = win = None
         if prep is not None:  # the check's linearisation and RK4 windows in the kernel
             jac = functools.partial(_compiled_path.jacobians, prep)
-            win = functools.partial(_compiled_path.windows, prep)
+            win = _compiled_path.window_integrator(prep)
         check_rk4_step(model, controller, bound, ref, dt, n_steps * dt, saturate=limit,
                        jacobians=jac, integrate=win)  # fmt: skip
     if hold and check_step:
