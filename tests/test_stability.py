@@ -294,3 +294,24 @@ def test_a_conjugate_pair_limits_the_step_as_either_of_its_eigenvalues(lam: comp
     # a pair among faster real and slower modes: the limit is the fastest's ray
     mixed = rk4_max_stable_step([lam, np.conj(lam), 0.6 * lam, -0.3 * abs(lam)])
     assert mixed == pytest.approx(min(truth, 2.785293563405282 / (0.3 * abs(lam))), rel=1e-9)
+
+
+def test_eigenvalues_on_one_ray_limit_the_step_by_the_fastest() -> None:
+    """Real eigenvalues of every size share the ray u = -1 (searched once): with 40 seeded
+    real modes and 6 seeded complex pairs, the largest stable step is the minimum over every
+    eigenvalue of its own root of |R(dt lam)| = 1 (polynomial roots, independent), to 1e-9,
+    and each eigenvalue alone gives its own root."""
+    from biped_pin.control.stability import rk4_max_stable_step
+
+    rng = np.random.default_rng(41)
+    real = -np.abs(rng.normal(size=40)) * 10.0 ** rng.uniform(1.0, 3.0, 40)
+    pairs = rng.uniform(-300.0, -1.0, 6) + 1j * rng.uniform(1.0, 2500.0, 6)
+    lam = np.concatenate([real, pairs, np.conj(pairs), real[:10]])  # repeats too
+    roots = [_first_unstable_radius(z / abs(z)) / abs(z) for z in lam]
+    assert rk4_max_stable_step(lam) == pytest.approx(min(roots), rel=1e-9)
+    assert rk4_max_stable_step(lam.reshape(2, -1)) == rk4_max_stable_step(lam)
+    for z, root in zip(lam[::7], roots[::7], strict=True):
+        assert rk4_max_stable_step([z]) == pytest.approx(root, rel=1e-9)
+    # the fastest real mode wins over slower pairs: the real-axis root 2.7853 / its size
+    fastest = rk4_max_stable_step(np.concatenate([real, 0.01 * pairs]))
+    assert fastest == pytest.approx(2.785293563405282 / np.abs(real).max(), rel=1e-9)

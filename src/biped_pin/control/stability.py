@@ -83,15 +83,15 @@ def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
     # RK4's region reaches |z| = 2.6..2.83 in every left-half-plane direction, so only
     # eigenvalues within a factor 2 of the fastest can set the limit.
     keep &= mag >= 0.5 * mag[keep].max()
-    # each distinct eigenvalue searched once (a reference at rest repeats every one); the
-    # limit is a minimum, so neither the order nor a repeat changes it
-    lam = np.sort(lam[keep])
-    lam = lam[np.concatenate(([True], lam[1:] != lam[:-1]))]
+    # each distinct direction searched once: a reference at rest repeats every eigenvalue,
+    # and real ones (the damped poles -Kv/I) all lie on the ray u = -1, whatever their size;
+    # the limit is a minimum of ray_limit(u) / |lambda|, so neither order nor repeats change it
+    lam = lam[keep]
     mag = np.abs(lam)
     from biped_pin.fast.region import ray_limits  # compiled; numba loads on first use
 
-    unit = lam / mag
-    return float(np.min(ray_limits(unit.real.copy(), unit.imag.copy()) / mag))
+    rays, ray_of = np.unique(lam / mag, return_inverse=True)
+    return float(np.min(ray_limits(rays.real.copy(), rays.imag.copy())[ray_of] / mag))
 
 
 def closed_loop_jacobians(
