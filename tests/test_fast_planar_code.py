@@ -39,6 +39,12 @@ def _prep(bm: Any, ref: Any, ctrl: Any, t_end: float = 1.0) -> Any:
     return prep
 
 
+def _writable(re: Any) -> Any:
+    """``re`` with its own writable coefficients: the types numba compiled its loop for (the
+    common run's prepare hands the generated code the reference's read-only ones)."""
+    return re._replace(coeffs=np.array(re.coeffs))
+
+
 def _loop(prep: Any, re: Any, q0: Any, v0: Any, dt: float, n: int, every: int,
           numba: bool, chunk: int | None = None, vmax: float = 1e3) -> tuple[Any, ...]:  # fmt: skip
     """A RECORD run through numba's lean loop or the generated code, in chunks of ``chunk``."""
@@ -52,8 +58,8 @@ def _loop(prep: Any, re: Any, q0: Any, v0: Any, dt: float, n: int, every: int,
     for k0 in range(0, n, chunk or n):
         k1 = min(n, k0 + (chunk or n))
         if numba:
-            res = lp.run(prep.mo, re, prep.co, None, grid, out, W, Mp, lp.scratch(), k0, k1,
-                         row, hint)  # fmt: skip
+            res = lp.run(prep.mo, _writable(re), prep.co, None, grid, out, W, Mp, lp.scratch(),
+                         k0, k1, row, hint)  # fmt: skip
         else:
             res = _planar_code.run(prep.mo, re, prep.co, grid, out, W, Mp, k0, k1, row, hint)
         row, hint = res[0], res[3]
@@ -204,9 +210,30 @@ def test_generated_jacobians_equal_numbas(biped: Any, gait: Any, law: Any) -> No
     fast, slow = np.zeros((5, 12, 12)), np.zeros((5, 12, 12))
     _planar_code.jacobians(prep.mo, prep.co, R, fast, 1e-6)
     W, Mp = kn.workspace()
-    lp.run(prep.mo, prep.re, prep.co, None, structs.steps(0.0, 119, 0, 1, np.inf),
+    lp.run(prep.mo, _writable(prep.re), prep.co, None, structs.steps(0.0, 119, 0, 1, np.inf),
            lp.jacobian_outputs(R, slow, 1e-6), W, Mp, lp.scratch(), 0, 119, 0, 0)  # fmt: skip
     _close(fast, slow, 1e-9)  # differences of 1e-6: rounding of the stage / 2e-6
+
+
+def test_the_common_run_reads_the_references_own_coefficients(biped: Any, gait: Any) -> None:
+    """prepare gives the generated code the curve's coefficients without a copy (read-only,
+    the same memory); a run that needs numba's loop (torque limits) gets a writable copy, and
+    both give the trajectory of a run whose coefficients are a fresh writable copy, bit for bit
+    (generated) and to rounding (numba's loop, 1e-12)."""
+    import dataclasses as dc
+
+    prep = _prep(biped, gait, PDGravity(1600.0, 80.0))
+    assert np.shares_memory(prep.re.coeffs, gait.trajectory.coeffs)
+    assert not prep.re.coeffs.flags.writeable
+    q0, v0, _ = gait(0.0)
+    own = single.run(prep, q0, v0, 1e-3, 500, 0, 1, 1e3)
+    copied = dc.replace(prep, re=_writable(prep.re))
+    assert np.array_equal(single.run(copied, q0, v0, 1e-3, 500, 0, 1, 1e3).rec6, own.rec6)
+    limited = dc.replace(prep, co=prep.co._replace(lim=np.full(6, 1e300)))  # numba's loop
+    general = single.run(limited, q0, v0, 1e-3, 500, 0, 1, 1e3)
+    _close(general.rec6, own.rec6)
+    _close(general.rec1, own.rec1)
+    assert not prep.re.coeffs.flags.writeable  # the reference's own array untouched
 
 
 def test_region_equals_its_python_definition_bit_for_bit() -> None:

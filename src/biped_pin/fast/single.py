@@ -89,7 +89,7 @@ class RawRun:
     wall: float
 
 
-def piecewise_of(ref: Any, t_end: float) -> Curve | str:
+def piecewise_of(ref: Any, t_end: float, *, copy: bool = True) -> Curve | str:
     """The :class:`~biped_pin.fast.structs.Curve` of a reference the kernel evaluates, else
     the reason.
 
@@ -98,7 +98,9 @@ def piecewise_of(ref: Any, t_end: float) -> Curve | str:
     :class:`~biped_pin.gait.reference.SetPoint` and
     :class:`~biped_pin.gait.normative.GaitReference`. Any
     other reference (a subclass, an object exposing a ``trajectory``) takes the general path:
-    nothing is trusted after a spot check. Copies are writable float64 arrays.
+    nothing is trusted after a spot check. Copies are writable float64 arrays (the types
+    numba compiled the loops for); ``copy=False``: the curve's own coefficients when they are
+    C-ordered float64 already, possibly read-only (the generated code only reads them).
     """
     curve = ref
     if type(ref) is SetPoint:
@@ -117,9 +119,10 @@ def piecewise_of(ref: Any, t_end: float) -> Curve | str:
     inside = curve.t0 <= 0.0 and curve.t_end >= t_end
     if not curve.periodic and curve.extrapolate != "hold" and not inside:
         return "the reference raises outside its time range (extrapolate='raise')"
+    coeffs = np.ascontiguousarray(curve.coeffs, dtype=float)
     return Curve(
         np.array(curve.breaks, dtype=float),
-        np.ascontiguousarray(curve.coeffs, dtype=float).copy(),
+        coeffs.copy() if copy else coeffs,
         bool(curve.periodic),
     )
 
@@ -148,14 +151,16 @@ def prepare(
     planar, reason = try_planar_biped(model)
     if planar is None:
         return None, reason
-    pw = piecewise_of(ref, t_end)
+    lim = np.full(model.nq, np.inf) if limit is None else np.array(limit, dtype=float)
+    co = structs.law(code, law.kp, law.kv, lim)
+    general = lp.general(co, hold)
+    # the common run (general None) reads the coefficients in the generated code only: no copy
+    pw = piecewise_of(ref, t_end, copy=general is not None)
     if isinstance(pw, str):
         return None, pw
     if pw.coeffs.shape[2] != model.nq:
         return None, f"the reference has {pw.coeffs.shape[2]} joints, the model {model.nq}"
-    lim = np.full(model.nq, np.inf) if limit is None else np.array(limit, dtype=float)
-    co = structs.law(code, law.kp, law.kv, lim)
-    prep = CompiledRun(planar, legs_of(planar), pw, co, lp.general(co, hold))
+    prep = CompiledRun(planar, legs_of(planar), pw, co, general)
     _PREPARED[:] = [prep]
     return prep, ""
 
@@ -204,12 +209,15 @@ def run(
     grid = structs.steps(dt, n_steps, hold, every, vmax)
     out = lp.record_outputs(rec6, rec1, sat)
     general = lp.general(prep.co, hold) or prep.general
+    re = prep.re
+    if general is not None and not re.coeffs.flags.writeable:  # numba's loop: its types
+        re = re._replace(coeffs=re.coeffs.copy())
     chunk = n_steps if progress is None else max(1, -(-n_steps // _N_PROGRESS))
     row, hint, failure = 0, 0, None
     wall = time.perf_counter()
     for k0 in range(0, n_steps, chunk):
         k1 = min(n_steps, k0 + chunk)
-        row, fail, joint, hint = lp.step(prep.mo, prep.re, prep.co, general, grid, out, W, Mp,
+        row, fail, joint, hint = lp.step(prep.mo, re, prep.co, general, grid, out, W, Mp,
                                          S, k0, k1, row, hint)  # fmt: skip
         if fail >= 0:
             failure = ((fail + 1) * dt, int(joint))
