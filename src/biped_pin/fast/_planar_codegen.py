@@ -26,7 +26,7 @@ from llvmlite import ir
 from biped_pin.fast import trig
 from biped_pin.fast._ir_arith import DBL, I64, Arith
 
-__all__ = ["JAC_ARGS", "RUN_ARGS", "emit"]
+__all__ = ["JAC_ARGS", "RUN_ARGS", "builder", "emit"]
 
 _PTR, _IPTR = DBL.as_pointer(), I64.as_pointer()
 RUN_ARGS = [_PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _PTR, _IPTR]
@@ -295,6 +295,13 @@ class _Code:
             M.append([m11, m12, m13, m22, m23, m33])
             CS += [cs[i1], c12, c123]
         return {"acc": acc, "tau": tau, "g": grav, "M": M, "cs": CS}
+
+
+def builder(module: ir.Module, P: Any, idx: Any) -> Any:
+    """The stage builder of the model (``stage``, ``emit_reference``, ``fabs``, ``P``, ``idx``)
+    writing into ``module``: for other loops over the same stage (the batch's,
+    :mod:`biped_pin.fast._batch_codegen`)."""
+    return _Code(module, P, idx)
 
 
 def emit(module: ir.Module, P: Any, idx: Any) -> None:

@@ -14,7 +14,7 @@ from llvmlite import ir
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._ir_arith import DBL, I64, Arith
 
-__all__ = ["emit_jac", "emit_run"]
+__all__ = ["emit_jac", "emit_run", "sample_terms"]
 
 
 def _i(x: int) -> ir.Constant:
@@ -51,6 +51,10 @@ def _sample(
         pot = a.sub(pot, a.add(a.mul(P[lg][6], cs[0]), a.mul(P[lg][7], cs[1])))
         pot = a.sub(pot, a.mul(P[lg][8], cs[2]))
     return E, kin, pot, a.add(kin, a.mul(0.5, ekp)), a.add(a.sub(power, grav), ekd)
+
+
+sample_terms = _sample
+"""The sample's terms (E, kinetic, potential, V, Vdot) for other loops over the same stage."""
 
 
 def emit_run(code: Any, ref_fn: ir.Function) -> None:

@@ -21,7 +21,7 @@ from biped_pin._checks import positive
 from biped_pin.choices import CONTROL_MODES, CONTROLLERS, check_choice
 from biped_pin.control.laws import as_gain_matrix
 from biped_pin.errors import ConfigError
-from biped_pin.fast import single, structs
+from biped_pin.fast import _batch_code, single, structs
 from biped_pin.fast._batch_kernel import M_FIELDS, S_FIELDS, run_batch
 from biped_pin.fast._lanes import run_lanes
 from biped_pin.gait.reference import as_reference
@@ -241,12 +241,16 @@ def simulate_batch(
         else max(1, min(int(threads), int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))))
     )
     numba.set_num_threads(n_threads)
+    ir_path = _batch_code.lean(code, hold, diag, lim)
     wall = time.perf_counter()
     try:
         for b0 in range(0, B, max(1, chunk)):
             sl = slice(b0, min(B, b0 + max(1, chunk)))
             out = dummy if traj is None else np.asarray(traj[sl])
-            if diag[sl].all():  # runs stepped together, SIMD across runs
+            if ir_path:  # the common case: the model's generated code, threads across runs
+                _batch_code.run(mo, pw, code, kp[sl], kv[sl], Q0[sl], V0[sl], grid, m_out[sl],
+                                s_out[sl], out, n_threads)  # fmt: skip
+            elif diag[sl].all():  # runs stepped together, SIMD across runs
                 run_lanes(mo, pw, code, kp[sl], kv[sl], lim, Q0[sl], V0[sl], grid, m_out[sl],
                           s_out[sl], out)  # fmt: skip
             else:
