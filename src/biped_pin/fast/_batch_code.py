@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from biped_pin.fast import _ir_cache
-from biped_pin.fast.structs import Curve, Legs, Steps
+from biped_pin.fast.structs import Curve, Law, Legs, Steps
 
 __all__ = ["BatchCode", "code", "first_use", "lean", "run"]
 
@@ -69,15 +69,12 @@ def code(P: np.ndarray, idx: np.ndarray) -> BatchCode:
 
 def lean(kind: int, hold: int, diag: np.ndarray, lim: np.ndarray) -> bool:
     """Whether a batch of law ``kind``, ZOH ``hold`` [steps], per-run diagonal flags ``diag``
-    and limits ``lim`` takes the generated code (:func:`biped_pin.fast.loop.general`)."""
-    from biped_pin.fast.kernel import COMPUTED_TORQUE
+    and limits ``lim`` takes the generated code: :func:`biped_pin.fast.loop.general` is None
+    for each of its runs (continuous PD or PD + gravity, diagonal gains, no torque limit)."""
+    from biped_pin.fast.loop import general
 
-    return (
-        hold == 0
-        and bool(np.all(diag))
-        and kind != COMPUTED_TORQUE
-        and not bool(np.any(np.isfinite(lim)))
-    )
+    eye = np.eye(6)
+    return general(Law(int(kind), eye, eye, lim, bool(np.all(diag))), int(hold)) is None
 
 
 def _ptr(x: np.ndarray, dtype: Any = np.float64) -> int:
