@@ -1,10 +1,14 @@
 """Many closed-loop runs at once: one model and reference, a gain set per run, threads.
 
 :func:`simulate_batch` integrates B runs with the compiled kernel (RK4, closed-form planar
-legs), spreading runs over numba threads, and returns per-run metrics: the figures of
+legs), spreading runs over threads, and returns per-run metrics: the figures of
 :meth:`biped_pin.sim.result.SimulationResult.summary` (computed on every dt sample, as a single
 run with ``record_every=1``), Lyapunov checks and the final state. Trajectories (q, v, tau)
 are optional, decimated, and can stream to a ``.npy`` file so memory stays bounded.
+
+Lean batches (continuous PD or PD + gravity, diagonal gains, no torque limit) run the model's
+generated code (:mod:`biped_pin.fast._batch_code`: numba compiles nothing for them); the
+others numba's lanes kernel (diagonal gains) or its one-run-at-a-time kernel.
 """
 
 from __future__ import annotations
@@ -178,7 +182,7 @@ def simulate_batch(
         max_velocity: |v| above this [rad/s] marks a run diverged (it stops there).
         record_every: > 0 keeps q, v, tau every that many steps (and the last sample).
         trajectory_file: stream the trajectories to this ``.npy`` (memory-mapped) file.
-        threads: numba threads (default: all cores); chunk: runs per parallel call.
+        threads: threads (default: numba's, all cores); chunk: runs per parallel call.
 
     No RK4 step-size check is made (see :func:`biped_pin.control.stability.check_rk4_step`); runs
     that blow up are reported in ``status``.
