@@ -45,7 +45,8 @@ simulate(bm, ref, PDGravity(100.0, 5.0), duration=0.01)  # the planar kernel's g
 simulate(bm, ref, PDGravity(100.0, 5.0), duration=0.01, control="zoh", control_period=2e-3,
          check_step=False)  # the planar kernel's general loop (numba)
 simulate(bm, ref, PDGravity(100.0, 5.0), duration=0.01, kernel="compiled-tree")
-simulate_batch(bm, ref, np.full(2, 100.0), np.full(2, 5.0), duration=0.01)
+simulate_batch(bm, ref, np.full(2, 100.0), np.full(2, 5.0), duration=0.01)  # generated code
+simulate_batch(bm, ref, np.full(2, 100.0), np.full(2, 5.0), duration=0.01, saturate=True)  # lanes
 kp = np.tile(np.diag(np.full(bm.nq, 100.0)), (2, 1, 1))
 kp[:, 0, 1] = kp[:, 1, 0] = 1.0  # not diagonal: the one-at-a-time batch kernel
 simulate_batch(bm, ref, kp, np.full(2, 5.0), duration=0.01)
@@ -84,7 +85,7 @@ def test_a_second_process_loads_every_kernel_without_compiling() -> None:
         "biped_pin.fast._batch_kernel.run_batch",
     ):
         assert second["used"][entry] >= 1, entry  # called, so loaded from the cache
-    assert second["code"] == {"planar": "loaded", "region": "loaded"}  # generated code
+    assert second["code"] == {"planar": "loaded", "region": "loaded", "batch": "loaded"}
     assert any(os.path.basename(f).startswith("planar-") for f in second["files"])
     third = _run()
     assert third["compiled"] == [] or all(
