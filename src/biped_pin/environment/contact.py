@@ -1,7 +1,8 @@
 """Foot-ground contact law: Hunt-Crossley normal force and regularised Coulomb friction.
 
-Written once, as plain ``numba.njit`` functions on scalars and arrays, so that Python code and
-the compiled kernels call the very same definition.
+Written once, as plain Python functions on scalars and arrays (importing this module imports
+no numba); the compiled kernels call numba copies made from these very functions
+(:mod:`biped_pin.fast._env_jit`).
 
 Normal force (Hunt & Crossley 1975, J Appl Mech 42:440, in the form of Simbody's / OpenSim's
 ``HuntCrossleyForce``)::
@@ -39,7 +40,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from biped_pin._checks import non_negative, positive
 
@@ -56,7 +56,6 @@ __all__ = [
 ]
 
 
-@njit(cache=True, error_model="numpy")
 def hunt_crossley(
     depth: float, depth_rate: float, stiffness: float, exponent: float, dissipation: float
 ) -> float:
@@ -67,7 +66,6 @@ def hunt_crossley(
     return f if f > 0.0 else 0.0
 
 
-@njit(cache=True, error_model="numpy")
 def hertz_energy(depth: float, stiffness: float, exponent: float) -> float:
     """Elastic energy [J] stored at penetration ``depth`` [m]: k d^(n+1) / (n+1), the
     potential of the elastic part k d^n of :func:`hunt_crossley` (0 without contact)."""
@@ -76,7 +74,6 @@ def hertz_energy(depth: float, stiffness: float, exponent: float) -> float:
     return stiffness * depth ** (exponent + 1.0) / (exponent + 1.0)
 
 
-@njit(cache=True, error_model="numpy")
 def hollars_friction(
     slip: float,
     normal: float,
@@ -95,7 +92,6 @@ def hollars_friction(
     return -math.copysign(normal * mu, slip)
 
 
-@njit(cache=True, error_model="numpy")
 def contact_forces(
     height: np.ndarray,
     velocity: np.ndarray,

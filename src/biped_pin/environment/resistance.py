@@ -1,6 +1,7 @@
 """Resistance to movement: passive joint moments, exoskeleton joint friction, spasticity.
 
-Each law is a plain ``numba.njit`` function of anatomical angles [rad] and velocities
+Each law is a plain Python function (numba copies for the kernels:
+:mod:`biped_pin.fast._env_jit`) of anatomical angles [rad] and velocities
 [rad/s] (hip flexion +, knee flexion +, ankle dorsiflexion +; docs/conventions.md) returning
 anatomical moments [N m] in the same sign convention (a positive moment drives the joint
 towards flexion / dorsiflexion). :mod:`biped_pin.environment.forces` maps them onto q.
@@ -41,8 +42,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
-from numba import njit
-
 from biped_pin._checks import non_negative, positive
 from biped_pin.errors import ConfigError
 
@@ -58,7 +57,6 @@ __all__ = [
 _DEG = 180.0 / math.pi
 
 
-@njit(cache=True, error_model="numpy")
 def riener_edrich(hip: float, knee: float, ankle: float) -> tuple[float, float, float]:
     """Passive moments [N m] (hip flexion, knee flexion, ankle dorsiflexion +) at anatomical
     angles [rad] (hip flexion, knee flexion, ankle dorsiflexion +); Riener & Edrich 1999."""
@@ -75,13 +73,11 @@ def riener_edrich(hip: float, knee: float, ankle: float) -> tuple[float, float, 
     return m_hip, m_knee, -m_plantar
 
 
-@njit(cache=True, error_model="numpy")
 def joint_friction(velocity: float, viscous: float, coulomb: float, v_eps: float) -> float:
     """Friction moment [N m] of a drive at joint ``velocity`` [rad/s] (opposes motion)."""
     return -viscous * velocity - coulomb * math.tanh(velocity / v_eps)
 
 
-@njit(cache=True, error_model="numpy")
 def stretch_reflex(velocity: float, gain: float, threshold: float, direction: int) -> float:
     """Reflex moment [N m] at joint ``velocity`` [rad/s]: -G sign(v) max(|v| - v_th, 0).
 

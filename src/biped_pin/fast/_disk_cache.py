@@ -8,7 +8,9 @@ kernel that inlines functions of another module (``loop.run`` inlines ``kernel.l
 ``trig.sincos``...) would be served stale after an edit of that module, and every fresh install
 (new path, new modification times: ``pip install .``, a new virtual environment, a fresh Dask
 worker image) compiles everything again. :func:`seal` (run when :mod:`biped_pin.fast` is
-imported) moves every kernel's cache to :func:`cache_folder`, a folder named by
+imported; it seals each module of the package right after the module runs, so importing the
+package imports neither numba nor a kernel module) moves every kernel's cache to
+:func:`cache_folder`, a folder named by
 :func:`package_stamp` (SHA-256 of every source file of the package), and keys it by that stamp
 alone: any edit of any kernel module recompiles every kernel, and the same sources load from
 any path. Under the folder numba still keys each entry by its own version, the Python version,
@@ -72,9 +74,9 @@ _LAWS = ("contact.py", "resistance.py")
 compiles in: part of the stamp of :mod:`biped_pin.fast`."""
 
 
-def load_object(codegen: Any, name: str, path: Path, magic: bytes) -> Any:
-    """The code library ``name`` whose object code :func:`store_object` kept at ``path``
-    (header ``magic`` and checksum verified), or None (missing, damaged, other format)."""
+def load_object(path: Path, magic: bytes) -> bytes | None:
+    """The object code :func:`store_object` kept at ``path`` (header ``magic`` and checksum
+    verified), or None (missing, damaged, other format)."""
     try:
         blob = path.read_bytes()
     except OSError:
@@ -85,7 +87,7 @@ def load_object(codegen: Any, name: str, path: Path, magic: bytes) -> Any:
     body = blob[n + 40 :]
     if head != magic or hashlib.sha256(body).digest() != digest or size > len(body):
         return None
-    return codegen.unserialize_library((name, "object", (body[:size], body[size:])))
+    return body[:size]
 
 
 def store_object(library: Any, path: Path, magic: bytes) -> None:
@@ -124,21 +126,28 @@ def kernel_stamp() -> str:
     return h.hexdigest()
 
 
+def _module_dispatchers(module: Any) -> list[Any]:
+    """The numba dispatchers with an on-disk cache defined in ``module`` (none, and no numba
+    import, when numba is not loaded)."""
+    if "numba" not in sys.modules:
+        return []
+    from numba.core.dispatcher import Dispatcher
+
+    return [
+        value
+        for value in vars(module).values()
+        if isinstance(value, Dispatcher)
+        and value.py_func.__module__ == module.__name__
+        and hasattr(getattr(value, "_cache", None), "_cache_file")
+    ]
+
+
 def dispatchers() -> list[Any]:
     """Every numba dispatcher with an on-disk cache defined in a module of the package (each
     module is imported)."""
-    from numba.core.dispatcher import Dispatcher
-
     found: list[Any] = []
     for info in pkgutil.iter_modules([str(_DIR)]):
-        module = importlib.import_module(f"{_PACKAGE}.{info.name}")
-        for value in vars(module).values():
-            if (
-                isinstance(value, Dispatcher)
-                and value.py_func.__module__ == module.__name__
-                and hasattr(getattr(value, "_cache", None), "_cache_file")
-            ):
-                found.append(value)
+        found += _module_dispatchers(importlib.import_module(f"{_PACKAGE}.{info.name}"))
     return found
 
 
@@ -147,29 +156,93 @@ def cache_folder(stamp: str) -> Path:
     ``$NUMBA_CACHE_DIR`` when it is set (point it at a shared folder for the workers of
     several machines), else under the user's cache folder (``~/.cache/biped_pin`` on Linux,
     numba's ``appdirs`` elsewhere): ``.../biped_pin-<first 16 hex digits of stamp>``."""
-    root = os.environ.get("NUMBA_CACHE_DIR")
-    if not root:
-        from numba.misc.appdirs import AppDirs
-
-        root = AppDirs(appname="biped_pin", appauthor=False).user_cache_dir
+    root = os.environ.get("NUMBA_CACHE_DIR") or cache_root()
     return Path(root) / f"biped_pin-{stamp[:16]}"
 
 
+def cache_root() -> str:
+    """The user's cache folder of the package: ``$XDG_CACHE_HOME/biped_pin`` or
+    ``~/.cache/biped_pin`` on Linux, ``~/Library/Caches/biped_pin`` on macOS, numba's
+    ``appdirs`` elsewhere (numba's own rule, read here without importing numba)."""
+    if sys.platform.startswith("linux"):
+        return os.path.join(
+            os.getenv("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "biped_pin"
+        )
+    if sys.platform == "darwin":
+        return os.path.join(os.path.expanduser("~/Library/Caches"), "biped_pin")
+    from numba.misc.appdirs import AppDirs
+
+    return str(AppDirs(appname="biped_pin", appauthor=False).user_cache_dir)
+
+
+_SEALED: list[Any] = []  # the finder, once installed
+
+
+class _SealingLoader:
+    """A module's own loader that seals the module's dispatchers right after it runs."""
+
+    def __init__(self, inner: Any) -> None:
+        self._inner = inner
+
+    def create_module(self, spec: Any) -> Any:
+        return self._inner.create_module(spec)
+
+    def exec_module(self, module: Any) -> None:
+        self._inner.exec_module(module)
+        _seal_dispatchers(_module_dispatchers(module))
+
+    def __getattr__(self, name: str) -> Any:  # get_source, get_filename... of the inner one
+        return getattr(self._inner, name)
+
+
+class _SealingFinder:
+    """Finds the modules of :mod:`biped_pin.fast` as the path finder does, with a
+    :class:`_SealingLoader`."""
+
+    def find_spec(self, name: str, path: Any = None, target: Any = None) -> Any:
+        if not name.startswith(_PACKAGE + ".") or name.count(".") != 2:
+            return None
+        from importlib.machinery import PathFinder
+
+        spec = PathFinder.find_spec(name, path)
+        if spec is not None and spec.loader is not None:
+            spec.loader = _SealingLoader(spec.loader)
+        return spec
+
+
 def seal() -> None:
-    """Cache every kernel in :func:`cache_folder` keyed by :func:`kernel_stamp`. When that
-    folder cannot be written, each kernel stays where numba put it, keyed by numba's stamp
-    and the package stamp together (also never stale, but compiled again per install)."""
+    """Cache every kernel of the package in :func:`cache_folder` keyed by :func:`kernel_stamp`:
+    the modules imported already now, every other module of the package right after it runs
+    (an import hook; no numba import of its own). When that folder cannot be written, each
+    kernel stays where numba put it, keyed by numba's stamp and the package stamp together
+    (also never stale, but compiled again per install)."""
+    if not _SEALED:
+        _SEALED.append(_SealingFinder())
+        sys.meta_path.insert(0, _SEALED[0])
+    for name, module in list(sys.modules.items()):
+        if name.startswith(_PACKAGE + ".") and module is not None:
+            _seal_dispatchers(_module_dispatchers(module))
+
+
+_FOLDER: list[tuple[str, Path, bool]] = []
+
+
+def _seal_dispatchers(found: list[Any]) -> None:
+    if not found:
+        return
     from numba.core.caching import IndexDataCacheFile, _CacheLocator
 
-    stamp = kernel_stamp()
-    folder = cache_folder(stamp)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=folder).close()
-    except OSError:
-        usable = False
-    else:
-        usable = True
+    if not _FOLDER:
+        stamp = kernel_stamp()
+        folder = cache_folder(stamp)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            tempfile.TemporaryFile(dir=folder).close()
+        except OSError:
+            _FOLDER.append((stamp, folder, False))
+        else:
+            _FOLDER.append((stamp, folder, True))
+    stamp, folder, usable = _FOLDER[0]
 
     class _Locator(_CacheLocator):  # numba's interface: where, and how fresh
         def __init__(self, disambiguator: str) -> None:
@@ -188,14 +261,14 @@ def seal() -> None:
         def from_function(cls, py_func: Any, py_file: str) -> None:  # pragma: no cover
             return None
 
-    for disp in dispatchers():
+    for disp in found:
         cache = disp._cache
         impl = cache._impl
         if usable:
             impl._locator = _Locator(impl.locator.get_disambiguator())
             cache._cache_path = str(folder)
             cache._cache_file = IndexDataCacheFile(str(folder), impl.filename_base, stamp)
-        else:
+        elif not isinstance(cache._cache_file._source_stamp, tuple):
             own = impl.locator.get_source_stamp()
             cache._cache_file._source_stamp = (own, stamp)
 

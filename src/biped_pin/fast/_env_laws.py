@@ -23,10 +23,15 @@ from typing import Any
 
 from numba import carray, njit, types
 
-from biped_pin.environment.contact import contact_forces, hertz_energy
-from biped_pin.environment.resistance import joint_friction, riener_edrich, stretch_reflex
 from biped_pin.fast import kernel as kn
 from biped_pin.fast import trig
+from biped_pin.fast._env_jit import (
+    contact_forces,
+    hertz_energy,
+    joint_friction,
+    riener_edrich,
+    stretch_reflex,
+)
 from biped_pin.fast._env_law import feedforward
 
 __all__ = ["NAMES", "SIGNATURES", "addresses"]

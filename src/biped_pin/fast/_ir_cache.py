@@ -9,11 +9,19 @@ sources (:func:`~biped_pin.fast._disk_cache.kernel_stamp`), behind a checksum (a
 compiled again). numba compiles no function for it. Used by the planar kernel's code
 (:mod:`biped_pin.fast._planar_code`) and the step check's RK4 region (:mod:`biped_pin.fast.
 region`).
+
+Loading needs no numba: the object code goes into an MCJIT engine of llvmlite's own (the
+process's libm resolves its ``sin``/``cos``), and the host part of the key is read from llvmlite
+with numba's overrides (``NUMBA_CPU_NAME``, ``NUMBA_CPU_FEATURES``, ``NUMBA_OPT``,
+``NUMBA_ENABLE_AVX``) and numba's version file, so a run whose code is on disk imports no numba
+(0.16-0.27 s of imports). Only a compilation imports numba, for its code generator.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.util
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +46,7 @@ class Library:
 
 _BY_KEY: dict[tuple[str, bytes], Library] = {}  # compiled code, not a verification: kept
 _STAMP: list[str] = []
+_HOST: list[tuple[tuple[str, ...], str]] = []
 
 
 def _codegen() -> Any:
@@ -46,15 +55,53 @@ def _codegen() -> Any:
     return cpu_target.target_context.codegen()
 
 
+def _numba_version() -> str:
+    """numba's version file, read without importing numba (its import costs 0.16-0.27 s)."""
+    spec = importlib.util.find_spec("numba")
+    if spec is None or spec.origin is None:
+        return "no numba"
+    try:
+        return (Path(spec.origin).parent / "_version.py").read_text("utf-8")
+    except OSError:
+        return spec.origin
+
+
+def _host() -> tuple[str, ...]:
+    """numba's ``magic_tuple`` (triple, CPU name, features) and its code generator's settings,
+    from llvmlite and numba's environment variables (what numba's codegen reads)."""
+    import llvmlite.binding as ll
+
+    env = tuple(os.environ.get(f"NUMBA_{v}", "") for v in ("CPU_NAME", "CPU_FEATURES", "OPT",
+                                                             "ENABLE_AVX"))  # fmt: skip
+    cpu = env[0] or ll.get_host_cpu_name()
+    return (ll.get_process_triple(), cpu, env[1] or ll.get_host_cpu_features().flatten(), *env)
+
+
 def _digest(kind: str, key: bytes) -> str:
     import llvmlite
-    import numba
 
     if not _STAMP:
         _STAMP.append(_disk_cache.kernel_stamp())
-    parts = (kind, key, _codegen().magic_tuple(), numba.__version__, llvmlite.__version__,
-             _STAMP[0])  # fmt: skip
+    if not _HOST:
+        _HOST.append((_host(), _numba_version()))
+    parts = (kind, key, _HOST[0][0], _HOST[0][1], llvmlite.__version__, _STAMP[0])
     return hashlib.sha256(repr(parts).encode()).hexdigest()
+
+
+def _engine(obj: bytes) -> Any:
+    """An llvmlite MCJIT engine holding the object code ``obj`` (no numba)."""
+    import llvmlite.binding as ll
+
+    ll.initialize_native_target()
+    ll.initialize_native_asmprinter()
+    host = _HOST[0][0]
+    target = ll.Target.from_triple(host[0])
+    tm = target.create_target_machine(cpu=host[1], features=host[2], reloc="static",
+                                      codemodel="jitdefault", jit=True)  # fmt: skip
+    engine = ll.create_mcjit_compiler(ll.parse_assembly(""), tm)
+    engine.add_object_file(ll.ObjectFileRef.from_data(obj))
+    engine.finalize_object()
+    return engine
 
 
 def _path(kind: str, digest: str) -> Path:
@@ -78,27 +125,30 @@ def library(
     hit = _BY_KEY.get((kind, key))
     if hit is not None:
         return hit
-    from numba.core.compiler_lock import global_compiler_lock
-
-    codegen = _codegen()
     digest = _digest(kind, key)
     name = f"biped_pin_{kind}_{digest[:24]}"
     path = _path(kind, digest)
+    obj = _disk_cache.load_object(path, _MAGIC)
+    if obj is not None:
+        engine = _engine(obj)
+        addresses = {e: int(engine.get_function_address(f"{name}_{e}")) for e in entries}
+        if all(addresses.values()):
+            out = _BY_KEY[(kind, key)] = Library(engine, addresses, "loaded")
+            return out
+    from numba.core.compiler_lock import global_compiler_lock
+
+    codegen = _codegen()
     with global_compiler_lock:
-        lib = _disk_cache.load_object(codegen, name, path, _MAGIC)
-        origin = "loaded"
-        if lib is None:
-            module = codegen._create_empty_module(name)
-            emit(module)
-            for f in module.functions:  # one symbol per compiled content in numba's JIT
-                if f.name in entries:
-                    f.name = f"{name}_{f.name}"
-            lib = codegen.create_library(name)
-            lib.enable_object_caching()
-            lib.add_ir_module(module)
-            lib.finalize()
-            _disk_cache.store_object(lib, path, _MAGIC)
-            origin = "compiled"
+        module = codegen._create_empty_module(name)
+        emit(module)
+        for f in module.functions:  # one symbol per compiled content in numba's JIT
+            if f.name in entries:
+                f.name = f"{name}_{f.name}"
+        lib = codegen.create_library(name)
+        lib.enable_object_caching()
+        lib.add_ir_module(module)
+        lib.finalize()
+        _disk_cache.store_object(lib, path, _MAGIC)
         addresses = {e: int(lib.get_pointer_to_function(f"{name}_{e}")) for e in entries}
-    out = _BY_KEY[(kind, key)] = Library(lib, addresses, origin)
+    out = _BY_KEY[(kind, key)] = Library(lib, addresses, "compiled")
     return out

@@ -63,13 +63,18 @@ def code(P: np.ndarray, idx: np.ndarray) -> PlanarCode:
     key = _key(P, idx)
     hit = _BY_MODEL.get(key)
     if hit is None:
-        from biped_pin.fast._planar_codegen import emit
-
         P0, idx0 = np.array(P, dtype=float), np.array(idx, dtype=np.int64)
-        lib = _ir_cache.library("planar", key, lambda m: emit(m, P0, idx0), ("run", "jac"))
+        lib = _ir_cache.library("planar", key, lambda m: _emit(m, P0, idx0), ("run", "jac"))
         run_, jac_ = _C_RUN(lib.addresses["run"]), _C_JAC(lib.addresses["jac"])
         hit = _BY_MODEL[key] = PlanarCode(lib, run_, jac_, lib.origin)
     return hit
+
+
+def _emit(module: Any, P: np.ndarray, idx: np.ndarray) -> None:
+    """The writer, imported only to compile (it imports numba's trigonometry definitions)."""
+    from biped_pin.fast._planar_codegen import emit
+
+    emit(module, P, idx)
 
 
 def _ptr(x: np.ndarray, dtype: Any = np.float64) -> int:

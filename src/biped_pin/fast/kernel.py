@@ -38,8 +38,34 @@ leg's M at the sample as ``m11 m12 m13 m22 m23 m33``.
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
+
+from biped_pin.fast._loop_args import (  # the codes and rows, defined without numba
+    COMPUTED_TORQUE,
+    NW,
+    PD,
+    PD_GRAVITY,
+    W_A1,
+    W_AD,
+    W_COS,
+    W_CS,
+    W_DE,
+    W_DV,
+    W_E,
+    W_G,
+    W_PE,
+    W_Q,
+    W_QD,
+    W_SAT,
+    W_SIN,
+    W_TAU,
+    W_TREF,
+    W_V,
+    W_VD,
+    W_Y,
+    unpack_mass,
+    workspace,
+)
 
 __all__ = [
     "COMPUTED_TORQUE",
@@ -71,26 +97,6 @@ __all__ = [
     "unpack_mass",
     "workspace",
 ]
-
-PD_GRAVITY, PD, COMPUTED_TORQUE = 0, 1, 2
-"""Controller codes of the kernels (``BoundController.kind`` pd-gravity, pd, computed-torque)."""
-
-# Rows of the (NW, 6) workspace; W[W_TREF, 0] is the time of the reference in W_QD..W_AD.
-W_Q, W_V, W_QD, W_VD, W_AD, W_E, W_DE, W_PE, W_DV, W_TAU, W_SAT, W_G, W_CS, W_A1 = range(14)
-W_TREF, W_Y, W_SIN, W_COS = 14, 15, 16, 17
-NW = 18
-
-
-def unpack_mass(m: np.ndarray) -> np.ndarray:
-    """A leg's 3x3 M [kg m^2] from its packed row ``m11 m12 m13 m22 m23 m33``."""
-    return np.array([[m[0], m[1], m[2]], [m[1], m[3], m[4]], [m[2], m[4], m[5]]])
-
-
-def workspace() -> tuple[np.ndarray, np.ndarray]:
-    """Fresh (W, Mp) work arrays (no reference cached yet)."""
-    W = np.zeros((NW, 6))
-    W[W_TREF, :] = np.nan
-    return W, np.zeros((2, 6))
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})

@@ -16,11 +16,22 @@ numba compiles :func:`run` only for the general runs and batches.
 from __future__ import annotations
 
 import math
-from typing import Any
 
-import numpy as np
 from numba import njit
 
+from biped_pin.fast._loop_args import (  # defined without numba, re-exported
+    ACCUMULATE,
+    JACOBIAN,
+    M_FIELDS,
+    NO_REFCOUNT,
+    RECORD,
+    S_FIELDS,
+    general,
+    jacobian_outputs,
+    record_outputs,
+    scratch,
+    step,
+)
 from biped_pin.fast.kernel import (
     COMPUTED_TORQUE,
     W_A1,
@@ -41,7 +52,6 @@ from biped_pin.fast.kernel import (
     reference,
     sample,
 )
-from biped_pin.fast.structs import Law, Outputs
 from biped_pin.fast.trig import stage_sincos
 
 __all__ = [
@@ -59,27 +69,6 @@ __all__ = [
     "scratch",
     "step",
 ]
-
-RECORD, ACCUMULATE, JACOBIAN = 0, 1, 2
-
-M_FIELDS: tuple[str, ...] = (
-    "sum_e2", "peak_e", "peak_tau", "sum_tau2", "peak_v", "peak_p", "sum_p", "sum_pos_p",
-    "saturated", "q_final", "v_final", "first_e2", "first_tau2", "first_p", "first_pos_p",
-    "last_e2", "last_tau2", "last_p", "last_pos_p",
-)  # fmt: skip
-"""Per-joint accumulators (len(M_FIELDS), 6): sums over samples, peaks, counts, ends."""
-S_FIELDS: tuple[str, ...] = (
-    "status", "fail_time", "fail_joint", "t_last", "n_samples", "dV_max", "Vdot_max", "V_first",
-    "V_last",
-)  # fmt: skip
-"""Per-run scalars: 0 complete / 1 diverged, time [s], joint, last sample time [s], samples,
-largest V increase between samples [J], largest Vdot [W], V at the first and last sample [J]."""
-
-NO_REFCOUNT: dict[str, Any] = {"_nrt": False}
-"""numba's flag compiling :func:`run` without reference counting: it allocates nothing (its
-scratch comes from :func:`scratch`), and with counting every stage incremented and decremented
-the arrays of its structures atomically (about half of the loop's time, measured with
-``perf``), as in :mod:`biped_pin.fast._env_loop`."""
 
 _SE2, _PE, _PT, _ST2, _PV, _PP, _SP, _SPP, _SAT, _QF, _VF = range(11)
 _F0, _L0 = 11, 15  # first / last values of e^2, tau^2, p, max(p, 0)
@@ -146,20 +135,6 @@ def _accumulate(m, s, W, t, V, Vdot, n):
     single run too, where it never executes (the lanes of :mod:`biped_pin.fast._lanes`
     inline :func:`accumulate` itself)."""
     accumulate(m, s, W, t, V, Vdot, n)
-
-
-def general(co: Law, hold: int) -> bool | None:
-    """The ``general`` argument of :func:`run` for the law ``co`` and ZOH ``hold`` [steps]:
-    ``None`` when every stage takes the lean legs (:func:`~biped_pin.fast.kernel.leg_lean`:
-    continuous PD or PD + gravity, diagonal gains, no torque limit), else ``True``."""
-    lean = hold == 0 and co.diag and co.kind != COMPUTED_TORQUE
-    return None if lean and not np.any(np.isfinite(co.lim)) else True
-
-
-def scratch() -> np.ndarray:
-    """The scratch of :func:`run` (6, 18): the four RK4 stage rows (q, v, a), the state and
-    the diagonal gains (made here: :func:`run` allocates nothing)."""
-    return np.zeros((6, 18))
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"}, **NO_REFCOUNT)
@@ -290,31 +265,3 @@ def run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint):
         W[W_Q, i] = x[i]
         W[W_V, i] = x[6 + i]
     return row, -1, -1, hint
-
-
-def step(
-    mo: Any, re: Any, co: Any, general: bool | None, grid: Any, out: Outputs, W: np.ndarray,
-    Mp: np.ndarray, S: np.ndarray, k0: int, k1: int, row: int, hint: int,
-) -> tuple[int, int, int, int]:  # fmt: skip
-    """:func:`run` for every caller: the common run (``general`` None, RECORD) through the
-    model's generated code (:func:`biped_pin.fast._planar_code.run`, the same operations:
-    numba compiles nothing for it), every other run through :func:`run`."""
-    if general is None and out.mode == RECORD:
-        from biped_pin.fast import _planar_code
-
-        return _planar_code.run(mo, re, co, grid, out, W, Mp, k0, k1, row, hint)
-    return run(mo, re, co, general, grid, out, W, Mp, S, k0, k1, row, hint)
-
-
-def record_outputs(rec6: np.ndarray, rec1: np.ndarray, sat: np.ndarray) -> Outputs:
-    """RECORD into rec6 (9, N, 6), rec1 (5, N), sat (6,) int64; placeholders for the rest."""
-    m, s = np.empty((len(M_FIELDS), 6)), np.empty(len(S_FIELDS))
-    R, J = np.empty((0, 3, 6)), np.empty((0, 12, 12))
-    return Outputs(RECORD, rec6, rec1, sat, m, s, np.empty((0, 0, 3, 6)), 0, R, J, 0.0)
-
-
-def jacobian_outputs(R: np.ndarray, J: np.ndarray, h: float) -> Outputs:
-    """JACOBIAN: central differences of step ``h`` [rad, rad/s] at the reference rows R (T, 3,
-    6) = (q_des, v_des, a_des) into J (T, 12, 12) (:func:`run`'s docstring)."""
-    out = record_outputs(np.empty((9, 0, 6)), np.empty((5, 0)), np.zeros(6, np.int64))
-    return out._replace(mode=JACOBIAN, R=R, J=J, h=float(h))

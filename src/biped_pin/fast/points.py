@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from biped_pin.fast import kernel as kn
-from biped_pin.fast import loop as lp
+from biped_pin.fast import _loop_args as kn  # numba-free: the common run imports no numba
+from biped_pin.fast import _loop_args as lp
 from biped_pin.fast.structs import Curve, Law, Legs, Outputs, Steps, steps
 
 __all__ = ["first_stage", "jacobians", "potential", "terms"]
@@ -49,7 +49,9 @@ def jacobians(
     n = 24 * R.shape[0]
     W, Mp = kn.workspace()
     grid = steps(0.0, n - 1, 0, 1, np.inf)
-    lp.run(mo, re, co, general, grid, lp.jacobian_outputs(R, J, h), W, Mp, lp.scratch(), 0,
+    from biped_pin.fast.loop import run
+
+    run(mo, re, co, general, grid, lp.jacobian_outputs(R, J, h), W, Mp, lp.scratch(), 0,
            n - 1, 0, 0)  # fmt: skip
 
 

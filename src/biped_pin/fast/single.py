@@ -17,8 +17,8 @@ import numpy as np
 
 from biped_pin.choices import CONTROLLERS
 from biped_pin.control.laws import BoundController, builtin_law
-from biped_pin.fast import kernel as kn
-from biped_pin.fast import loop as lp
+from biped_pin.fast import _loop_args as kn  # numba-free: the common run imports no numba
+from biped_pin.fast import _loop_args as lp
 from biped_pin.fast import structs
 from biped_pin.fast.planar import PlanarBiped, try_planar_biped
 from biped_pin.fast.structs import Curve, Law, Legs

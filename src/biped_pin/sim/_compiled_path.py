@@ -90,7 +90,9 @@ def windows(
     through :func:`biped_pin.fast.loop.run` (the loop of every planar run: continuous control,
     the law and torque limits of ``prep``), with the reference shifted so that the kernel's
     time 0 is ``ts``. ``steps`` must be a multiple of ``every``."""
-    from biped_pin.fast import kernel, loop, structs
+    from biped_pin.fast import _loop_args as kernel  # numba-free: the common run's
+    from biped_pin.fast import _loop_args as loop
+    from biped_pin.fast import structs
 
     if steps % every:
         raise ValueError(f"steps = {steps} is not a multiple of every = {every}")
