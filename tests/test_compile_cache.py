@@ -230,3 +230,52 @@ def test_the_common_run_compiles_no_numba_function(tmp_path: Path) -> None:
     zoh = [f for f in got["zoh"] if f.startswith("biped_pin.fast")]
     assert zoh.count("biped_pin.fast.loop.run") == 1, zoh
     assert zoh.count("biped_pin.fast.kernel.leg") == 1, zoh
+
+
+_DEFAULT_RUN = r"""
+import json, sys
+from biped_pin.cli import main
+
+sys.argv = ["biped-pin", "simulate", "--quiet", "--no-figures", "--no-report", "--out", OUT]
+try:
+    main()
+except SystemExit as exc:
+    assert not exc.code, exc.code
+default = {m: m in sys.modules for m in ("numba", "biped_pin.fast.loop", "biped_pin.fast.kernel")}
+import numpy as np
+import biped_pin
+from biped_pin.control.laws import PDGravity
+from biped_pin.gait.reference import SetPoint
+
+bm = biped_pin.load_model()
+res = biped_pin.simulate(bm, SetPoint(np.zeros(bm.nq)), PDGravity(100.0, 5.0), duration=0.01,
+                         control="zoh", control_period=2e-3, check_step=False)
+from biped_pin.fast import loop
+print(json.dumps({"default": default, "zoh_numba": "numba" in sys.modules,
+                  "zoh_loop": len(loop.run.signatures), "zoh_kernel": res.info.kernel}))
+"""
+
+
+def test_the_default_run_imports_no_numba(tmp_path: Path) -> None:
+    """`biped-pin simulate` (the common planar run, its code on disk) imports no numba: the
+    generated code loads into llvmlite's own engine and the loop's arguments are numba-free
+    (fast._loop_args); a ZOH run in the same process still imports numba and calls its
+    general loop (``loop.run`` gets a signature)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_DISABLE")}
+
+    def run(name: str) -> dict[str, Any]:
+        script = f"OUT = {str(tmp_path / name)!r}\n" + _DEFAULT_RUN
+        out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                             env=env, check=True)  # fmt: skip
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    run("warm")  # compiles (with numba) whatever code the cache folder lacks
+    got = run("out")
+    assert got["default"] == {
+        "numba": False,
+        "biped_pin.fast.loop": False,
+        "biped_pin.fast.kernel": False,
+    }
+    assert (tmp_path / "out" / "results.npz").is_file()
+    assert got["zoh_numba"] and got["zoh_loop"] >= 1
+    assert got["zoh_kernel"] == "compiled"

@@ -328,18 +328,18 @@ def test_the_generated_kernels_laws_are_the_python_definitions() -> None:
         lim = abs(x[3]) if x[3] > -1.5 else np.inf
         assert _c("clip")(x[0], lim) == kn.clip.py_func(x[0], lim)
         assert _c("friction")(x[0], 0.8, 1.5, 0.05) == pytest.approx(
-            rs.joint_friction.py_func(x[0], 0.8, 1.5, 0.05), rel=1e-14
+            rs.joint_friction(x[0], 0.8, 1.5, 0.05), rel=1e-14
         )  # libm's tanh
         for d in (-1, 0, 1):
             assert _c("reflex")(x[0], 3.0, 0.4, d) == pytest.approx(
-                rs.stretch_reflex.py_func(x[0], 3.0, 0.4, d), rel=1e-14
+                rs.stretch_reflex(x[0], 3.0, 0.4, d), rel=1e-14
             )
         depth = 0.01 * x[1]
         assert _c("elastic")(depth, 2e6, 1.5) == pytest.approx(
-            ct.hertz_energy.py_func(depth, 2e6, 1.5), rel=1e-14
+            ct.hertz_energy(depth, 2e6, 1.5), rel=1e-14
         )
         _c("passive")(*x[:3], out.ctypes.data)
-        assert out == pytest.approx(rs.riener_edrich.py_func(*x[:3]), rel=1e-14)
+        assert out == pytest.approx(rs.riener_edrich(*x[:3]), rel=1e-14)
         for big in (1.0, 1e6):  # the polynomial path and libm's beyond FAST_LIMIT
             _c("sincos")(x[0] * big, out.ctypes.data)
             assert out[:2] == pytest.approx([np.sin(x[0] * big), np.cos(x[0] * big)], abs=1e-15)
@@ -349,7 +349,7 @@ def test_the_generated_kernels_laws_are_the_python_definitions() -> None:
     mine, theirs = np.zeros((nc, 2)), np.zeros((nc, 2))
     _c("contact")(h.ctypes.data, vel.ctypes.data, nc, -1.1, k.ctypes.data, law.ctypes.data,
                   mine.ctypes.data)  # fmt: skip
-    ct.contact_forces.py_func(h, vel, -1.1, k, *law, theirs)
+    ct.contact_forces(h, vel, -1.1, k, *law, theirs)
     assert np.count_nonzero(theirs[:, 1]) > 10
     assert mine == pytest.approx(theirs, rel=1e-14, abs=1e-12)
     from biped_pin.fast._env_law import feedforward
