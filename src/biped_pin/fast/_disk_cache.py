@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import importlib.abc
 import os
 import pkgutil
 import sys
@@ -178,7 +179,7 @@ def cache_root() -> str:
 _SEALED: list[Any] = []  # the finder, once installed
 
 
-class _SealingLoader:
+class _SealingLoader(importlib.abc.Loader):
     """A module's own loader that seals the module's dispatchers right after it runs."""
 
     def __init__(self, inner: Any) -> None:
