@@ -101,7 +101,7 @@ PHASES = (
     "model and its mesh check",
     "fork of the renderer host",
     "imports of the run, gait reference, controller",
-    "simulate: kernels from the numba cache, run, step checks",
+    "simulate: compiled code loaded from the cache, run, step checks",
     "tasks sent, data files (npz, CSV/JSON) written while they run",
     "waiting for the figures and the scene",
     "figure files and report.html",
