@@ -1,10 +1,14 @@
 """Many closed-loop runs at once: one model and reference, a gain set per run, threads.
 
 :func:`simulate_batch` integrates B runs with the compiled kernel (RK4, closed-form planar
-legs), spreading runs over numba threads, and returns per-run metrics: the figures of
+legs), spreading runs over threads, and returns per-run metrics: the figures of
 :meth:`biped_pin.sim.result.SimulationResult.summary` (computed on every dt sample, as a single
 run with ``record_every=1``), Lyapunov checks and the final state. Trajectories (q, v, tau)
 are optional, decimated, and can stream to a ``.npy`` file so memory stays bounded.
+
+Lean batches (continuous PD or PD + gravity, diagonal gains, no torque limit) run the model's
+generated code (:mod:`biped_pin.fast._batch_code`: numba compiles nothing for them); the
+others numba's lanes kernel (diagonal gains) or its one-run-at-a-time kernel.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from biped_pin._checks import positive
 from biped_pin.choices import CONTROL_MODES, CONTROLLERS, check_choice
 from biped_pin.control.laws import as_gain_matrix
 from biped_pin.errors import ConfigError
-from biped_pin.fast import single, structs
+from biped_pin.fast import _batch_code, single, structs
 from biped_pin.fast._batch_kernel import M_FIELDS, S_FIELDS, run_batch
 from biped_pin.fast._lanes import run_lanes
 from biped_pin.gait.reference import as_reference
@@ -178,7 +182,7 @@ def simulate_batch(
         max_velocity: |v| above this [rad/s] marks a run diverged (it stops there).
         record_every: > 0 keeps q, v, tau every that many steps (and the last sample).
         trajectory_file: stream the trajectories to this ``.npy`` (memory-mapped) file.
-        threads: numba threads (default: all cores); chunk: runs per parallel call.
+        threads: threads (default: numba's, all cores); chunk: runs per parallel call.
 
     No RK4 step-size check is made (see :func:`biped_pin.control.stability.check_rk4_step`); runs
     that blow up are reported in ``status``.
@@ -241,12 +245,16 @@ def simulate_batch(
         else max(1, min(int(threads), int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))))
     )
     numba.set_num_threads(n_threads)
+    ir_path = _batch_code.lean(code, hold, diag, lim)
     wall = time.perf_counter()
     try:
         for b0 in range(0, B, max(1, chunk)):
             sl = slice(b0, min(B, b0 + max(1, chunk)))
             out = dummy if traj is None else np.asarray(traj[sl])
-            if diag[sl].all():  # runs stepped together, SIMD across runs
+            if ir_path:  # the common case: the model's generated code, threads across runs
+                _batch_code.run(mo, pw, code, kp[sl], kv[sl], Q0[sl], V0[sl], grid, m_out[sl],
+                                s_out[sl], out, n_threads)  # fmt: skip
+            elif diag[sl].all():  # runs stepped together, SIMD across runs
                 run_lanes(mo, pw, code, kp[sl], kv[sl], lim, Q0[sl], V0[sl], grid, m_out[sl],
                           s_out[sl], out)  # fmt: skip
             else:
