@@ -115,7 +115,7 @@ class Windows:
     refilled by every window (one thread; nothing outlives the check)."""
 
     def __init__(self, mo: Legs, re: Curve, co: Law) -> None:
-        from biped_pin.fast import kernel as kn
+        from biped_pin.fast import _loop_args as kn  # numba-free constants
 
         assert co.diag and re.coeffs.shape[1:] == (6, 6), "the lean loop: diagonal gains, 6 joints"
         self._run = code(mo.P, mo.idx).run
