@@ -58,8 +58,8 @@ def prepare_planar(job: Job) -> tuple[Any, str]:
 
 
 _FIRST_USE = {
-    "compile": "compiling the {} kernel (first use; numba caches it for later processes)",
-    "load": "loading the compiled {} kernel from numba's cache",
+    "compile": "compiling the {} kernel (first use; kept on disk for later processes)",
+    "load": "loading the compiled {} kernel from the disk cache",
 }
 """What the progress bar says before stepping when a kernel is not in this process yet."""
 
