@@ -21,7 +21,7 @@ from llvmlite import ir
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._ir_arith import DBL, I64, Arith
 from biped_pin.fast._planar_codegen import builder
-from biped_pin.fast._planar_rk4 import sample_terms
+from biped_pin.fast._planar_rk4 import advance, reference_reader, sample_terms, state_ok
 from biped_pin.fast.loop import M_FIELDS, S_FIELDS
 
 __all__ = ["ACC_ARGS", "emit"]
@@ -60,8 +60,7 @@ def emit(module: ir.Module, P: Any, idx: Any) -> None:
     dt, vmax, offset = (a.load(fpar, i) for i in range(3))
     b0, b1, n_steps, every, kind, periodic, nb, N = (b.load(b.gep(ipar, [_i(i)])) for i in range(8))
     isg = b.icmp_signed("==", kind, _i(kn.PD_GRAVITY))
-    half, c6 = a.mul(0.5, dt), a.div(dt, 6.0)
-    nan, inf = ir.Constant(DBL, float("nan")), ir.Constant(DBL, float("inf"))
+    nan = ir.Constant(DBL, float("nan"))
     # every alloca in the entry block (promoted to registers)
     xs = [b.alloca(DBL) for _ in range(12)]
     ms = [[b.alloca(DBL) for _ in range(6)] for _ in range(_NM)]
@@ -100,16 +99,8 @@ def emit(module: ir.Module, P: Any, idx: Any) -> None:
     t0 = a.mul(b.sitofp(k, DBL), dt)
     x = [b.load(p) for p in xs]
 
-    def reference(t: Any) -> list[Any]:
-        new, cont = fn.append_basic_block("ref"), fn.append_basic_block("refd")
-        b.cbranch(b.fcmp_unordered("!=", t, b.load(tref)), new, cont)
-        b.position_at_end(new)
-        h = b.call(ref_fn, [t, breaks, coeffs, nb, periodic, b.load(hintp), refbuf])
-        b.store(h, hintp)
-        b.store(t, tref)
-        b.branch(cont)
-        b.position_at_end(cont)
-        return [a.load(refbuf, j) for j in range(18)]
+    reference = reference_reader(fn, b, a, ref_fn, (breaks, coeffs, nb, periodic), tref, hintp,
+                                 refbuf)  # fmt: skip
 
     q, v = x[:6], x[6:]
     ref = reference(t0)
@@ -158,26 +149,11 @@ def emit(module: ir.Module, P: Any, idx: Any) -> None:
     rest = fn.append_basic_block("rest")
     b.cbranch(last, end_run, rest)
     b.position_at_end(rest)
-    prev = v + st0["acc"]
-    stages = [prev]
-    for s in (1, 2, 3):
-        hs = dt if s == 3 else half
-        xq = [a.add(x[i], a.mul(hs, prev[i])) for i in range(12)]
-        rf = reference(a.add(t0, hs))
-        st = code.stage(a, xq[:6], xq[6:], rf, g, isg)
-        prev = xq[6:] + st["acc"]
-        stages.append(prev)
-    for i in range(12):
-        k1_, k2_, k3_, k4_ = (stages[s][i] for s in range(4))
-        inc = a.add(a.add(a.add(k1_, a.mul(2.0, k2_)), a.mul(2.0, k3_)), k4_)
-        x[i] = a.add(x[i], a.mul(c6, inc))
-        b.store(x[i], xs[i])
+    advance(a, b, code, x, xs, st0, reference, g, isg, t0, dt)
     ke = b.add(b.load(kep), _i(1))
     b.store(b.select(b.icmp_signed("<", ke, every), ke, _i(0)), kep)
     for i in range(6):
-        aq, av = b.call(code.fabs, [x[i]]), b.call(code.fabs, [x[6 + i]])
-        ok = b.and_(b.and_(b.fcmp_ordered("<", aq, inf), b.fcmp_ordered("<", av, inf)),
-                    b.fcmp_unordered("<=", av, vmax))  # fmt: skip
+        ok = state_ok(b, code, x, i, vmax)
         nxt, bad = fn.append_basic_block(f"ok{i}"), fn.append_basic_block(f"bad{i}")
         b.cbranch(ok, nxt, bad)
         b.position_at_end(bad)  # run_batch: status, time and joint of the failure

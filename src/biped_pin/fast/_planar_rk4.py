@@ -14,14 +14,14 @@ from llvmlite import ir
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._ir_arith import DBL, I64, Arith
 
-__all__ = ["emit_jac", "emit_run", "sample_terms"]
+__all__ = ["advance", "emit_jac", "emit_run", "reference_reader", "sample_terms", "state_ok"]
 
 
 def _i(x: int) -> ir.Constant:
     return ir.Constant(I64, x)
 
 
-def _sample(
+def sample_terms(
     a: Arith, P: list[list[float]], idx: list[list[int]], q: list[Any], v: list[Any],
     ref: list[Any], kp: list[Any], st: dict[str, list[Any]], offset: Any,
 ) -> Any:  # fmt: skip
@@ -53,8 +53,62 @@ def _sample(
     return E, kin, pot, a.add(kin, a.mul(0.5, ekp)), a.add(a.sub(power, grav), ekd)
 
 
-sample_terms = _sample
-"""The sample's terms (E, kinetic, potential, V, Vdot) for other loops over the same stage."""
+def reference_reader(
+    fn: ir.Function, b: ir.IRBuilder, a: Arith, ref_fn: ir.Function, args: tuple[Any, ...],
+    tref: Any, hintp: Any, refbuf: Any,
+) -> Any:  # fmt: skip
+    """``reference(t)``: the 18 reference values (q, v, a) at t from ``ref_fn`` with ``args`` =
+    (breaks, coeffs, nb, periodic), evaluated only when t differs from the cached time in
+    ``tref`` (the reference cache of :func:`biped_pin.fast.loop.run`; search hint in ``hintp``,
+    values in ``refbuf``)."""
+    breaks, coeffs, nb, periodic = args
+
+    def reference(t: Any) -> list[Any]:
+        new, cont = fn.append_basic_block("ref"), fn.append_basic_block("refd")
+        b.cbranch(b.fcmp_unordered("!=", t, b.load(tref)), new, cont)
+        b.position_at_end(new)
+        h = b.call(ref_fn, [t, breaks, coeffs, nb, periodic, b.load(hintp), refbuf])
+        b.store(h, hintp)
+        b.store(t, tref)
+        b.branch(cont)
+        b.position_at_end(cont)
+        return [a.load(refbuf, j) for j in range(18)]
+
+    return reference
+
+
+def advance(
+    a: Arith, b: ir.IRBuilder, code: Any, x: list[Any], xs: list[Any], st0: dict[str, Any],
+    reference: Any, g: list[Any], isg: Any, t0: Any, dt: Any,
+) -> None:  # fmt: skip
+    """One RK4 step from the first stage ``st0`` at (t0, x): stages 2-4 (stage s from x +
+    h_s X[s - 1], h_s = dt/2, dt/2, dt, as :func:`biped_pin.fast.loop.run`), then x + dt/6 (k1
+    + 2 k2 + 2 k3 + k4) into ``x`` and its slots ``xs``."""
+    half, c6 = a.mul(0.5, dt), a.div(dt, 6.0)
+    v = x[6:]
+    prev = v + st0["acc"]
+    stages = [prev]
+    for s in (1, 2, 3):
+        hs = dt if s == 3 else half
+        xq = [a.add(x[i], a.mul(hs, prev[i])) for i in range(12)]
+        rf = reference(a.add(t0, hs))
+        st = code.stage(a, xq[:6], xq[6:], rf, g, isg)
+        prev = xq[6:] + st["acc"]
+        stages.append(prev)
+    for i in range(12):
+        k1_, k2_, k3_, k4_ = (stages[s][i] for s in range(4))
+        inc = a.add(a.add(a.add(k1_, a.mul(2.0, k2_)), a.mul(2.0, k3_)), k4_)
+        x[i] = a.add(x[i], a.mul(c6, inc))
+        b.store(x[i], xs[i])
+
+
+def state_ok(b: ir.IRBuilder, code: Any, x: list[Any], i: int, vmax: Any) -> Any:
+    """Joint i's new state finite with |v| <= vmax (:func:`biped_pin.fast.loop.run`'s test)."""
+    inf = ir.Constant(DBL, float("inf"))
+    aq, av = b.call(code.fabs, [x[i]]), b.call(code.fabs, [x[6 + i]])
+    ok = b.and_(b.and_(b.fcmp_ordered("<", aq, inf), b.fcmp_ordered("<", av, inf)),
+                b.fcmp_unordered("<=", av, vmax))  # fmt: skip
+    return ok
 
 
 def emit_run(code: Any, ref_fn: ir.Function) -> None:
@@ -87,7 +141,6 @@ def emit_run(code: Any, ref_fn: ir.Function) -> None:
     b.store(b.load(b.gep(io, [_i(1)])), hintp)
     b.store(b.srem(k0, every), kep)
     b.store(k0, kp_)
-    half, c6 = a.mul(0.5, dt), a.div(dt, 6.0)
     failk, faili = b.alloca(I64), b.alloca(I64)
     b.store(_i(-1), failk)
     b.store(_i(-1), faili)
@@ -103,16 +156,8 @@ def emit_run(code: Any, ref_fn: ir.Function) -> None:
     t0 = a.mul(b.sitofp(k, DBL), dt)
     x = [b.load(p) for p in xs]
 
-    def reference(t: Any) -> list[Any]:
-        new, cont = fn.append_basic_block("ref"), fn.append_basic_block("refd")
-        b.cbranch(b.fcmp_unordered("!=", t, b.load(tref)), new, cont)
-        b.position_at_end(new)
-        h = b.call(ref_fn, [t, breaks, coeffs, nb, periodic, b.load(hintp), refbuf])
-        b.store(h, hintp)
-        b.store(t, tref)
-        b.branch(cont)
-        b.position_at_end(cont)
-        return [a.load(refbuf, j) for j in range(18)]
+    reference = reference_reader(fn, b, a, ref_fn, (breaks, coeffs, nb, periodic), tref, hintp,
+                                 refbuf)  # fmt: skip
 
     q, v = x[:6], x[6:]
     ref = reference(t0)
@@ -121,7 +166,7 @@ def emit_run(code: Any, ref_fn: ir.Function) -> None:
     rec, after = fn.append_basic_block("rec"), fn.append_basic_block("after")
     b.cbranch(keep, rec, after)
     b.position_at_end(rec)
-    E, kin, pot, V, Vdot = _sample(a, code.P, code.idx, q, v, ref, g, st0, offset)
+    E, kin, pot, V, Vdot = sample_terms(a, code.P, code.idx, q, v, ref, g, st0, offset)
     row = b.load(rowp)
     tau = st0["tau"]
     cols = (q, v, st0["acc"], tau, ref[0:6], ref[6:12], ref[12:18], E,
@@ -146,27 +191,11 @@ def emit_run(code: Any, ref_fn: ir.Function) -> None:
     rest = fn.append_basic_block("rest")
     b.cbranch(last, exit_, rest)
     b.position_at_end(rest)
-    prev = v + st0["acc"]
-    stages = [prev]
-    for s in (1, 2, 3):
-        hs = dt if s == 3 else half
-        xq = [a.add(x[i], a.mul(hs, prev[i])) for i in range(12)]
-        rf = reference(a.add(t0, hs))
-        st = code.stage(a, xq[:6], xq[6:], rf, g, isg)
-        prev = xq[6:] + st["acc"]
-        stages.append(prev)
-    for i in range(12):
-        k1_, k2_, k3_, k4_ = (stages[s][i] for s in range(4))
-        inc = a.add(a.add(a.add(k1_, a.mul(2.0, k2_)), a.mul(2.0, k3_)), k4_)
-        x[i] = a.add(x[i], a.mul(c6, inc))
-        b.store(x[i], xs[i])
+    advance(a, b, code, x, xs, st0, reference, g, isg, t0, dt)
     ke = b.add(b.load(kep), _i(1))
     b.store(b.select(b.icmp_signed("<", ke, every), ke, _i(0)), kep)
-    inf = ir.Constant(DBL, float("inf"))
     for i in range(6):
-        aq, av = b.call(code.fabs, [x[i]]), b.call(code.fabs, [x[6 + i]])
-        ok = b.and_(b.and_(b.fcmp_ordered("<", aq, inf), b.fcmp_ordered("<", av, inf)),
-                    b.fcmp_unordered("<=", av, vmax))  # fmt: skip
+        ok = state_ok(b, code, x, i, vmax)
         nxt, bad = fn.append_basic_block(f"ok{i}"), fn.append_basic_block(f"bad{i}")
         b.cbranch(ok, nxt, bad)
         b.position_at_end(bad)
