@@ -42,21 +42,17 @@ class BatchCode:
 _BY_MODEL: dict[bytes, BatchCode] = {}  # compiled code, not a verification: never emptied
 
 
-def _key(P: np.ndarray, idx: np.ndarray) -> bytes:
-    return np.ascontiguousarray(P, float).tobytes() + np.ascontiguousarray(idx, np.int64).tobytes()
-
-
 def first_use(P: np.ndarray, idx: np.ndarray) -> str:
     """What the next :func:`code` of this model does in this process: ``"ready"``,
     ``"load"`` (its machine code is in the cache folder) or ``"compile"``."""
-    key = _key(P, idx)
+    key = _ir_cache.model_key(P, idx)
     return "ready" if key in _BY_MODEL else _ir_cache.state("batch", key)
 
 
 def code(P: np.ndarray, idx: np.ndarray) -> BatchCode:
     """The compiled batch code of the model of packed constants ``P`` (2, 12) and joint
     indices ``idx`` (2, 3), cached in the process."""
-    key = _key(P, idx)
+    key = _ir_cache.model_key(P, idx)
     hit = _BY_MODEL.get(key)
     if hit is None:
         from biped_pin.fast._batch_codegen import emit

@@ -27,9 +27,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from biped_pin.fast import _disk_cache
 
-__all__ = ["Library", "library", "state"]
+__all__ = ["Library", "library", "model_key", "state"]
 
 _MAGIC = b"biped_pin code 1\0"
 
@@ -106,6 +108,12 @@ def _engine(obj: bytes) -> Any:
 
 def _path(kind: str, digest: str) -> Path:
     return _disk_cache.cache_folder(_STAMP[0]) / f"{kind}-{digest[:32]}.bin"
+
+
+def model_key(P: np.ndarray, idx: np.ndarray) -> bytes:
+    """The content key of a planar model's generated code: its packed leg constants ``P``
+    (2, 12) and joint indices ``idx`` (2, 3), as bytes."""
+    return np.ascontiguousarray(P, float).tobytes() + np.ascontiguousarray(idx, np.int64).tobytes()
 
 
 def state(kind: str, key: bytes) -> str:
