@@ -75,9 +75,9 @@ _LAWS = ("contact.py", "resistance.py")
 compiles in: part of the stamp of :mod:`biped_pin.fast`."""
 
 
-def load_object(path: Path, magic: bytes) -> bytes | None:
-    """The object code :func:`store_object` kept at ``path`` (header ``magic`` and checksum
-    verified), or None (missing, damaged, other format)."""
+def load_object(path: Path, magic: bytes) -> tuple[bytes, bytes] | None:
+    """The object code and bitcode :func:`store_object` kept at ``path`` (header ``magic`` and
+    checksum verified), or None (missing, damaged, other format)."""
     try:
         blob = path.read_bytes()
     except OSError:
@@ -88,7 +88,7 @@ def load_object(path: Path, magic: bytes) -> bytes | None:
     body = blob[n + 40 :]
     if head != magic or hashlib.sha256(body).digest() != digest or size > len(body):
         return None
-    return body[:size]
+    return body[:size], body[size:]
 
 
 def store_object(library: Any, path: Path, magic: bytes) -> None:

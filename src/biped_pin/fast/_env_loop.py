@@ -28,8 +28,6 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -107,30 +105,14 @@ def _path(digest: str) -> Path:
 
 def _load(codegen: Any, name: str, path: Path) -> Any:
     """The library stored at ``path`` (its checksum verified), or None."""
-    try:
-        blob = path.read_bytes()
-    except OSError:
-        return None
-    head, digest, size = blob[:16], blob[16:48], int.from_bytes(blob[48:56], "little")
-    body = blob[56:]
-    if head != _MAGIC or hashlib.sha256(body).digest() != digest or size > len(body):
-        return None
-    return codegen.unserialize_library((name, "object", (body[:size], body[size:])))
+    parts = _disk_cache.load_object(path, _MAGIC)
+    return None if parts is None else codegen.unserialize_library((name, "object", parts))
 
 
 def _store(library: Any, path: Path) -> None:
-    """Keep the library's object code and bitcode at ``path`` (written whole, then renamed)."""
-    _, _, (obj, bitcode) = library.serialize_using_object_code()
-    body = bytes(obj) + bytes(bitcode)
-    blob = _MAGIC + hashlib.sha256(body).digest() + len(obj).to_bytes(8, "little") + body
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".env-")
-        with os.fdopen(fd, "wb") as f:
-            f.write(blob)
-        os.replace(tmp, path)
-    except OSError:  # a read-only cache folder: compiled again by the next process
-        pass
+    """Keep the library's object code and bitcode at ``path`` (written whole, then renamed;
+    a read-only cache folder: compiled again by the next process)."""
+    _disk_cache.store_object(library, path, _MAGIC)
 
 
 def _compiled(tr: Any, en: Any) -> EnvCode:

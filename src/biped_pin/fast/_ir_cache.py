@@ -136,7 +136,8 @@ def library(
     digest = _digest(kind, key)
     name = f"biped_pin_{kind}_{digest[:24]}"
     path = _path(kind, digest)
-    obj = _disk_cache.load_object(path, _MAGIC)
+    parts = _disk_cache.load_object(path, _MAGIC)
+    obj = None if parts is None else parts[0]
     if obj is not None:
         engine = _engine(obj)
         addresses = {e: int(engine.get_function_address(f"{name}_{e}")) for e in entries}
