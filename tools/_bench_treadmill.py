@@ -273,10 +273,10 @@ def print_target(repeats: int) -> None:
           f"{t['mujoco'] / t['no_check']:.2f} | (printed) | - |")  # fmt: skip
     rt = DURATION / t["no_check_cpu"]
     print(
-        f"| 7c check_step=False, x real time in CPU time (load average "
+        f"| 8e check_step=False, x real time in CPU time (load average "
         f"{os.getloadavg()[0]:.1f}) | {rt:.0f} | >= 100 | {'PASS' if rt >= 100 else 'FAIL'} |"
     )
-    print(f"| 7d the same vs MuJoCo rollout in CPU time (ratio) | "
+    print(f"| 8f the same vs MuJoCo rollout in CPU time (ratio) | "
           f"{t['mujoco_cpu'] / t['no_check_cpu']:.2f} | (printed) | - |")  # fmt: skip
     comp, cpu, wall = cold_first_use()
     print(
