@@ -21,7 +21,7 @@ from llvmlite import ir
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._ir_arith import DBL, I64, Arith
 from biped_pin.fast._planar_codegen import builder
-from biped_pin.fast._planar_rk4 import advance, reference_reader, sample_terms, state_ok
+from biped_pin.fast._planar_rk4 import advance, check_state, reference_reader, sample_terms
 from biped_pin.fast.loop import M_FIELDS, S_FIELDS
 
 __all__ = ["ACC_ARGS", "emit"]
@@ -152,16 +152,14 @@ def emit(module: ir.Module, P: Any, idx: Any) -> None:
     advance(a, b, code, x, xs, st0, reference, g, isg, t0, dt)
     ke = b.add(b.load(kep), _i(1))
     b.store(b.select(b.icmp_signed("<", ke, every), ke, _i(0)), kep)
-    for i in range(6):
-        ok = state_ok(b, code, x, i, vmax)
-        nxt, bad = fn.append_basic_block(f"ok{i}"), fn.append_basic_block(f"bad{i}")
-        b.cbranch(ok, nxt, bad)
-        b.position_at_end(bad)  # run_batch: status, time and joint of the failure
+
+    def failed(i: int) -> None:  # run_batch: status, time and joint of the failure
         b.store(ir.Constant(DBL, 1.0), ss[_S["status"]])
         b.store(a.mul(b.sitofp(b.add(k, _i(1)), DBL), dt), ss[_S["fail_time"]])
         b.store(ir.Constant(DBL, float(i)), ss[_S["fail_joint"]])
         b.branch(end_run)
-        b.position_at_end(nxt)
+
+    check_state(fn, b, code, x, vmax, failed)
     b.store(b.add(k, _i(1)), kp_)
     b.branch(loop)
 

@@ -14,7 +14,7 @@ from llvmlite import ir
 from biped_pin.fast import kernel as kn
 from biped_pin.fast._ir_arith import DBL, I64, Arith
 
-__all__ = ["advance", "emit_jac", "emit_run", "reference_reader", "sample_terms", "state_ok"]
+__all__ = ["advance", "check_state", "emit_jac", "emit_run", "reference_reader", "sample_terms"]
 
 
 def _i(x: int) -> ir.Constant:
@@ -102,13 +102,22 @@ def advance(
         b.store(x[i], xs[i])
 
 
-def state_ok(b: ir.IRBuilder, code: Any, x: list[Any], i: int, vmax: Any) -> Any:
-    """Joint i's new state finite with |v| <= vmax (:func:`biped_pin.fast.loop.run`'s test)."""
+def check_state(
+    fn: ir.Function, b: ir.IRBuilder, code: Any, x: list[Any], vmax: Any, on_bad: Any
+) -> None:  # fmt: skip
+    """:func:`biped_pin.fast.loop.run`'s divergence test of the new state x, joint by joint:
+    q and v finite and |v| <= vmax, else ``on_bad(i)`` (it records the failure of joint i and
+    branches away); the builder ends in the block after the test."""
     inf = ir.Constant(DBL, float("inf"))
-    aq, av = b.call(code.fabs, [x[i]]), b.call(code.fabs, [x[6 + i]])
-    ok = b.and_(b.and_(b.fcmp_ordered("<", aq, inf), b.fcmp_ordered("<", av, inf)),
-                b.fcmp_unordered("<=", av, vmax))  # fmt: skip
-    return ok
+    for i in range(6):
+        aq, av = b.call(code.fabs, [x[i]]), b.call(code.fabs, [x[6 + i]])
+        ok = b.and_(b.and_(b.fcmp_ordered("<", aq, inf), b.fcmp_ordered("<", av, inf)),
+                    b.fcmp_unordered("<=", av, vmax))  # fmt: skip
+        nxt, bad = fn.append_basic_block(f"ok{i}"), fn.append_basic_block(f"bad{i}")
+        b.cbranch(ok, nxt, bad)
+        b.position_at_end(bad)
+        on_bad(i)
+        b.position_at_end(nxt)
 
 
 def emit_run(code: Any, ref_fn: ir.Function) -> None:
@@ -194,15 +203,13 @@ def emit_run(code: Any, ref_fn: ir.Function) -> None:
     advance(a, b, code, x, xs, st0, reference, g, isg, t0, dt)
     ke = b.add(b.load(kep), _i(1))
     b.store(b.select(b.icmp_signed("<", ke, every), ke, _i(0)), kep)
-    for i in range(6):
-        ok = state_ok(b, code, x, i, vmax)
-        nxt, bad = fn.append_basic_block(f"ok{i}"), fn.append_basic_block(f"bad{i}")
-        b.cbranch(ok, nxt, bad)
-        b.position_at_end(bad)
+
+    def failed(i: int) -> None:
         b.store(k, failk)
         b.store(_i(i), faili)
         b.branch(exit_)
-        b.position_at_end(nxt)
+
+    check_state(fn, b, code, x, vmax, failed)
     b.store(b.add(k, _i(1)), kp_)
     b.branch(loop)
 
